@@ -1,0 +1,17 @@
+"""pTLTL: syntax trees, text syntax, simplification and the vectorised robustness function."""
+
+from .robustness import (PreparedStates, prepare_states, robustness, robustness_trace, satisfied,
+                         subformula_traces)
+from .simplify import canonical, simplify
+from .syntax import (FALSE, TRUE, Always, And, Atom, Bottom, Eventually, Formula, Next, Not, Or,
+                     Release, Top, Until)
+from .text import ParseError, parse, pretty, to_latex, to_text
+
+__all__ = [
+    "Formula", "Top", "Bottom", "TRUE", "FALSE", "Atom", "Not", "And", "Or", "Next",
+    "Eventually", "Always", "Until", "Release",
+    "parse", "ParseError", "to_text", "pretty", "to_latex",
+    "simplify", "canonical",
+    "robustness", "robustness_trace", "satisfied", "subformula_traces", "prepare_states",
+    "PreparedStates",
+]
