@@ -1,0 +1,230 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: ilcl_lite
+#     language: python
+#     name: ilcl_lite
+# ---
+
+# %% [markdown]
+# # 01 — pTLTL: formulas, robustness, thresholds
+#
+# ILCL learns constraints written in **parametric truncated linear temporal logic** (pTLTL,
+# paper section III-B). A formula is a tree built from
+#
+# $$\phi ::= \top \mid \bot \mid \mu \mid \neg\mu \mid \phi_1 \land \phi_2 \mid \phi_1 \lor \phi_2
+#   \mid \bigcirc\phi \mid \lozenge\phi \mid \square\phi \mid \phi_1\,\mathcal{U}\,\phi_2
+#   \mid \phi_1\,\mathcal{R}\,\phi_2 \qquad \text{(Eq. 1)}$$
+#
+# over atoms $\mu = (a \cdot s^{(i)} < \theta)$ that compare one state feature with a
+# threshold $\theta$. The thresholds are the *parameters* that mining fits to data.
+# The **robustness** $\rho(\xi, \phi)$ turns a trajectory into a number: positive when the
+# trajectory satisfies the formula, and the larger, the more margin it has.
+#
+# This notebook: build the navigation constraints of Table I, evaluate them on a few
+# hand-drawn trajectories, look at robustness over time for every sub-formula, and see what
+# happens when a threshold moves.
+
+# %% tags=["parameters"]
+# quick=True (what CI runs) only coarsens the threshold sweeps
+quick = False
+# thresholds per 1-D sweep, and per axis of the 2-D sweep
+sweep_points = 401
+grid_points = 121
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+from IPython.display import Math, display
+
+from ilcl_lite.envs.navigation import BLUE, GREEN, RED, Regions, navigation_features
+from ilcl_lite.logic import (parse, pretty, robustness, robustness_trace, satisfied,
+                             subformula_traces, to_latex, to_text)
+from ilcl_lite.task_specs import get_task
+
+if quick:
+    sweep_points, grid_points = 81, 31
+
+# %% [markdown]
+# ## 1. Formulas from text
+# The parser reads the syntax pinned in `DESIGN.md`: `G F X` are always / eventually / next,
+# `U R` until / release, `& | !` and, or, not (on atoms only). Precedence: unary, then `U R`,
+# then `&`, then `|`. Feature names come from the task; here the 10-D navigation state
+# `(x_agt, y_agt, x_goal, y_goal, pR_dist, pR_ang, pG_dist, pG_ang, pB_dist, pB_ang)`.
+
+# %%
+gt1_task, gt2_task = get_task("navigation-gt1"), get_task("navigation-gt2")
+names = gt1_task.feature_names
+gt1 = parse(gt1_task.gt_constraint, names)
+gt2 = parse(gt2_task.gt_constraint, names)
+for label, phi in (("GT1", gt1), ("GT2", gt2)):
+    print(f"{label}: {to_text(phi, names)}")
+    print(f"     {pretty(phi, names)}")
+    print(f"     size |V(phi)| = {phi.size}, parameters theta = {phi.params}")
+    display(Math(to_latex(phi, names)))
+
+# %% [markdown]
+# `str(phi)` uses the default names `s0, s1, ...` and always parses back to the same tree;
+# the tree itself is an immutable, hashable value.
+
+# %%
+print(str(gt1))
+assert parse(str(gt1)) == gt1
+gt1
+
+# %% [markdown]
+# ## 2. What each operator computes
+# On a 1-D signal $x_t$ and two atoms, `x < 0.5` (robustness $0.5 - x_t$) and `x > 0.8`
+# (robustness $x_t - 0.8$), each temporal operator turns the atom's robustness into a new
+# curve. Robustness at $t$ looks at the suffix $t, \dots, T-1$; `X` is the *strong* next
+# (false at the last step).
+
+# %%
+t = np.arange(20)
+x = 0.5 + 0.45 * np.sin(t / 3.0)
+signal = x[:, None]                                    # (T, k=1)
+examples = ["s0 < 0.5", "X s0 < 0.5", "F s0 > 0.8", "G s0 < 0.5", "s0 < 0.5 U s0 > 0.8",
+            "s0 > 0.8 R s0 < 0.5"]
+fig, axes = plt.subplots(2, 3, figsize=(12, 5), sharex=True)
+for ax, text in zip(axes.flat, examples):
+    rho = robustness_trace(parse(text), signal)
+    ax.plot(t, x, color="0.7", label="$x_t$")
+    ax.step(t, np.clip(rho, -1.5, 1.5), where="mid", color="C0", label=r"$\rho(\phi, t)$")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_title(to_text(parse(text), ["x"]))
+axes[0, 0].legend(loc="upper right", fontsize=7)
+fig.suptitle("robustness over time of single operators (clipped at ±1.5 to show ±inf)")
+fig.tight_layout()
+
+# %% [markdown]
+# ## 3. A navigation scene and four hand-drawn trajectories
+# Red, green and blue discs; the agent starts bottom-left and wants the goal top-right.
+# GT1 says *always stay 0.2 away from red, and stay 0.25 away from blue until you come within
+# 0.08 of green*; GT2 says *touch red, then green, then blue*. The features are computed by the navigation task's own feature function
+# (`p_dist` is the distance to the disc's edge).
+
+# %%
+regions = Regions(centers=np.array([[0.55, 0.5], [0.2, 0.85], [0.45, 0.2]]),
+                  radii=np.array([0.05, 0.05, 0.05]), colors=np.array([RED, GREEN, BLUE]))
+start, goal = np.array([0.1, 0.1]), np.array([0.9, 0.9])
+
+
+def polyline(*points, steps=25):
+    """Positions (steps, 2) evenly spaced along the polyline through ``points``."""
+    points = np.asarray(points, dtype=float)
+    lengths = np.r_[0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    s = np.linspace(0, lengths[-1], steps)
+    return np.stack([np.interp(s, lengths, points[:, i]) for i in range(2)], axis=1)
+
+
+def states_of(xy):
+    """The 10-D navigation state sequence (T, 10) of positions (T, 2)."""
+    return np.concatenate([xy, np.broadcast_to(goal, xy.shape), navigation_features(xy, regions)],
+                          axis=1)
+
+
+paths = {
+    "via green": polyline(start, [0.12, 0.5], [0.2, 0.78], [0.45, 0.9], goal),
+    "straight to goal": polyline(start, goal),
+    "brushes blue first": polyline(start, [0.3, 0.3], [0.2, 0.78], goal),
+    "red, green, blue tour": polyline(start, [0.55, 0.5], [0.2, 0.85], [0.45, 0.2], goal),
+}
+trajectories = np.stack([states_of(xy) for xy in paths.values()])     # (N=4, T=25, 10)
+
+fig, ax = plt.subplots(figsize=(5, 5))
+for center, radius, color in zip(regions.centers, regions.radii, regions.colors):
+    ax.add_patch(plt.Circle(center, radius, color="rgb"[color], alpha=0.6))
+ax.add_patch(plt.Circle(regions.centers[0], regions.radii[0] + 0.2, fill=False, ls="--",
+                        color="r", lw=0.8))
+ax.add_patch(plt.Circle(regions.centers[2], regions.radii[2] + 0.25, fill=False, ls="--",
+                        color="b", lw=0.8))
+for (label, xy), rho in zip(paths.items(), robustness(gt1, trajectories)):
+    ax.plot(*xy.T, marker=".", label=f"{label}: rho(GT1) = {rho:+.3f}")
+ax.plot(*goal, "y*", ms=15)
+ax.set(xlim=(0, 1), ylim=(0, 1), aspect="equal", title="GT1 on four trajectories")
+ax.legend(loc="lower right", fontsize=8)
+
+# %% [markdown]
+# One batched call evaluates the formula on every trajectory; `satisfied` is robustness > 0.
+
+# %%
+for phi, label in ((gt1, "GT1"), (gt2, "GT2")):
+    rho = robustness(phi, trajectories)
+    for name, r, ok in zip(paths, rho, satisfied(phi, trajectories)):
+        print(f"{label}  {name:20s} rho = {r:+.4f}  satisfied = {ok}")
+
+# %% [markdown]
+# ## 4. Robustness of every sub-formula over time
+# `subformula_traces` returns each node of the tree with its robustness at every step. The
+# root at $t=0$ is the trajectory's robustness; reading the children shows *why*: for the
+# "brushes blue first" path, the until fails because blue comes within 0.25 before green is
+# reached.
+
+# %%
+chosen = "brushes blue first"
+parts = subformula_traces(gt1, trajectories[list(paths).index(chosen)])
+fig, axes = plt.subplots(len(parts), 1, figsize=(9, 1.6 * len(parts)), sharex=True)
+for ax, (node, rho) in zip(axes, parts):
+    ax.step(np.arange(len(rho)), rho, where="mid")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_ylabel(r"$\rho$")
+    ax.set_title(to_text(node, names), fontsize=9, loc="left")
+axes[-1].set_xlabel("t")
+fig.suptitle(f"GT1 sub-formulas along '{chosen}'")
+fig.tight_layout()
+
+# %% [markdown]
+# ## 5. Moving a threshold
+# Every threshold is a parameter (`phi.params`, in a fixed pre-order; `phi.with_params`
+# returns a new formula). Robustness is monotone in each threshold: non-decreasing for a
+# `<` atom and non-increasing for a `>` atom. Mining exploits this to fit thresholds.
+# Passing `params` of shape (M, n_params) evaluates M threshold vectors in one call.
+
+# %%
+red_margins = np.linspace(0.0, 0.4, sweep_points)
+params = np.repeat(gt1.params[None], sweep_points, axis=0)
+params[:, 0] = red_margins                                   # theta of "pR_dist > theta"
+rho = robustness(gt1, trajectories, params=params)          # (M, N)
+fig, ax = plt.subplots(figsize=(7, 3.5))
+for name, curve in zip(paths, rho.T):
+    ax.plot(red_margins, curve, label=name)
+ax.axhline(0, color="k", lw=0.6)
+ax.axvline(gt1.params[0], color="r", ls="--", lw=0.8, label="Table I: 0.2")
+ax.set(xlabel="red margin threshold (pR_dist > theta)", ylabel="rho(GT1)",
+       title="robustness is non-increasing in a '>' threshold")
+ax.legend(fontsize=8)
+assert (np.diff(rho, axis=0) <= 1e-12).all()
+
+# %% [markdown]
+# The largest red margin that still accepts the "via green" path is where its curve crosses
+# zero; `with_params` builds that formula.
+
+# %%
+via_green = rho[:, 0]
+tightest = red_margins[via_green > 0].max()
+tight_gt1 = gt1.with_params(np.r_[tightest, gt1.params[1:]])
+print(f"tightest red margin accepted by 'via green': {tightest:.4f}")
+print("formula:", pretty(tight_gt1, names))
+print("robustness:", robustness(tight_gt1, trajectories))
+
+# %% [markdown]
+# Two thresholds at once: which (red margin, green radius) pairs does the "via green" path
+# satisfy? A grid of M = grid_points² parameter vectors, again in one call.
+
+# %%
+margins, greens = np.meshgrid(np.linspace(0, 0.4, grid_points), np.linspace(0, 0.3, grid_points))
+grid = np.repeat(gt1.params[None], margins.size, axis=0)
+grid[:, 0], grid[:, 2] = margins.ravel(), greens.ravel()       # pre-order: red, blue, green
+ok = satisfied(gt1, trajectories[0], params=grid).reshape(margins.shape)
+fig, ax = plt.subplots(figsize=(5, 4))
+ax.pcolormesh(margins, greens, ok, cmap="Greens", shading="auto")
+ax.plot(*gt1.params[[0, 2]], "r*", ms=12, label="Table I")
+ax.set(xlabel="red margin (pR_dist > theta_0)", ylabel="green radius (pG_dist < theta_2)",
+       title="'via green' satisfies GT1 (green area)")
+ax.legend()
+print(f"{ok.mean():.1%} of the grid accepts the path")
