@@ -217,7 +217,9 @@ def _evaluate(phi: Formula, states, params, first_step_only: bool):
         evaluator = _Evaluator(features, (T, N), block, record=False)
         trace = evaluator.eval(phi)
         trace = trace[:1] if first_step_only else trace
-        pieces.append(np.broadcast_to(trace, (trace.shape[0], evaluator.M, N)))
+        if trace.shape[1] != evaluator.M:               # a subtree without atoms
+            trace = np.broadcast_to(trace, (trace.shape[0], evaluator.M, N))
+        pieces.append(trace)
     return (pieces[0] if len(pieces) == 1 else np.concatenate(pieces, axis=1)), single
 
 
