@@ -1,0 +1,119 @@
+# ilcl_lite build / run targets.  `make help` lists them.
+#
+# The virtual environment .venv/ is built from environment.lock (every package pinned) and gets the
+# package itself as an editable install.  It is rebuilt in place whenever environment.lock or
+# pyproject.toml is newer than the stamp .venv/.installed; `make clean` starts from scratch.
+#
+# Jupyter kernel: the venv build registers a kernel named `ilcl_lite` inside the venv
+# (`ipykernel install --sys-prefix`, so nothing is written to $HOME).  `make demo`/`make notebook`
+# run papermill with that kernel; tests/test_notebooks.py uses the same kernel name.
+#
+# Notebooks: notebooks/NAME.py is a jupytext py:percent file.  `make notebook NB=NAME` converts it
+# to ipynb (jupytext, into a temporary dir) and executes it with papermill at its default
+# parameters, with the repository root as working directory, into runs/notebooks/NAME.ipynb.
+# Figures use ipykernel's inline backend there; MPLBACKEND=Agg is set for `test` and `bench` only
+# (tests/test_notebooks.py removes it again for the notebook kernels).
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+.DELETE_ON_ERROR:
+
+# Python 3.11 (pyproject requires >=3.11,<3.12); plain python3 only if python3.11 is absent.
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+VENV   := .venv
+VPY    := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+KERNEL := ilcl_lite
+LOCK   := environment.lock
+TORCH  := torch==2.13.0
+NB     ?= 01_tltl_robustness
+RUNS   := runs
+
+.PHONY: help venv .venv test demo notebook lab bench lock clean
+
+help:
+	@echo "make demo               run notebooks/$(NB).py into $(RUNS)/notebooks/ (papermill)"
+	@echo "make test               run the test suite (notebooks included, quick parameters)"
+	@echo "make notebook NB=NAME   run notebooks/NAME.py at its default parameters"
+	@echo "make lab                JupyterLab on notebooks/ (.py files open as notebooks)"
+	@echo "make bench              run every benchmarks/*.py in order"
+	@echo "make lock               regenerate $(LOCK) from pyproject.toml"
+	@echo "make venv               build $(VENV) from $(LOCK)"
+	@echo "make clean              remove $(VENV) and $(RUNS)/"
+
+venv .venv: $(STAMP)
+
+$(STAMP): $(LOCK) pyproject.toml
+	@test -n "$(PYTHON)" || { echo "error: neither python3.11 nor python3 found" >&2; exit 1; }
+	@if [ ! -x $(VPY) ]; then echo "creating $(VENV) with $(PYTHON)"; $(PYTHON) -m venv $(VENV); fi
+	$(VPY) -m pip install --quiet --upgrade pip
+	$(VPY) -m pip install --quiet -r $(LOCK)
+	$(VPY) -m pip install --quiet --no-deps -e .
+	$(VPY) -m ipykernel install --sys-prefix --name $(KERNEL) --display-name "Python 3 ($(KERNEL))"
+	@# JupyterLab: double click opens jupytext .py files as notebooks (venv-local lab config).
+	$(VENV)/bin/jupytext-config --settings-file $(VENV)/etc/jupyter/labconfig/default_setting_overrides.json \
+	    set-default-viewer python
+	$(VPY) -m pip check
+	@touch $@
+
+# pytest exits 5 when it collected no tests; like any non-zero code, that fails the target.
+test: $(STAMP)
+	@MPLBACKEND=Agg $(VPY) -m pytest -q tests || { rc=$$?; \
+	    if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; fi; exit $$rc; }
+
+demo: NB = 01_tltl_robustness
+demo: notebook
+
+notebook: $(STAMP)
+	@test -f notebooks/$(NB).py || { echo "error: notebooks/$(NB).py does not exist" >&2; exit 1; }
+	@mkdir -p $(RUNS)/notebooks
+	@src=$$(mktemp -d); trap 'rm -rf "$$src"' EXIT; set -x; \
+	$(VENV)/bin/jupytext --quiet --to ipynb --set-kernel $(KERNEL) --output "$$src/$(NB).ipynb" notebooks/$(NB).py; \
+	$(VENV)/bin/papermill --kernel $(KERNEL) --cwd "$(CURDIR)" "$$src/$(NB).ipynb" $(RUNS)/notebooks/$(NB).ipynb
+	@echo "wrote $(RUNS)/notebooks/$(NB).ipynb"
+
+# Root dir = repository root (so jupytext.toml and runs/ are in reach); the browser opens notebooks/.
+# Extra options pass through, e.g. make lab LAB_ARGS="--no-browser --port 8899".  As root (a
+# container) JupyterLab refuses to start without --allow-root, so it is added for root only.
+LAB_ARGS ?=
+lab: $(STAMP)
+	$(VENV)/bin/jupyter lab --ServerApp.root_dir="$(CURDIR)" --LabApp.default_url=/lab/tree/notebooks \
+	    $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
+
+# Helper modules (benchmarks/_*.py) are imported by the scripts, not run.
+bench: $(STAMP)
+	@benches="$(sort $(filter-out benchmarks/_%,$(wildcard benchmarks/*.py)))"; \
+	if [ -z "$$benches" ]; then echo "no benchmarks/*.py yet"; exit 0; fi; \
+	for b in $$benches; do echo "== $$b"; MPLBACKEND=Agg $(VPY) $$b; done
+
+# A clean temporary venv, pip's own resolver: torch first (so the pinned CPU build is what gets
+# resolved), then the package with its [test] extra; freeze everything but ilcl_lite itself.
+# pip freeze reports the local CPU build as torch==2.13.0+cpu; the lock says torch==2.13.0, which
+# selects that build where pip can find it and is installable from PyPI anywhere else.
+lock:
+	@test -n "$(PYTHON)" || { echo "error: neither python3.11 nor python3 found" >&2; exit 1; }
+	@tmp=$$(mktemp -d); trap 'rm -rf "$$tmp"' EXIT; \
+	set -x; \
+	$(PYTHON) -m venv "$$tmp/venv"; \
+	"$$tmp/venv/bin/python" -m pip install --quiet --upgrade pip; \
+	"$$tmp/venv/bin/python" -m pip install --quiet "$(TORCH)"; \
+	"$$tmp/venv/bin/python" -m pip install --quiet '.[test]'; \
+	{ echo "# environment.lock -- every package of ilcl_lite's environment, pinned (name==version)."; \
+	  echo "# Generated by 'make lock' from pyproject.toml: a clean $$("$$tmp/venv/bin/python" -V) venv,"; \
+	  echo "# pip install $(TORCH); pip install '.[test]'; pip freeze --exclude-editable (minus ilcl_lite)."; \
+	  echo "# torch's local tag (+cpu) is dropped. Do not edit by hand; rerun 'make lock'."; \
+	  "$$tmp/venv/bin/python" -m pip freeze --exclude-editable --exclude ilcl_lite \
+	    | sed -E 's/^(torch==[^+]+)\+cpu$$/\1/'; \
+	} > "$$tmp/lock"; \
+	set +x; \
+	if grep -qi '^nvidia-' "$$tmp/lock"; then echo "error: CUDA (nvidia-*) packages in the lock:" >&2; \
+	    grep -i '^nvidia-' "$$tmp/lock" >&2; exit 1; fi; \
+	if grep -vE '^#|^[A-Za-z0-9._-]+==[^ ]+$$' "$$tmp/lock"; then \
+	    echo "error: the lines above are not name==version" >&2; exit 1; fi; \
+	mv "$$tmp/lock" $(LOCK); \
+	rm -rf build; \
+	echo "wrote $(LOCK): $$(grep -vc '^#' $(LOCK)) packages; $$(grep '^torch==' $(LOCK))"
+
+clean:
+	rm -rf $(VENV) $(RUNS)
