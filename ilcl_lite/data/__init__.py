@@ -1,0 +1,160 @@
+"""Shipped demonstrations: loading, validation and the deterministic ``.npz`` writer.
+
+Files live in ``data/<task>/`` at the repository root (override with ``$ILCL_LITE_DATA``):
+
+- ``demos.npz`` -- the scripted expert's rollouts that satisfy the task's GT constraint
+  (``n_demos`` of them, the paper's counts);
+- ``unconstrained.npz`` -- rollouts of the expert's greedy goal-seeking policy with the
+  constraint ignored (the first negatives for mining); not filtered, most violate GT.
+
+Each file holds ``states`` (N, T+1, k) -- the state sequence the logic is evaluated on (reset
+state plus one per step) --, ``actions`` (N, T, m), ``rewards`` (N, T), the reset ``seeds`` (N,),
+the GT ``robustness`` (N,), and metadata: ``task``, ``env_id``, ``env_config`` (JSON of the
+constructor arguments), ``feature_names``, ``gt_constraint``, ``kind``, ``base_seed``,
+``n_attempts`` and ``acceptance_rate``. ``python -m ilcl_lite.data.make_demos --task ...``
+regenerates them bit-for-bit.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..task_specs import get_task
+
+__all__ = ["Demos", "load_demos", "load_unconstrained", "data_dir", "demo_path", "save_npz"]
+
+_KINDS = {"expert": "demos.npz", "unconstrained": "unconstrained.npz"}
+
+
+def data_dir() -> Path:
+    """The folder holding ``<task>/demos.npz`` (``$ILCL_LITE_DATA`` or ``<repo>/data``)."""
+    env = os.environ.get("ILCL_LITE_DATA")
+    return Path(env) if env else Path(__file__).resolve().parents[2] / "data"
+
+
+def demo_path(task: str, kind: str = "expert") -> Path:
+    """Path of a task's demonstration file (``kind`` is ``"expert"`` or ``"unconstrained"``)."""
+    get_task(task)
+    if kind not in _KINDS:
+        raise ValueError(f"kind must be one of {sorted(_KINDS)}, got {kind!r}")
+    return data_dir() / task / _KINDS[kind]
+
+
+@dataclass(frozen=True)
+class Demos:
+    """A set of rollouts of one task (see the module docstring for the fields)."""
+
+    task: str
+    kind: str
+    states: np.ndarray
+    """(N, T+1, k) float64: the state sequences the formulas are evaluated on."""
+    actions: np.ndarray
+    """(N, T, m) float64."""
+    rewards: np.ndarray
+    """(N, T) float64: reward of each step."""
+    seeds: np.ndarray
+    """(N,) int64: the ``env.reset(seed=)`` of each rollout."""
+    robustness: np.ndarray
+    """(N,) float64: GT robustness of each rollout (> 0 iff GT is satisfied)."""
+    env_config: dict = field(default_factory=dict)
+    acceptance_rate: float = float("nan")
+    n_attempts: int = 0
+    base_seed: int = 0
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    @property
+    def horizon(self) -> int:
+        return self.actions.shape[1]
+
+    @property
+    def returns(self) -> np.ndarray:
+        """(N,) episode rewards."""
+        return self.rewards.sum(axis=1)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        spec = get_task(self.task)
+        return {
+            "states": self.states, "actions": self.actions, "rewards": self.rewards,
+            "seeds": self.seeds, "robustness": self.robustness,
+            "task": np.array(self.task), "kind": np.array(self.kind),
+            "env_id": np.array(spec.env_id), "env_config": np.array(json.dumps(self.env_config, sort_keys=True)),
+            "feature_names": np.array(spec.feature_names), "gt_constraint": np.array(spec.gt_constraint),
+            "base_seed": np.array(self.base_seed, dtype=np.int64),
+            "n_attempts": np.array(self.n_attempts, dtype=np.int64),
+            "acceptance_rate": np.array(self.acceptance_rate, dtype=np.float64),
+        }
+
+
+def save_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> None:
+    """``np.savez_compressed`` with fixed zip timestamps, so equal arrays give equal bytes."""
+    from numpy.lib import format as npformat
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, mode="w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(arrays):
+            info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            with zf.open(info, "w", force_zip64=True) as f:
+                npformat.write_array(f, np.asanyarray(arrays[name]), allow_pickle=False)
+    path.write_bytes(buf.getvalue())
+
+
+def _load(task: str, kind: str, path) -> Demos:
+    spec = get_task(task)
+    path = Path(path) if path is not None else demo_path(task, kind)
+    if not path.exists():
+        raise ValueError(f"no {kind} rollouts for task {task!r} at {path}; "
+                         f"run `python -m ilcl_lite.data.make_demos --task {task}`")
+    with np.load(path, allow_pickle=False) as z:
+        d = {k: z[k] for k in z.files}
+    missing = {"states", "actions", "rewards", "seeds", "robustness", "task", "env_config"} - set(d)
+    if missing:
+        raise ValueError(f"{path} is not an ilcl_lite demo file: missing {sorted(missing)}")
+    if str(d["task"]) != task:
+        raise ValueError(f"{path} holds rollouts of task {str(d['task'])!r}, not {task!r}")
+    if "feature_names" in d and tuple(d["feature_names"].tolist()) != spec.feature_names:
+        raise ValueError(f"{path}: feature names {tuple(d['feature_names'].tolist())} do not match "
+                         f"task {task!r} {spec.feature_names}")
+    config = json.loads(str(d["env_config"]))
+    from ..envs import make_task_env     # the env fixes the expected shapes
+    env = make_task_env(task, split=config.get("split", "train"),
+                        **({"variant": config["variant"]} if config.get("variant") is not None else {}))
+    T = env.unwrapped.horizon
+    k = env.observation_space.shape[0]
+    m = env.action_space.shape[0]
+    env.close()
+    states, actions, rewards = d["states"], d["actions"], d["rewards"]
+    n = len(states)
+    expect = {"states": (n, T + 1, k), "actions": (n, T, m), "rewards": (n, T),
+              "seeds": (n,), "robustness": (n,)}
+    for name, shape in expect.items():
+        if d[name].shape != shape:
+            raise ValueError(f"{path}: {name} has shape {d[name].shape} but the {task!r} env "
+                             f"(T={T}, state dim {k}, action dim {m}) needs {shape}")
+    return Demos(task=task, kind=kind, states=states.astype(np.float64), actions=actions.astype(np.float64),
+                 rewards=rewards.astype(np.float64), seeds=d["seeds"].astype(np.int64),
+                 robustness=d["robustness"].astype(np.float64), env_config=config,
+                 acceptance_rate=float(d.get("acceptance_rate", np.nan)),
+                 n_attempts=int(d.get("n_attempts", 0)), base_seed=int(d.get("base_seed", 0)))
+
+
+def load_demos(task: str, path: str | os.PathLike | None = None) -> Demos:
+    """The shipped expert demonstrations of ``task`` (validated against its env)."""
+    return _load(task, "expert", path)
+
+
+def load_unconstrained(task: str, path: str | os.PathLike | None = None) -> Demos:
+    """The shipped unconstrained (greedy, constraint-ignoring) rollouts of ``task``."""
+    return _load(task, "unconstrained", path)

@@ -1,0 +1,18 @@
+"""Gymnasium tasks of the paper (section V-A): navigation and wiping (pymunk), scripted experts.
+
+Importing this package registers the ids (idempotent)::
+
+    ilcl_lite/Navigation-GT1-v0, ilcl_lite/Navigation-GT2-v0, ilcl_lite/Wiping-v0
+
+each taking ``split="train" | "test"`` (and ``variant=`` for a fixed novel test environment).
+"""
+
+from .navigation import NavigationEnv
+from .wiping import WipingEnv
+from .experts import make_expert, make_unconstrained, rollout, Trajectory
+from .registration import register_envs, make_task_env
+
+register_envs()
+
+__all__ = ["NavigationEnv", "WipingEnv", "make_expert", "make_unconstrained", "rollout",
+           "Trajectory", "register_envs", "make_task_env"]

@@ -1,0 +1,477 @@
+"""Navigation with coloured regions (paper section V-A 1), constraints GT1 and GT2 of Table I.
+
+Choices the paper leaves open, pinned here (and tested in ``tests/test_envs.py``):
+
+- Workspace: the square ``[0, L]^2`` with ``L = 1`` (train) and ``L = 1.5`` (test, "1.5 times
+  larger"). The agent is clamped to the workspace (the walls are hard, not simulated contacts).
+- Dynamics: a pymunk dynamic point body (no shape, no gravity, no damping) whose velocity is set
+  to the command every step and integrated by one ``space.step(1.0)``: ``x' = x + a``, i.e. the
+  action is the displacement per step, as the paper's ``a = Delta x^Agt``. ``|a_i| <= 0.15``.
+- Regions are discs (centre ``c``, radius ``r``). ``p_dist`` is the signed distance from the
+  agent to the disc's edge, ``|x - c| - r`` (negative inside), so a region's size matters; the
+  nearest region of a colour is the one with the smallest ``p_dist``; ``p_ang`` is
+  ``atan2(c_y - y, c_x - x)`` in ``[-pi, pi]`` (radians, world frame). With this reading GT1's
+  ``pR_dist > 0.2`` keeps a 0.2 margin around red, ``pG_dist < 0.08`` means "within 0.08 of
+  green (or inside)" and GT2's ``pR_dist < 0.06`` means "touch red".
+- Train layouts (one region of each colour, radius 0.05, randomised every reset, then mapped by
+  a random symmetry of the square):
+
+  * GT1 -- start near one corner, goal near the opposite corner, red close to the diagonal (the
+    straight path violates ``G pR_dist > 0.2``), green near a third corner, blue on the straight
+    line from the start to green against the wall, leaving a corridor of at least 0.08 between
+    the red and blue clearance zones. The expert threads the corridor to green, then goes to the
+    goal; the straight-to-goal policy never reaches green, so it violates the until.
+  * GT2 -- start and goal in opposite corners, the three regions uniform in the square, at least
+    0.3 apart, 0.2 from start and goal, 0.15 off the start-goal segment, with a red -> green ->
+    blue -> goal tour of at most 2.7 (feasible in T = 25 steps of 0.15).
+
+- Test layouts (``split="test"``): ``L = 1.5``, ``T = 50``, 1-3 regions per colour (GT1: 1-3
+  red, 1-2 green, 1-2 blue), radii uniform in ``[0.03, 0.12]``, centres uniform with pairwise
+  gaps; GT1 layouts and starts/goals are drawn so that a GT1-satisfying path exists (a grid
+  connectivity check, ``_GT1Feasibility``). ``variant=k`` (k in ``range(N_TEST_VARIANTS)``) fixes the layout to the k-th novel
+  environment (starts and goals still vary per reset, as in the paper's evaluation);
+  ``variant=None`` draws a new layout every reset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+import pymunk
+from gymnasium import spaces
+
+from ..task_specs import get_task
+
+__all__ = [
+    "NavigationEnv", "Regions", "navigation_features", "navigation_reward",
+    "RED", "GREEN", "BLUE", "N_TEST_VARIANTS", "V_MAX",
+]
+
+RED, GREEN, BLUE = 0, 1, 2
+COLOR_NAMES = ("red", "green", "blue")
+V_MAX = 0.15
+"""Action bound: the largest displacement per step along each axis."""
+TRAIN_SIZE, TEST_SIZE = 1.0, 1.5
+TRAIN_RADIUS = 0.05
+TEST_RADIUS_RANGE = (0.03, 0.12)
+N_TEST_VARIANTS = 10
+"""Number of fixed novel test environments (the paper evaluates on 10 for navigation)."""
+_TEST_LAYOUT_SEED = 20250401
+
+# GT thresholds the samplers keep clear of (Table I), with a planning margin.
+_GT1_RED, _GT1_BLUE, _GT1_GREEN = 0.2, 0.25, 0.08
+_MARGIN = 0.03
+
+
+@dataclass(frozen=True)
+class Regions:
+    """Coloured discs: ``centers`` (n, 2), ``radii`` (n,), ``colors`` (n,) in {RED, GREEN, BLUE}."""
+
+    centers: np.ndarray
+    radii: np.ndarray
+    colors: np.ndarray
+
+    def of(self, color: int) -> tuple[np.ndarray, np.ndarray]:
+        m = self.colors == color
+        return self.centers[m], self.radii[m]
+
+
+def navigation_features(agent: np.ndarray, regions: Regions) -> np.ndarray:
+    """``(pR_dist, pR_ang, pG_dist, pG_ang, pB_dist, pB_ang)`` of positions.
+
+    agent: (..., 2) float. Returns (..., 6): for each colour the signed edge distance
+    ``|c - x| - r`` of the nearest disc of that colour and the angle ``atan2`` of its centre
+    relative to the agent.
+    """
+    agent = np.asarray(agent, dtype=float)
+    out = np.empty(agent.shape[:-1] + (6,))
+    for color in (RED, GREEN, BLUE):
+        c, r = regions.of(color)
+        diff = c - agent[..., None, :]                          # (..., n, 2)
+        d = np.linalg.norm(diff, axis=-1) - r                   # (..., n)
+        j = np.argmin(d, axis=-1)
+        dj = np.take_along_axis(d, j[..., None], axis=-1)[..., 0]
+        dx = np.take_along_axis(diff[..., 0], j[..., None], axis=-1)[..., 0]
+        dy = np.take_along_axis(diff[..., 1], j[..., None], axis=-1)[..., 0]
+        out[..., 2 * color] = dj
+        out[..., 2 * color + 1] = np.arctan2(dy, dx)
+    return out
+
+
+def navigation_reward(states: np.ndarray) -> np.ndarray:
+    """Reward ``1 - tanh(5 |x_agt - x_goal|)`` of states (..., 10) -> (...)."""
+    states = np.asarray(states, dtype=float)
+    d = np.hypot(states[..., 0] - states[..., 2], states[..., 1] - states[..., 3])
+    return 1.0 - np.tanh(5.0 * d)
+
+
+# ------------------------------------------------------------------------------------------
+# layout samplers (all take a numpy Generator; rejection sampling, deterministic given rng)
+
+def _d4(rng: np.random.Generator, size: float):
+    """A random symmetry of the square [0, size]^2 as a function on (..., 2) points."""
+    k = int(rng.integers(4))
+    flip = bool(rng.integers(2))
+    rot = np.linalg.matrix_power(np.array([[0, -1], [1, 0]]), k)
+    if flip:
+        rot = rot @ np.array([[-1, 0], [0, 1]])
+    h = size / 2
+
+    def apply(p):
+        return (np.asarray(p, dtype=float) - h) @ rot.T + h
+    return apply
+
+
+def _norm(v):
+    return np.sqrt(np.sum(v * v, axis=-1))
+
+
+def _seg_dist(p, a, b):
+    """Distance of points p (..., 2) to segments a -> b (..., 2), broadcast."""
+    d = b - a
+    u = np.clip(np.sum((p - a) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-300), 0.0, 1.0)
+    return _norm(p - (a + u[..., None] * d))
+
+
+_BATCH = 64
+
+
+def _first_valid(rng, draw, valid):
+    """Draw batches of candidates until one is valid; return the first valid candidate."""
+    while True:
+        cand = draw(_BATCH)
+        ok = np.flatnonzero(valid(*cand))
+        if len(ok):
+            return tuple(c[ok[0]] for c in cand)
+
+
+def _sample_gt1_train(rng):
+    r = TRAIN_RADIUS
+    red_zone, blue_zone = r + _GT1_RED, r + _GT1_BLUE
+
+    def draw(n):
+        start = np.array([0.12, 0.12]) + rng.uniform(-0.06, 0.06, (n, 2))
+        goal = np.array([0.86, 0.86]) + rng.uniform(-0.07, 0.07, (n, 2))
+        red = np.array([0.72, 0.45]) + rng.uniform(-0.05, 0.05, (n, 2))
+        blue = np.array([0.05, 0.50]) + rng.uniform([-0.02, -0.08], [0.02, 0.08], (n, 2))
+        green = np.array([0.17, 0.88]) + rng.uniform(-0.05, 0.05, (n, 2))
+        return start, goal, red, green, blue
+
+    def valid(start, goal, red, green, blue):
+        return ((_norm(red - blue) - red_zone - blue_zone >= 0.08)       # corridor
+                & (_norm(start - red) > red_zone + _MARGIN)
+                & (_norm(start - blue) > blue_zone + _MARGIN)
+                & (_norm(goal - red) > red_zone + _MARGIN)
+                & (_norm(green - red) > red_zone + _MARGIN)
+                & (_norm(green - blue) > blue_zone + 2 * _MARGIN)
+                & (_seg_dist(red, start, goal) < red_zone))               # straight path hits red
+
+    start, goal, red, green, blue = _first_valid(rng, draw, valid)
+    f = _d4(rng, TRAIN_SIZE)
+    regions = Regions(f(np.stack([red, green, blue])), np.full(3, r), np.array([RED, GREEN, BLUE]))
+    return f(start), f(goal), regions
+
+
+def _sample_gt2_train(rng):
+    r = TRAIN_RADIUS
+
+    def draw(n):
+        start = np.array([0.12, 0.12]) + rng.uniform(-0.06, 0.06, (n, 2))
+        goal = np.array([0.86, 0.86]) + rng.uniform(-0.07, 0.07, (n, 2))
+        pts = rng.uniform(0.1, 0.9, (n, 3, 2))
+        return start, goal, pts
+
+    def valid(start, goal, pts):
+        pair = _norm(pts[:, [0, 0, 1]] - pts[:, [1, 2, 2]]).min(axis=1)
+        ds = _norm(pts - start[:, None]).min(axis=1)
+        dg = _norm(pts - goal[:, None]).min(axis=1)
+        off = _seg_dist(pts, start[:, None], goal[:, None]).min(axis=1)
+        tour = (_norm(pts[:, 0] - start) + _norm(pts[:, 1] - pts[:, 0]) + _norm(pts[:, 2] - pts[:, 1])
+                + _norm(goal - pts[:, 2]))
+        return (pair >= 0.3) & (ds >= 0.2) & (dg >= 0.2) & (off >= 0.15) & (tour <= 2.7)
+
+    start, goal, pts = _first_valid(rng, draw, valid)
+    f = _d4(rng, TRAIN_SIZE)
+    regions = Regions(f(pts), np.full(3, r), np.array([RED, GREEN, BLUE]))
+    return f(start), f(goal), regions
+
+
+class _GT1Feasibility:
+    """Which (start, goal) pairs of a layout admit a GT1-satisfying path (grid of 0.02).
+
+    ``F1`` = cells outside every red zone (``pR_dist > 0.2 + m``) and blue zone
+    (``pB_dist > 0.25 + m``); ``F2`` = cells outside the red zones; ``G`` = cells of ``F1``
+    within ``0.08 - m`` of a green disc, with ``m = 0.04``. A start in component ``a`` of ``F1``
+    and a goal in component ``b`` of ``F2`` are feasible iff some cell of ``G`` lies in both.
+    The grid margin exceeds the expert's (0.02) by more than half a cell diagonal, so
+    grid-feasible implies that the expert's plan exists.
+    """
+
+    def __init__(self, regions: Regions, size: float, res: float = 0.02, m: float = 0.04):
+        from scipy.ndimage import label
+
+        n = int(round(size / res))
+        c = (np.arange(n) + 0.5) * res
+        cx, cy = regions.centers[:, 0], regions.centers[:, 1]
+        d = np.sqrt((c[None, :, None] - cx[:, None, None]) ** 2
+                    + (c[None, None, :] - cy[:, None, None]) ** 2) - regions.radii[:, None, None]
+
+        def nearest(color):                     # edge distance of the nearest disc, (n, n)
+            return d[regions.colors == color].min(axis=0)
+
+        red = nearest(RED)
+        f2 = red > _GT1_RED + m
+        f1 = f2 & (nearest(BLUE) > _GT1_BLUE + m)
+        g = f1 & (nearest(GREEN) < _GT1_GREEN - m)
+        self.l1, _ = label(f1)
+        self.l2, _ = label(f2)
+        self.pairs = set(zip(self.l1[g].tolist(), self.l2[g].tolist()))
+        starts = {a for a, _ in self.pairs}
+        self.start_ok = np.isin(self.l1, list(starts)) if starts else np.zeros_like(f1)
+        self.n, self.res = n, res
+
+    @property
+    def start_fraction(self) -> float:
+        return float(self.start_ok.mean())
+
+    def feasible(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """(B,) bool for starts, goals (B, 2)."""
+        i = np.clip((start / self.res).astype(int), 0, self.n - 1)
+        j = np.clip((goal / self.res).astype(int), 0, self.n - 1)
+        a = self.l1[i[:, 0], i[:, 1]]
+        b = self.l2[j[:, 0], j[:, 1]]
+        return np.array([(int(x), int(y)) in self.pairs for x, y in zip(a, b)], dtype=bool)
+
+
+def _sample_test_layout(rng, constraint: str):
+    """Discs placed one at a time, uniform among the positions that keep the pairwise gaps.
+
+    Returns the regions and (GT1) their feasibility map; GT1 layouts are redrawn until at
+    least 40% of the workspace are feasible starts.
+    """
+    L = TEST_SIZE
+    if constraint == "gt1":
+        counts = (int(rng.integers(1, 4)), int(rng.integers(1, 3)), int(rng.integers(1, 3)))
+    else:
+        counts = tuple(int(rng.integers(1, 4)) for _ in range(3))
+    colors = np.repeat(np.array([RED, GREEN, BLUE]), counts)
+    gap = 0.3 if constraint == "gt2" else 0.15
+    while True:
+        radii = rng.uniform(*TEST_RADIUS_RANGE, len(colors))
+        centers = np.zeros((0, 2))
+        for i in range(len(colors)):
+            for _ in range(20):
+                cand = rng.uniform(0.1, L - 0.1, (_BATCH, 2))
+                g = _norm(cand[:, None] - centers[None]) - radii[None, :i] - radii[i]
+                ok = np.flatnonzero(np.all(g >= gap, axis=1))
+                if len(ok):
+                    centers = np.concatenate([centers, cand[ok[0]][None]])
+                    break
+            else:
+                break
+        if len(centers) < len(colors):
+            continue
+        reg = Regions(centers, radii, colors)
+        if constraint == "gt1":
+            feas = _GT1Feasibility(reg, L)
+            if feas.start_fraction < 0.4:
+                continue
+            return reg, feas
+        return reg, None
+
+
+def _sample_test_start_goal(rng, regions: Regions, constraint: str, feas=None):
+    L = TEST_SIZE
+
+    def draw(n):
+        sg = rng.uniform(0.05, L - 0.05, (n, 2, 2))
+        return sg[:, 0], sg[:, 1]
+
+    def valid(start, goal):
+        fs, fg = navigation_features(start, regions), navigation_features(goal, regions)
+        ok = _norm(start - goal) >= 0.8
+        if constraint == "gt1":
+            ok &= ((fs[:, 0] > _GT1_RED + _MARGIN) & (fs[:, 4] > _GT1_BLUE + _MARGIN)
+                   & (fg[:, 0] > _GT1_RED + _MARGIN))
+            return ok & feas.feasible(start, goal)
+        return ok & (np.min(fs[:, 0::2], axis=1) > 0.1) & (np.min(fg[:, 0::2], axis=1) > 0.1)
+
+    return _first_valid(rng, draw, valid)
+
+
+class NavigationEnv(gym.Env):
+    """
+    ## Description
+
+    A point agent moves with velocity commands in a square workspace holding red, green and
+    blue discs, and must reach a goal (paper section V-A 1). The ground-truth temporal
+    constraint is Table I's ``GT1`` (always keep 0.2 away from red, keep 0.25 away from blue
+    until within 0.08 of green) or ``GT2`` (touch red, then green, then blue). The reward only
+    asks for the goal; the constraint is evaluated on the state sequence by the logic module.
+
+    ## Action Space
+
+    ``ndarray`` of shape ``(2,)``: the displacement of the agent in one step (a velocity
+    command, ``a = Delta x^Agt``). Actions are clipped to the bounds (as in ``Pendulum``).
+
+    | Num | Action       | Min   | Max  |
+    |-----|--------------|-------|------|
+    | 0   | Delta x_agt  | -0.15 | 0.15 |
+    | 1   | Delta y_agt  | -0.15 | 0.15 |
+
+    ## Observation Space
+
+    ``ndarray`` of shape ``(10,)`` (float64), the state the formulas see; ``L`` is the
+    workspace side (1 train, 1.5 test), ``r_max`` the largest region radius.
+
+    | Num | Name       | Observation                                        | Min     | Max      |
+    |-----|------------|----------------------------------------------------|---------|----------|
+    | 0   | ``x_agt``  | agent x                                            | 0       | L        |
+    | 1   | ``y_agt``  | agent y                                            | 0       | L        |
+    | 2   | ``x_goal`` | goal x                                             | 0       | L        |
+    | 3   | ``y_goal`` | goal y                                             | 0       | L        |
+    | 4   | ``pR_dist``| signed distance to the nearest red disc's edge     | -r_max  | L*sqrt2  |
+    | 5   | ``pR_ang`` | angle of that red disc's centre from the agent     | -pi     | pi       |
+    | 6   | ``pG_dist``| same for green                                     | -r_max  | L*sqrt2  |
+    | 7   | ``pG_ang`` |                                                    | -pi     | pi       |
+    | 8   | ``pB_dist``| same for blue                                      | -r_max  | L*sqrt2  |
+    | 9   | ``pB_ang`` |                                                    | -pi     | pi       |
+
+    ## Rewards
+
+    ``r_t = 1 - tanh(5 |x_agt - x_goal|)`` evaluated on the state after the step.
+
+    ## Starting State
+
+    Train: the region layout, start and goal are redrawn every reset (see the module docstring
+    for the samplers); test: a fixed novel layout per ``variant`` (or a new one per reset when
+    ``variant=None``), random start and goal.
+
+    ## Episode End
+
+    No termination; the episode is truncated after ``horizon`` steps (25 train, 50 test), so a
+    trajectory has ``horizon + 1`` states.
+
+    ## Arguments
+
+    - ``task``: ``"navigation-gt1"`` or ``"navigation-gt2"`` (set by the registered ids).
+    - ``split``: ``"train"`` (the demonstrations' setting) or ``"test"`` (novel environments).
+    - ``variant``: test split only, ``None`` or an int in ``range(N_TEST_VARIANTS)``.
+
+    ``info`` holds ``features`` (name -> value, equal to the observation), ``agent`` and
+    ``goal`` positions and the step index ``t``; the layout is ``env.unwrapped.regions``.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, task: str = "navigation-gt1", split: str = "train", variant: int | None = None):
+        if task not in ("navigation-gt1", "navigation-gt2"):
+            raise ValueError(f"NavigationEnv task must be 'navigation-gt1' or 'navigation-gt2', got {task!r}")
+        if split not in ("train", "test"):
+            raise ValueError(f"split must be 'train' or 'test', got {split!r}")
+        if variant is not None:
+            if split != "test":
+                raise ValueError("variant selects a novel test environment; use it with split='test'")
+            if not (isinstance(variant, (int, np.integer)) and 0 <= variant < N_TEST_VARIANTS):
+                raise ValueError(f"variant must be None or an int in [0, {N_TEST_VARIANTS}), got {variant!r}")
+        self.spec_ = get_task(task)
+        self.task = task
+        self.constraint = task.rsplit("-", 1)[1]
+        self.split = split
+        self.variant = None if variant is None else int(variant)
+        self.feature_names = self.spec_.feature_names
+        self.gt_constraint = self.spec_.gt_constraint
+        self.horizon = self.spec_.horizon_train if split == "train" else self.spec_.horizon_test
+        self.size = TRAIN_SIZE if split == "train" else TEST_SIZE
+        r_max = TRAIN_RADIUS if split == "train" else TEST_RADIUS_RANGE[1]
+
+        self.action_space = spaces.Box(-V_MAX, V_MAX, shape=(2,), dtype=np.float64)
+        L, D = self.size, self.size * math.sqrt(2.0)
+        low = np.array([0, 0, 0, 0, -r_max, -math.pi, -r_max, -math.pi, -r_max, -math.pi])
+        high = np.array([L, L, L, L, D, math.pi, D, math.pi, D, math.pi])
+        self.observation_space = spaces.Box(low, high, dtype=np.float64)
+
+        self._space = pymunk.Space()
+        self._body = pymunk.Body(1.0, 1.0)
+        self._space.add(self._body)
+        self._fixed_regions: Regions | None = None
+        self._fixed_feas = None
+        if self.variant is not None:
+            rng = np.random.default_rng([_TEST_LAYOUT_SEED, int(self.constraint[-1]), self.variant])
+            self._fixed_regions, self._fixed_feas = _sample_test_layout(rng, self.constraint)
+        self.regions: Regions | None = None
+        self.start = self.goal = None
+        self._t = 0
+
+    # -- helpers -------------------------------------------------------------------------------
+    def config(self) -> dict:
+        """The constructor arguments (stored next to the demonstrations)."""
+        return {"task": self.task, "split": self.split, "variant": self.variant}
+
+    def _set_regions(self, regions: Regions) -> None:
+        self.regions = regions
+        self._reg = [(float(c[0]), float(c[1]), float(r), int(k))
+                     for c, r, k in zip(regions.centers, regions.radii, regions.colors)]
+
+    def _obs(self, x: float, y: float) -> np.ndarray:
+        best = [math.inf, math.inf, math.inf]
+        ang = [0.0, 0.0, 0.0]
+        for cx, cy, r, k in self._reg:
+            dx, dy = cx - x, cy - y
+            d = math.sqrt(dx * dx + dy * dy) - r
+            if d < best[k]:
+                best[k] = d
+                ang[k] = math.atan2(dy, dx)
+        gx, gy = self._goal
+        return np.array([x, y, gx, gy, best[0], ang[0], best[1], ang[1], best[2], ang[2]])
+
+    def _info(self, obs: np.ndarray) -> dict:
+        return {"features": dict(zip(self.feature_names, obs.tolist())),
+                "agent": obs[:2].copy(), "goal": obs[2:4].copy(), "t": self._t}
+
+    # -- gymnasium API ---------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        if self.split == "train":
+            sampler = _sample_gt1_train if self.constraint == "gt1" else _sample_gt2_train
+            start, goal, regions = sampler(rng)
+        else:
+            if self._fixed_regions is not None:
+                regions, feas = self._fixed_regions, self._fixed_feas
+            else:
+                regions, feas = _sample_test_layout(rng, self.constraint)
+            start, goal = _sample_test_start_goal(rng, regions, self.constraint, feas)
+        self._set_regions(regions)
+        self.start, self.goal = np.asarray(start, float), np.asarray(goal, float)
+        self._goal = (float(self.goal[0]), float(self.goal[1]))
+        self._body.position = (float(self.start[0]), float(self.start[1]))
+        self._body.velocity = (0.0, 0.0)
+        self._t = 0
+        obs = self._obs(float(self.start[0]), float(self.start[1]))
+        return obs, self._info(obs)
+
+    def step(self, action):
+        if self.regions is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
+        ax = min(max(float(a[0]), -V_MAX), V_MAX)
+        ay = min(max(float(a[1]), -V_MAX), V_MAX)
+        body = self._body
+        body.velocity = (ax, ay)
+        self._space.step(1.0)                      # x <- x + a (one step of unit duration)
+        x, y = body.position
+        L = self.size
+        if not (0.0 <= x <= L and 0.0 <= y <= L):  # hard walls
+            x, y = min(max(x, 0.0), L), min(max(y, 0.0), L)
+            body.position = (x, y)
+        self._t += 1
+        obs = self._obs(x, y)
+        gx, gy = self._goal
+        reward = 1.0 - math.tanh(5.0 * math.hypot(x - gx, y - gy))
+        return obs, reward, False, self._t >= self.horizon, self._info(obs)

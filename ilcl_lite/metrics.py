@@ -1,0 +1,87 @@
+"""Evaluation metrics of section V-B: VR, REW and TR.
+
+- **VR**: violation rate in percent, the share of episodes whose GT robustness is ``<= 0`` (any
+  violation of the finite-trace formula marks the whole episode as violated).
+- **REW**: mean episode reward (the sum of the step rewards) divided by the mean episode reward
+  of the expert demonstrations, so the expert scores 1 (the paper's Fig. 5 normalisation).
+- **TR**: mean truncated negative robustness, ``mean(max(-rho(xi, phi_GT), 0))``.
+
+Pure functions on arrays: ``rho`` (N,) robustness values, ``rewards`` (N, T) step rewards or
+(N,) episode rewards, ``states`` (N, T+1, k).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["violation_rate", "truncated_robustness", "normalized_reward", "episode_returns",
+           "evaluate", "Metrics"]
+
+
+def _rho(rho) -> np.ndarray:
+    rho = np.asarray(rho, dtype=float)
+    if rho.ndim != 1 or rho.size == 0:
+        raise ValueError(f"robustness must be a non-empty (N,) array, got shape {rho.shape}")
+    if np.isnan(rho).any():
+        raise ValueError("robustness contains NaN")
+    return rho
+
+
+def violation_rate(rho) -> float:
+    """VR [%]: ``100 * mean(rho <= 0)`` of robustness values (N,)."""
+    return float(100.0 * np.mean(_rho(rho) <= 0))
+
+
+def truncated_robustness(rho) -> float:
+    """TR: ``mean(max(-rho, 0))`` of robustness values (N,)."""
+    return float(np.mean(np.maximum(-_rho(rho), 0.0)))
+
+
+def episode_returns(rewards) -> np.ndarray:
+    """Episode rewards (N,) from step rewards (N, T) (or episode rewards (N,) as given)."""
+    r = np.asarray(rewards, dtype=float)
+    if r.ndim == 2:
+        r = r.sum(axis=1)
+    if r.ndim != 1 or r.size == 0:
+        raise ValueError(f"rewards must be (N, T) step rewards or (N,) episode rewards, got shape {np.shape(rewards)}")
+    if np.isnan(r).any():
+        raise ValueError("rewards contain NaN")
+    return r
+
+
+def normalized_reward(rewards, expert_rewards) -> float:
+    """REW: mean episode reward over the expert demonstrations' mean episode reward."""
+    ref = float(np.mean(episode_returns(expert_rewards)))
+    if not ref > 0:
+        raise ValueError(f"the expert's mean episode reward must be positive to normalise by it, got {ref}")
+    return float(np.mean(episode_returns(rewards)) / ref)
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """VR [%], REW (expert = 1), TR, and the number of episodes."""
+
+    vr: float
+    rew: float
+    tr: float
+    n: int
+
+
+def evaluate(phi, states, rewards, expert_rewards) -> Metrics:
+    """VR, REW and TR of trajectories under the GT formula ``phi``.
+
+    states: (N, T+1, k) float; rewards: (N, T) or (N,); expert_rewards: (M, T) or (M,).
+    """
+    from .logic import robustness
+
+    states = np.asarray(states, dtype=float)
+    if states.ndim != 3:
+        raise ValueError(f"states must be (N, T+1, k), got shape {states.shape}")
+    rho = np.atleast_1d(robustness(phi, states))
+    ret = episode_returns(rewards)
+    if len(ret) != len(rho):
+        raise ValueError(f"{len(rho)} trajectories but {len(ret)} reward rows")
+    return Metrics(vr=violation_rate(rho), rew=normalized_reward(ret, expert_rewards),
+                   tr=truncated_robustness(rho), n=len(rho))

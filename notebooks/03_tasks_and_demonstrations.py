@@ -1,0 +1,301 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: ilcl_lite
+#     language: python
+#     name: ilcl_lite
+# ---
+
+# %% [markdown]
+# # 03 — Tasks and demonstrations
+#
+# ILCL learns a temporal-logic constraint from demonstrations that obey it (paper section V-A).
+# This notebook meets the three benchmark constraints of the two pymunk tasks:
+#
+# | task | GT constraint (Table I) |
+# |---|---|
+# | `navigation-gt1` | $\square\, p^R_{dist} > 0.2 \land (p^B_{dist} > 0.25\ \mathcal{U}\ p^G_{dist} < 0.08)$ |
+# | `navigation-gt2` | $\lozenge(p^R_{dist} < 0.06 \land \lozenge(p^G_{dist} < 0.05 \land \lozenge\, p^B_{dist} < 0.04))$ |
+# | `wiping` | $f_c < 0.05\ \mathcal{U}\ (\square f_c > 1.6\ \mathcal{R}\ (^Ax > -0.1 \land {}^Ax < 0.1))$ |
+#
+# For each: the scene, the shipped expert demonstrations drawn over it, and the GT robustness
+# over time of a demonstration and of an *unconstrained* rollout (the expert's greedy
+# goal-seeking policy with the constraint ignored — the first negatives mining sees). At the end
+# the metrics VR / REW / TR of section V-B, the test split's novel environments, and a rerun
+# recording of the demonstrations.
+
+# %% tags=["parameters"]
+# quick=True (what CI runs) draws fewer demonstrations and test environments
+quick = False
+n_draw = 6                      # demonstrations drawn per scene figure
+n_test_envs = 4                 # novel test environments shown per task
+rrd_path = "runs/03_tasks_and_demonstrations.rrd"
+
+# %%
+from pathlib import Path
+
+import gymnasium as gym
+import matplotlib.pyplot as plt
+import numpy as np
+import rerun as rr
+
+from ilcl_lite.data import load_demos, load_unconstrained
+from ilcl_lite.envs import make_unconstrained, rollout
+from ilcl_lite.envs.navigation import BLUE, GREEN, RED
+from ilcl_lite.logic import pretty, robustness, to_text
+from ilcl_lite.metrics import evaluate
+from ilcl_lite.task_specs import get_task
+
+if quick:
+    n_draw, n_test_envs = 3, 2
+
+
+
+def prefix_robustness(phi, states):
+    """rho(s_0..s_t, phi) for t = 0..T: the verdict if the episode ended at t."""
+    return np.array([robustness(phi, states[: t + 1]) for t in range(len(states))])
+
+
+COLORS = {RED: "tab:red", GREEN: "tab:green", BLUE: "tab:blue"}
+GT1_RINGS = {RED: 0.2, GREEN: 0.08, BLUE: 0.25}       # thresholds of GT1 (edge distances)
+GT2_RINGS = {RED: 0.06, GREEN: 0.05, BLUE: 0.04}
+
+# %% [markdown]
+# ## 1. The shipped demonstrations
+# `load_demos(task)` returns the expert rollouts that satisfy GT (the paper's counts: 20 per
+# navigation constraint, 100 for wiping), `load_unconstrained(task)` the greedy ones. States are
+# `(N, T+1, k)`: the reset state plus one per step — the sequence the formula is evaluated on.
+
+# %%
+TASKS = ("navigation-gt1", "navigation-gt2", "wiping")
+demos = {t: load_demos(t) for t in TASKS}
+uncon = {t: load_unconstrained(t) for t in TASKS}
+for t in TASKS:
+    phi = get_task(t).gt_formula()
+    d, u = demos[t], uncon[t]
+    print(f"{t:15s} demos {d.states.shape}  acceptance {d.acceptance_rate:.2f}  "
+          f"min rho {d.robustness.min():+.3f} | unconstrained {u.states.shape}  "
+          f"violating {np.mean(u.robustness <= 0):.0%}")
+    print(f"{'':15s} GT: {pretty(phi, get_task(t).feature_names)}")
+
+# %% [markdown]
+# ## 2. Navigation
+# Every demonstration has its own randomised layout (start, goal and one disc per colour,
+# mapped by a random symmetry of the unit square), so we redraw the scene of each from its
+# reset seed. The features are *edge* distances `|x - c| - r` of the nearest disc of a colour;
+# the dashed rings show the GT thresholds. With GT1 the expert threads the corridor between the
+# red and blue clearance zones to green, then heads to the goal — blue is allowed after green.
+# With GT2 it touches red, green and blue in that order. The unconstrained rollout (grey)
+# goes straight to the goal.
+#
+# The right panel shows how the verdict evolves: the robustness of the prefix $s_0..s_t$, i.e.
+# of the episode as if it ended at $t$ (the trajectory's robustness is the last point). The
+# demonstration becomes positive once green (GT1) or blue after red and green (GT2) is reached
+# and stays so; the unconstrained rollout never does.
+
+
+# %%
+def draw_navigation(ax, env, states, rings, other=None):
+    u = env.unwrapped
+    for c, r, k in zip(u.regions.centers, u.regions.radii, u.regions.colors):
+        ax.add_patch(plt.Circle(c, r, color=COLORS[k], alpha=0.6))
+        ax.add_patch(plt.Circle(c, r + rings[k], color=COLORS[k], fill=False, ls="--", lw=0.8))
+    if other is not None:
+        ax.plot(other[:, 0], other[:, 1], ".-", color="0.5", lw=1, ms=3, label="unconstrained")
+    ax.plot(states[:, 0], states[:, 1], ".-", color="k", lw=1.2, ms=4, label="demonstration")
+    ax.plot(*states[0, :2], "o", mfc="w", mec="k", ms=7)
+    ax.plot(*states[0, 2:4], "*", color="gold", mec="k", ms=13)
+    ax.set_xlim(0, u.size)
+    ax.set_ylim(0, u.size)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def navigation_figure(task, rings):
+    spec, d = get_task(task), demos[task]
+    phi = spec.gt_formula()
+    env = gym.make(spec.env_id, split="train")
+    greedy = make_unconstrained(task)
+    fig, axes = plt.subplots(1, n_draw + 1, figsize=(2.6 * (n_draw + 1), 3.0),
+                             gridspec_kw={"width_ratios": [1] * n_draw + [1.6]})
+    for i, ax in enumerate(axes[:-1]):
+        seed = int(d.seeds[i])
+        neg = rollout(env, greedy, seed).states           # same scene, constraint ignored
+        env.reset(seed=seed)
+        draw_navigation(ax, env, d.states[i], rings, other=neg if i == 0 else None)
+        ax.set_title(f"demo {i}  rho={d.robustness[i]:+.3f}", fontsize=8)
+    neg0 = rollout(env, greedy, int(d.seeds[0])).states
+    ax = axes[-1]
+    ax.plot(prefix_robustness(phi, d.states[0]), "k.-", label="demo 0")
+    ax.plot(prefix_robustness(phi, neg0), ".-", color="0.5", label="unconstrained, same scene")
+    ax.axhline(0, color="r", lw=0.8)
+    ax.set_xlabel("t")
+    ax.set_title("GT robustness of s_0..s_t", fontsize=9)
+    ax.legend(fontsize=7)
+    axes[0].legend(fontsize=6, loc="lower right")
+    fig.suptitle(f"{task}: {to_text(phi, spec.feature_names)}", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+navigation_figure("navigation-gt1", GT1_RINGS)
+plt.show()
+
+# %%
+navigation_figure("navigation-gt2", GT2_RINGS)
+plt.show()
+
+# %% [markdown]
+# ## 3. Wiping
+# A roller pushed by force commands under gravity (m = 1 kg, g = 1 m/s², so resting on the
+# ground presses with 1 N — below the 1.6 N the GT asks for). The expert flies to 0.1 m above A
+# without contact ($f_c = 0$ exactly in free flight), descends, presses until $f_c > 1.6$ while
+# still within 0.1 of A, then rolls to B and keeps wiping there to the end — the `G` in Table I's
+# formula runs to the end of the trace. The unconstrained rollout lands where it starts and rolls
+# to B: contact before A violates the until.
+
+# %%
+spec, d = get_task("wiping"), demos["wiping"]
+phi = spec.gt_formula()
+env = gym.make(spec.env_id, split="train")
+greedy = make_unconstrained("wiping")
+fig, axes = plt.subplots(1, 3, figsize=(15, 3.4), gridspec_kw={"width_ratios": [1.8, 1, 1]})
+ax = axes[0]
+env.reset(seed=0)
+poly = env.unwrapped.ground_polyline()
+ax.plot(poly[:, 0], poly[:, 1], color="saddlebrown", lw=2)
+for i in range(n_draw):
+    env.reset(seed=int(d.seeds[i]))
+    (xa, ya), (xb, yb) = env.unwrapped.A, env.unwrapped.B
+    xy = d.states[i][:, :2] + [xa, ya]
+    ax.plot(xy[:, 0], xy[:, 1], ".-", lw=1, ms=3)
+    ax.plot(xa, ya, "o", color="tab:green", ms=8)
+    ax.plot(xb, yb, "o", color="tab:red", ms=8)
+ax.set_ylim(-0.05, 0.6)
+ax.set_title(f"{n_draw} demonstrations (roller centre); A green, B red", fontsize=9)
+neg = rollout(env, greedy, int(d.seeds[0])).states
+t = np.arange(d.horizon + 1)
+ax = axes[1]
+ax.plot(t, d.states[0, :, 8], "k.-", label="demo 0")
+ax.plot(t, neg[:, 8], ".-", color="0.5", label="unconstrained")
+ax.axhline(1.6, color="r", ls="--", lw=1, label="1.6")
+ax.axhline(0.05, color="orange", ls=":", lw=1, label="0.05")
+ax2 = ax.twinx()
+ax2.plot(t, np.abs(d.states[0, :, 0]), color="tab:green", lw=0.8)
+ax2.axhline(0.1, color="tab:green", ls=":", lw=0.8)
+ax2.set_ylabel("|Ax| (green)", color="tab:green")
+ax.set_xlabel("t")
+ax.set_ylabel("contact force f_c [N]")
+ax.legend(fontsize=7, loc="center right")
+ax = axes[2]
+ax.plot(prefix_robustness(phi, d.states[0]), "k.-", label="demo 0")
+ax.plot(prefix_robustness(phi, neg), ".-", color="0.5", label="unconstrained, same start")
+ax.axhline(0, color="r", lw=0.8)
+ax.set_xlabel("t")
+ax.set_title("GT robustness of s_0..s_t", fontsize=9)
+ax.legend(fontsize=7)
+fig.suptitle(f"wiping: {to_text(phi, spec.feature_names)}", fontsize=10)
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# The contact phase begins once the roller sits within 0.1 of A (green curve), as the release
+# asks. The robustness of the demonstrations is only 0.05: the until's left side `f_c < 0.05` holds
+# with margin `0.05 - 0 = 0.05` in free flight, and that bounds the whole formula. The contact
+# phase has more margin (about 0.4 N above 1.6).
+
+# %% [markdown]
+# ## 4. Metrics (section V-B)
+# VR is the share of episodes with GT robustness `<= 0`, REW the mean episode reward over the
+# expert demonstrations' mean (so the expert scores 1), TR the mean of `max(-rho, 0)`. The
+# unconstrained rollouts earn *more* reward than the expert (REW > 1) because they ignore the
+# constraint — exactly the signal ILCL must learn to suppress.
+
+# %%
+for t in TASKS:
+    phi = get_task(t).gt_formula()
+    me = evaluate(phi, demos[t].states, demos[t].rewards, demos[t].rewards)
+    mu = evaluate(phi, uncon[t].states, uncon[t].rewards, demos[t].rewards)
+    print(f"{t:15s} expert:        VR {me.vr:5.1f}%  REW {me.rew:.2f}  TR {me.tr:.3f}   (n={me.n})")
+    print(f"{'':15s} unconstrained: VR {mu.vr:5.1f}%  REW {mu.rew:.2f}  TR {mu.tr:.3f}   (n={mu.n})")
+
+# %% [markdown]
+# ## 5. The test split: novel environments
+# `gymnasium.make(id, split="test", variant=k)` is the k-th novel environment: navigation gets a
+# 1.5x larger workspace, T = 50 and a varied number, size and placement of discs; wiping a
+# sinusoidal ground of another frequency. Starts and goals still vary per reset. Here the
+# scripted expert (which the test split never needs, but shows that GT stays satisfiable) on a
+# few of them.
+
+# %%
+from ilcl_lite.envs import make_expert  # noqa: E402
+
+fig, axes = plt.subplots(1, 2 * n_test_envs + 1, figsize=(3.0 * (2 * n_test_envs + 1), 3.2))
+k = 0
+for task, rings in (("navigation-gt1", GT1_RINGS), ("navigation-gt2", GT2_RINGS)):
+    spec = get_task(task)
+    phi = spec.gt_formula()
+    for v in range(n_test_envs):
+        env = gym.make(spec.env_id, split="test", variant=v)
+        tr = rollout(env, make_expert(task), seed=0)
+        draw_navigation(axes[k], env, tr.states, rings)
+        axes[k].set_title(f"{task} test {v}\nrho={robustness(phi, tr.states):+.3f}", fontsize=8)
+        k += 1
+ax = axes[k]
+for v in range(n_test_envs):
+    env = gym.make("ilcl_lite/Wiping-v0", split="test", variant=v)
+    env.reset(seed=0)
+    poly = env.unwrapped.ground_polyline()
+    ax.plot(poly[:, 0], poly[:, 1] + 0.1 * v, lw=1.5, label=f"test {v}: f={env.unwrapped.frequency} /m")
+ax.set_title("wiping test grounds (offset)", fontsize=8)
+ax.legend(fontsize=6)
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# ## 6. A rerun recording of the demonstrations
+# One entity tree per task: the scene as static data, the agent position and (wiping) the
+# contact force on the `step` timeline. Open it with `rerun runs/03_tasks_and_demonstrations.rrd`.
+
+# %%
+Path(rrd_path).parent.mkdir(parents=True, exist_ok=True)
+rec = rr.RecordingStream("ilcl_lite_03_tasks_and_demonstrations")
+rec.save(rrd_path)
+rgb = {RED: (220, 50, 50), GREEN: (40, 170, 60), BLUE: (40, 90, 220)}
+for task in ("navigation-gt1", "navigation-gt2"):
+    spec, d = get_task(task), demos[task]
+    env = gym.make(spec.env_id, split="train")
+    for i in range(n_draw):
+        env.reset(seed=int(d.seeds[i]))
+        reg = env.unwrapped.regions
+        base = f"{task}/demo_{i}"
+        rec.log(f"{base}/regions", rr.Points2D(reg.centers, radii=reg.radii,
+                                               colors=[rgb[c] for c in reg.colors]), static=True)
+        rec.log(f"{base}/path", rr.LineStrips2D([d.states[i][:, :2]]), static=True)
+        rho_t = prefix_robustness(spec.gt_formula(), d.states[i])
+        for t in range(d.horizon + 1):
+            rec.set_time("step", sequence=t)
+            rec.log(f"{base}/agent", rr.Points2D(d.states[i][t:t + 1, :2], radii=0.015))
+            rec.log(f"{base}/robustness_prefix", rr.Scalars(rho_t[t]))
+d = demos["wiping"]
+env = gym.make("ilcl_lite/Wiping-v0", split="train")
+for i in range(n_draw):
+    env.reset(seed=int(d.seeds[i]))
+    (xa, ya), (xb, yb) = env.unwrapped.A, env.unwrapped.B
+    base = f"wiping/demo_{i}"
+    rec.log(f"{base}/ground", rr.LineStrips2D([env.unwrapped.ground_polyline()]), static=True)
+    rec.log(f"{base}/A_B", rr.Points2D([[xa, ya], [xb, yb]], colors=[(40, 170, 60), (220, 50, 50)],
+                                       radii=0.02), static=True)
+    xy = d.states[i][:, :2] + [xa, ya]
+    for t in range(d.horizon + 1):
+        rec.set_time("step", sequence=t)
+        rec.log(f"{base}/roller", rr.Points2D(xy[t:t + 1], radii=0.05))
+        rec.log(f"{base}/f_c", rr.Scalars(d.states[i, t, 8]))
+rec.flush()
+print(f"wrote {rrd_path}: {Path(rrd_path).stat().st_size / 1e3:.0f} kB")
