@@ -77,6 +77,18 @@ class PreparedStates:
         """True when prepared from one (T, k) trace."""
         return len(self.shape) == 2
 
+    def subset(self, indices) -> "PreparedStates":
+        """The trajectories ``indices`` of a batch, still prepared: (len(indices), T, k)."""
+        if self.single:
+            raise ValueError("subset needs a batch (N, T, k), not a single trace")
+        indices = np.asarray(indices, dtype=int)
+        if indices.ndim != 1 or indices.size == 0:
+            raise ValueError(f"subset needs a non-empty 1-D index array, got {indices.shape}")
+        chosen = object.__new__(PreparedStates)
+        chosen.data = np.ascontiguousarray(self.data[:, :, indices])
+        chosen.shape = (indices.size,) + self.shape[1:]
+        return chosen
+
 
 def prepare_states(states) -> PreparedStates:
     """Validate ``states`` (T, k) or (N, T, k) once and store them time-major."""

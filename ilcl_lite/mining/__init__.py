@@ -1,0 +1,15 @@
+"""GA-TL-Mining: template-free genetic search for pTLTL constraints (paper IV-B)."""
+
+from .fitness import fitness, regularized_fitness
+from .ga import Generation, MiningConfig, MiningResult, mine
+from .operators import (basis_trees, crossover, mutation_a, mutation_r, random_tree, shape_key,
+                        temporally_consistent)
+from .thresholds import FitResult, MiningData, fit_dual_annealing, fit_monotone, fit_thresholds
+
+__all__ = [
+    "mine", "MiningConfig", "MiningResult", "Generation",
+    "fitness", "regularized_fitness",
+    "MiningData", "FitResult", "fit_thresholds", "fit_monotone", "fit_dual_annealing",
+    "basis_trees", "random_tree", "crossover", "mutation_r", "mutation_a", "shape_key",
+    "temporally_consistent",
+]

@@ -1,0 +1,341 @@
+"""GA-TL-Mining (paper IV-B): a template-free genetic search over pTLTL trees.
+
+``mine(expert_states, learner_states)`` runs the three steps of the paper:
+
+1. initial population: the 6k + 8k^2 basis trees over the state dimensions (optionally a
+   random subset of ``basis_dims`` of them), plus ``n_random`` random trees grown from basis
+   trees (d_R, p_R); formulas found in earlier rounds (``seed_formulas``) replace random trees;
+2. parent selection: the ``n_parents`` trees of highest regularised fitness (Eq. 7);
+3. offspring: tournament selection of two parents, then one of CROSSOVER, MUTATION-R,
+   MUTATION-A chosen uniformly; offspring are simplified, must be temporally consistent, and
+   duplicates (by canonical shape, thresholds ignored) are never evaluated twice.
+
+Every tree's thresholds are fitted to the data (``thresholds.py``) before it is scored by
+Eq. (5); atoms that end up constant on the data are then replaced by true/false and the tree
+simplified (same fitness, smaller tree). Mining stops when the best tree accepts every expert and rejects every learner
+trajectory, or after ``max_generations`` offspring generations (the paper's cap: 5, 4 for
+wiping).
+
+Choices the paper leaves open, pinned here: population size N = N_B + N_R with N_R = 200;
+N_p = 64 parents; tournaments of 3; the ``n_elite`` = 8 best trees survive unchanged into
+the next generation (the other N - 8 are offspring); zeta = 0.01; trees of at most 15 nodes;
+the returned formula is the one of highest Eq. (5) fitness seen in any generation (ties: the
+smaller tree, then the earlier one). A tree's thresholds are fitted with a generator seeded
+by (seed, its canonical shape), so results do not depend on evaluation order or on the
+number of worker processes.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import time
+import zlib
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field, replace
+from typing import Sequence
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from ..logic import Formula, pretty, simplify, to_text
+from .fitness import regularized_fitness
+from .operators import (basis_trees, crossover, mutation_a, mutation_r, random_tree, shape_key,
+                        temporally_consistent)
+from .thresholds import FitResult, MiningData, fit_thresholds, prune_constant_atoms
+
+__all__ = ["MiningConfig", "MiningResult", "Generation", "mine"]
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class MiningConfig:
+    """Hyper-parameters of GA-TL-Mining; defaults follow the paper where it gives values."""
+
+    max_generations: int = 5
+    """Offspring generations after the initial population (paper: 5; 4 for wiping)."""
+    n_random: int = 200
+    """N_R: random trees in the initial population."""
+    basis_dims: int | None = None
+    """Build basis trees over a random subset of this many state dimensions (None: all)."""
+    random_depth: int = 3
+    """d_R: random trees grow while their depth (levels) is at most this."""
+    random_stop: float = 0.1
+    """p_R: probability of stopping the growth of a random tree early at each step."""
+    n_parents: int = 64
+    """N_p: parents kept for offspring generation."""
+    tournament_size: int = 3
+    """Trees drawn per tournament when picking a parent."""
+    n_elite: int = 8
+    """Best trees copied unchanged into the next generation."""
+    zeta: float = 0.01
+    """Tree-size penalty weight of Eq. (7)."""
+    max_size: int = 15
+    """Largest tree (node count) offspring may have."""
+    fit_method: str = "monotone"
+    """Threshold fitting: 'monotone' (exact boundary search) or 'dual_annealing' (paper)."""
+    fit_restarts: int = 32
+    """Boundary points the monotone fit searches at once (trees with 2+ thresholds)."""
+    annealing_maxiter: int = 1000
+    """scipy dual_annealing maxiter (its default) for fit_method='dual_annealing'."""
+    n_workers: int = 1
+    """Processes that fit thresholds in parallel (1: in this process)."""
+    progress: bool = True
+    """Show a tqdm bar over generations."""
+
+    def __post_init__(self):
+        positive = ("max_generations", "n_parents", "tournament_size", "max_size", "n_workers",
+                    "fit_restarts", "annealing_maxiter", "random_depth")
+        for name in positive:
+            if getattr(self, name) < (0 if name == "max_generations" else 1):
+                raise ValueError(f"MiningConfig.{name} must be positive, got {getattr(self, name)}")
+        if self.n_random < 0 or self.n_elite < 0 or self.zeta < 0:
+            raise ValueError("MiningConfig.n_random, n_elite and zeta must be >= 0")
+        if not 0 <= self.random_stop <= 1:
+            raise ValueError(f"MiningConfig.random_stop must be in [0, 1], got {self.random_stop}")
+        if self.basis_dims is not None and self.basis_dims < 1:
+            raise ValueError(f"MiningConfig.basis_dims must be >= 1 or None, got {self.basis_dims}")
+        if self.fit_method not in ("monotone", "dual_annealing"):
+            raise ValueError(f"MiningConfig.fit_method must be 'monotone' or 'dual_annealing', "
+                             f"got {self.fit_method!r}")
+
+
+@dataclass(frozen=True)
+class Generation:
+    """Statistics of one generation of the population."""
+
+    index: int
+    best_fitness: float
+    mean_fitness: float
+    best_size: int
+    mean_size: float
+    unique_formulas: int
+    evaluations: int
+    """Robustness evaluations (threshold vector x trajectory) spent so far, cumulative."""
+    seconds: float
+    """Wall time so far, cumulative."""
+    best_formula: Formula
+
+
+@dataclass
+class MiningResult:
+    """The outcome of ``mine``: the best formula, its fitness, and per-generation history."""
+
+    formula: Formula
+    fitness: float
+    history: list[Generation]
+    names: Sequence[str] | None = None
+    population: list[FitResult] = field(default_factory=list)
+    """The last generation, best first."""
+
+    @property
+    def text(self) -> str:
+        """The formula as parseable text with the feature names."""
+        return to_text(self.formula, self.names)
+
+    @property
+    def evaluations(self) -> int:
+        return self.history[-1].evaluations
+
+    def __str__(self) -> str:
+        return f"{pretty(self.formula, self.names)}  (fitness {self.fitness:.3f})"
+
+
+# ------------------------------------------------------------------------------------------
+# fitting a batch of trees, in this process or in workers
+# ------------------------------------------------------------------------------------------
+_WORKER: dict = {}
+
+
+def _worker_init(experts, learners, config: MiningConfig, seed: int) -> None:
+    _WORKER.update(data=MiningData(experts, learners), config=config, seed=seed)
+
+
+def _fit_one(phi: Formula, data: MiningData, config: MiningConfig, seed: int) -> FitResult:
+    """Fit the thresholds of ``phi``, then drop atoms that are constant on the data."""
+    key = to_text(shape_key(phi)).encode()
+    rng = np.random.default_rng([seed, zlib.crc32(key)])
+    if config.fit_method == "monotone":
+        fit = fit_thresholds(phi, data, rng, "monotone", restarts=config.fit_restarts)
+    else:
+        fit = fit_thresholds(phi, data, rng, "dual_annealing", maxiter=config.annealing_maxiter)
+    pruned = prune_constant_atoms(fit.formula, data)
+    if pruned is not fit.formula and temporally_consistent(pruned):
+        fit = replace(fit, formula=pruned)
+    return fit
+
+
+def _fit_batch(formulas: list[Formula]) -> list[FitResult]:
+    return [_fit_one(phi, _WORKER["data"], _WORKER["config"], _WORKER["seed"]) for phi in formulas]
+
+
+class _Fitter:
+    """Fits thresholds of many trees; caches by canonical shape."""
+
+    def __init__(self, experts, learners, config: MiningConfig, seed: int):
+        self.data = MiningData(experts, learners)
+        self.config, self.seed = config, seed
+        self.cache: dict[Formula, FitResult] = {}
+        self.pool = None
+        if config.n_workers > 1:
+            context = multiprocessing.get_context("spawn")   # safe beside torch threads
+            self.pool = ProcessPoolExecutor(config.n_workers, mp_context=context,
+                                            initializer=_worker_init,
+                                            initargs=(experts, learners, config, seed))
+
+    @property
+    def evaluations(self) -> int:
+        return sum(r.evaluations for r in self.cache.values())
+
+    def fit(self, formulas: list[Formula]) -> list[FitResult]:
+        keys = [shape_key(phi) for phi in formulas]
+        todo = {}
+        for key, phi in zip(keys, formulas):
+            if key not in self.cache and key not in todo:
+                todo[key] = phi
+        if todo:
+            items = list(todo.items())
+            if self.pool is None:
+                results = [_fit_one(phi, self.data, self.config, self.seed) for _, phi in items]
+            else:
+                chunks = np.array_split(np.arange(len(items)), self.config.n_workers * 4)
+                batches = [[items[i][1] for i in chunk] for chunk in chunks if len(chunk)]
+                results = [r for batch in self.pool.map(_fit_batch, batches) for r in batch]
+            self.cache.update((key, result) for (key, _), result in zip(items, results))
+        return [self.cache[key] for key in keys]
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+
+
+# ------------------------------------------------------------------------------------------
+# the genetic algorithm
+# ------------------------------------------------------------------------------------------
+def _initial_population(dims: np.ndarray, seed_formulas: Sequence[Formula], config: MiningConfig,
+                        rng: np.random.Generator) -> list[Formula]:
+    basis_over = dims
+    if config.basis_dims is not None and config.basis_dims < len(dims):
+        basis_over = np.sort(rng.choice(dims, size=config.basis_dims, replace=False))
+    basis = basis_trees(basis_over)
+    seeds = []
+    for phi in seed_formulas:
+        phi = simplify(phi)
+        if phi.n_params and temporally_consistent(phi):
+            seeds.append(phi)
+        else:
+            logger.warning("seed formula %s is not a valid mining tree; skipped", phi)
+    n_random = max(config.n_random - len(seeds), 0)
+    randoms = [random_tree(basis, dims, rng, depth=config.random_depth, p_stop=config.random_stop,
+                           max_size=config.max_size) for _ in range(n_random)]
+    unique: dict[Formula, Formula] = {}
+    for phi in basis + seeds + randoms:
+        unique.setdefault(shape_key(phi), phi)
+    return list(unique.values())
+
+
+def _tournament(scores: np.ndarray, rng: np.random.Generator, size: int) -> int:
+    entrants = rng.integers(len(scores), size=size)
+    return int(entrants[np.argmax(scores[entrants])])
+
+
+def _offspring(parents: list[Formula], scores: np.ndarray, count: int, seen: set, dims,
+               config: MiningConfig, rng: np.random.Generator) -> list[Formula]:
+    children: list[Formula] = []
+    for _ in range(50 * count):
+        if len(children) >= count:
+            break
+        a = parents[_tournament(scores, rng, config.tournament_size)]
+        b = parents[_tournament(scores, rng, config.tournament_size)]
+        operator = rng.integers(3)
+        if operator == 0:
+            candidates = crossover(a, b, rng, max_size=config.max_size)
+        elif operator == 1:
+            candidates = [mutation_r(a, dims, rng, max_size=config.max_size)]
+        else:
+            candidates = [mutation_a(a, dims, rng, max_size=config.max_size)]
+        for child in candidates:
+            if child is None:
+                continue
+            key = shape_key(child)
+            if key not in seen:
+                seen.add(key)
+                children.append(child)
+    if len(children) < count:
+        logger.info("offspring: only %d new trees found of %d wanted", len(children), count)
+    return children[:count]
+
+
+def _check_states(name: str, states) -> np.ndarray:
+    array = np.asarray(states)
+    if array.ndim != 3:
+        raise ValueError(f"{name} must have shape (N, T, k), got {array.shape}")
+    if not np.issubdtype(array.dtype, np.number) or np.iscomplexobj(array):
+        raise TypeError(f"{name} must be a real numeric array, got dtype {array.dtype}")
+    if not np.isfinite(array).all():
+        raise ValueError(f"{name} contain NaN or infinite values")
+    return array.astype(float, copy=False)
+
+
+def mine(expert_states, learner_states, *, names: Sequence[str] | None = None,
+         config: MiningConfig | None = None, seed: int = 0,
+         seed_formulas: Sequence[Formula] = (), dims: Sequence[int] | None = None) -> MiningResult:
+    """Mine a pTLTL constraint accepting every expert and rejecting the learner trajectories.
+
+    expert_states: (N_E, T, k); learner_states: (N_L, T', k) float arrays. ``names``: the
+    feature names (printing only). ``dims``: the state dimensions trees may use (default all).
+    ``seed_formulas``: constraints found before (warm start, paper IV-B step 1).
+    """
+    config = config or MiningConfig()
+    experts = _check_states("expert_states", expert_states)
+    learners = _check_states("learner_states", learner_states)
+    k = experts.shape[2]
+    if names is not None and len(names) != k:
+        raise ValueError(f"names has {len(names)} entries but the states have {k} features")
+    dims = np.arange(k) if dims is None else np.asarray(dims, dtype=int)
+    if dims.size == 0 or dims.min() < 0 or dims.max() >= k:
+        raise ValueError(f"dims must be indices in [0, {k}), got {dims.tolist()}")
+    rng = np.random.default_rng(seed)
+    started = time.perf_counter()
+
+    fitter = _Fitter(experts, learners, config, seed)
+    try:
+        population = _initial_population(dims, seed_formulas, config, rng)
+        seen = {shape_key(phi) for phi in population}
+        results = fitter.fit(population)
+        history: list[Generation] = []
+        best: FitResult | None = None
+        bar = tqdm(total=config.max_generations + 1, desc="GA-TL-Mining",
+                   disable=not config.progress, leave=False)
+        for generation in range(config.max_generations + 1):
+            fitnesses = np.array([r.fitness for r in results])
+            sizes = np.array([r.formula.size for r in results])
+            regularized = regularized_fitness(fitnesses, sizes, config.zeta)
+            ranked = sorted(range(len(results)), key=lambda i: (-fitnesses[i], sizes[i], i))
+            if best is None or (fitnesses[ranked[0]], -sizes[ranked[0]]) > \
+                    (best.fitness, -best.formula.size):
+                best = results[ranked[0]]
+            history.append(Generation(
+                index=generation, best_fitness=float(best.fitness),
+                mean_fitness=float(fitnesses.mean()), best_size=best.formula.size,
+                mean_size=float(sizes.mean()), unique_formulas=len(results),
+                evaluations=fitter.evaluations, seconds=time.perf_counter() - started,
+                best_formula=best.formula))
+            bar.update()
+            bar.set_postfix(best=f"{best.fitness:.3f}", size=best.formula.size)
+            logger.info("generation %d: best %.3f %s", generation, best.fitness, best.formula)
+            if best.fitness >= 1.0 or generation == config.max_generations:
+                break
+            order = np.argsort(-regularized, kind="stable")
+            parents = [results[i].formula for i in order[:config.n_parents]]
+            parent_scores = regularized[order[:config.n_parents]]
+            elite = [results[i] for i in order[:config.n_elite]]
+            children = _offspring(parents, parent_scores, len(results) - len(elite), seen, dims,
+                                  config, rng)
+            results = elite + fitter.fit(children)
+        bar.close()
+    finally:
+        fitter.close()
+    population = sorted(results, key=lambda r: (-r.fitness, r.formula.size))
+    return MiningResult(formula=best.formula, fitness=float(best.fitness), history=history,
+                        names=names, population=population)

@@ -1,0 +1,256 @@
+"""GA-TL-Mining: fitness, threshold fitting, genetic operators, and mining planted formulas."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ilcl_lite.data import load_demos, load_unconstrained
+from ilcl_lite.logic import (Always, And, Atom, Eventually, Next, Until, parse, robustness,
+                             simplify)
+from ilcl_lite.mining import (MiningConfig, MiningData, basis_trees, crossover,
+                              fit_dual_annealing, fit_monotone, fitness, mine, mutation_a,
+                              mutation_r, random_tree, regularized_fitness, shape_key,
+                              temporally_consistent)
+from ilcl_lite.mining.operators import node_paths
+from ilcl_lite.mining.thresholds import prune_constant_atoms
+from ilcl_lite.task_specs import get_task
+
+SMALL = MiningConfig(n_random=50, max_generations=4, progress=False)
+
+
+def walks(rng, n, T=15, k=3):
+    """Random walks on the grid {0, 0.1, ..., 1}: thresholds planted between grid values
+    have a gap around them, so a separating formula generalises exactly."""
+    steps = rng.integers(-1, 2, size=(n, T, k))
+    start = rng.integers(0, 11, size=(n, 1, k))
+    return np.clip(start + np.cumsum(steps, axis=1), 0, 10) / 10.0
+
+
+@pytest.fixture(scope="module")
+def grid_traces():
+    return walks(np.random.default_rng(0), 8000)
+
+
+# ------------------------------------------------------------------------------------------
+# fitness (Eqs. 5 and 7)
+# ------------------------------------------------------------------------------------------
+def test_fitness_eq5():
+    experts = np.array([[0.1, 0.2], [0.1, 0.0]])            # second row rejects an expert (rho = 0)
+    learners = np.array([[-1.0, 0.0, 0.5, 2.0], [-1.0, -1.0, -1.0, -1.0]])
+    np.testing.assert_array_equal(fitness(experts, learners), [0.5, 0.0])
+    with pytest.raises(ValueError, match="learner"):
+        fitness(experts, np.zeros((2, 0)))
+
+
+def test_regularized_fitness_eq7():
+    f = np.array([1.0, 0.5, 0.0])
+    sizes = np.array([2, 4, 6])
+    zeta = 0.1
+    expected = f - zeta * f.mean() * (sizes - 2.0) ** 2
+    np.testing.assert_allclose(regularized_fitness(f, sizes, zeta), expected)
+    assert regularized_fitness(f, sizes, zeta)[0] == 1.0       # a two-node tree is not penalised
+    with pytest.raises(ValueError):
+        regularized_fitness(f, sizes[:2], zeta)
+
+
+# ------------------------------------------------------------------------------------------
+# threshold fitting
+# ------------------------------------------------------------------------------------------
+def tightest_by_brute_force(phi, data, experts, learners):
+    """Best single threshold among every data value (shifted to the feasible side)."""
+    values = np.unique(np.concatenate([experts, learners])[:, :, phi.atoms[0].index])
+    candidates = np.concatenate([values - 1e-7, values + 1e-7])
+    rho_e = robustness(phi, experts, params=candidates[:, None])
+    rho_l = robustness(phi, learners, params=candidates[:, None])
+    return fitness(rho_e, rho_l).max()
+
+
+@pytest.mark.parametrize("shape", ["G s0 < 0", "F s1 > 0", "X s2 < 0", "F G s1 > 0",
+                                   "G F s0 < 0"])
+def test_monotone_fit_is_exact_for_one_parameter(shape, grid_traces):
+    phi = parse(shape)
+    truth = parse("G s0 < 0.75 & F s1 > 0.55")
+    ok = robustness(truth, grid_traces) > 0
+    experts, learners = grid_traces[ok][:40], grid_traces[~ok][:200]
+    fit = fit_monotone(phi, MiningData(experts, learners), np.random.default_rng(0))
+    assert fit.fitness == pytest.approx(tightest_by_brute_force(phi, None, experts, learners))
+    assert (robustness(fit.formula, experts) > 0).all()
+
+
+def test_monotone_fit_matches_dual_annealing_with_fewer_evaluations(grid_traces):
+    truth = parse("s0 < 0.55 U s1 > 0.75")
+    ok = robustness(truth, grid_traces) > 0
+    data = MiningData(grid_traces[ok][:40], grid_traces[~ok][:200])
+    shape = parse("s0 < 0 U s1 > 0")
+    fast = fit_monotone(shape, data, np.random.default_rng(0))
+    slow = fit_dual_annealing(shape, data, np.random.default_rng(0), maxiter=300)
+    assert fast.fitness >= slow.fitness
+    assert fast.fitness == 1.0
+    assert fast.evaluations * 10 <= slow.evaluations
+
+
+def test_fit_keeps_every_expert_and_reports_infeasible_shapes(grid_traces):
+    data = MiningData(grid_traces[:30], grid_traces[30:100])
+    fit = fit_monotone(parse("G s0 < 0 & F s2 > 0"), data, np.random.default_rng(1))
+    assert (robustness(fit.formula, grid_traces[:30]) > 0).all()
+    never = fit_monotone(parse("G X s0 < 0"), data, np.random.default_rng(1))  # strong next
+    assert never.fitness == 0.0
+
+
+def test_prune_constant_atoms_keeps_satisfaction(grid_traces):
+    data = MiningData(grid_traces[:30], grid_traces[30:100])
+    phi = parse("(s1 < -5 U (s0 < 0.5 U s2 > 0.1)) & G s1 < 7")
+    pruned = prune_constant_atoms(phi, data)
+    assert pruned == parse("s0 < 0.5 U s2 > 0.1")
+    np.testing.assert_array_equal(robustness(pruned, grid_traces[:100]) > 0,
+                                  robustness(phi, grid_traces[:100]) > 0)
+
+
+def test_mining_data_validation():
+    with pytest.raises(ValueError, match="feature counts"):
+        MiningData(np.zeros((2, 3, 4)), np.zeros((2, 3, 5)))
+    with pytest.raises(ValueError, match=r"\(N, T, k\)"):
+        MiningData(np.zeros((3, 4)), np.zeros((2, 3, 4)))
+    data = MiningData(np.zeros((2, 3, 2)), np.ones((2, 3, 2)))
+    with pytest.raises(ValueError, match="feature 4"):
+        fit_monotone(parse("G s4 < 1"), data, np.random.default_rng(0))
+
+
+# ------------------------------------------------------------------------------------------
+# trees and genetic operators
+# ------------------------------------------------------------------------------------------
+def test_basis_trees_count():
+    for k in (1, 3, 5):
+        trees = basis_trees(range(k))
+        assert len(trees) == 6 * k + 8 * k * k
+        assert len({shape_key(t) for t in trees}) == len(trees)
+        assert all(temporally_consistent(t) for t in trees)
+
+
+def test_temporal_consistency_rule():
+    mu1, mu2, mu3 = Atom(0, "<", 1), Atom(1, ">", 0), Atom(2, "<", 0)
+    assert not temporally_consistent(And(mu1, Always(mu2)))     # the paper's example
+    assert temporally_consistent(And(Always(mu1), Until(mu2, mu3)))  # Table I's GT1 shape
+    assert temporally_consistent(Eventually(And(mu1, Next(mu2))))
+    assert temporally_consistent(mu1)
+    assert temporally_consistent(Until(And(mu1, mu2), mu3))
+    assert temporally_consistent(And(Always(mu1), Until(mu2, And(mu1, mu3))))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_genetic_operators_yield_valid_trees(seed):
+    rng = np.random.default_rng(seed)
+    dims = [0, 1, 2]
+    basis = basis_trees(dims)
+    a = random_tree(basis, dims, rng)
+    b = random_tree(basis, dims, rng)
+    children = crossover(a, b, rng) + [mutation_r(a, dims, rng), mutation_a(b, dims, rng)]
+    for child in [a, b] + [c for c in children if c is not None]:
+        assert temporally_consistent(child)
+        assert child == simplify(child)
+        assert 1 <= child.n_params and child.size <= 15
+        assert all(atom.index in dims for atom in child.atoms)
+        assert all(not isinstance(node, type(None)) for _, node in node_paths(child))
+
+
+def test_mutation_a_inserts_a_parent():
+    rng = np.random.default_rng(3)
+    phi = parse("s0 < 0 U s1 > 0")
+    grown = [mutation_a(phi, [0, 1], rng) for _ in range(30)]
+    grown = [g for g in grown if g is not None]
+    assert grown and all(g.size > phi.size for g in grown)
+
+
+def test_shape_key_ignores_thresholds_and_order():
+    assert shape_key(parse("G s0 < 1 & F s1 > 2")) == shape_key(parse("F s1 > 5 & G s0 < -3"))
+    assert shape_key(parse("G s0 < 1")) != shape_key(parse("G s0 > 1"))
+
+
+# ------------------------------------------------------------------------------------------
+# mining
+# ------------------------------------------------------------------------------------------
+PLANTED = [
+    "X s0 > 0.45",
+    "F s1 > 0.75",
+    "G s2 < 0.65",
+    "s0 < 0.55 U s1 > 0.75",
+    "s0 > 0.25 R s2 < 0.85",
+    "s0 < 0.55 U (s1 > 0.35 R s2 < 0.75)",
+]
+
+
+@pytest.mark.parametrize("text", PLANTED)
+def test_mining_recovers_planted_formulas(text, grid_traces):
+    truth = parse(text)
+    ok = robustness(truth, grid_traces) > 0
+    experts, learners = grid_traces[ok][:300], grid_traces[~ok][:300]
+    result = mine(experts, learners, config=SMALL, seed=0)
+    assert result.fitness == 1.0, str(result)
+    held_out_experts, held_out_learners = grid_traces[ok][300:], grid_traces[~ok][300:]
+    assert (robustness(result.formula, held_out_experts) > 0).all(), str(result)
+    assert (robustness(result.formula, held_out_learners) <= 0).all(), str(result)
+
+
+def test_mining_navigation_gt1_demos():
+    spec = get_task("navigation-gt1")
+    demos, unconstrained = load_demos(spec.name).states, load_unconstrained(spec.name).states
+    result = mine(demos, unconstrained, names=spec.feature_names, dims=[4, 6, 8],
+                  config=SMALL, seed=0)
+    assert (robustness(result.formula, demos) > 0).all()
+    assert (robustness(result.formula, unconstrained) <= 0).mean() >= 0.95
+    assert result.text.count("_dist") >= 1           # printed with the feature names
+    assert parse(result.text, spec.feature_names) == result.formula
+
+
+def test_mining_is_deterministic_and_reports_history(grid_traces):
+    truth = parse("G s0 < 0.85 & F s1 < 0.15")
+    ok = robustness(truth, grid_traces) > 0
+    experts, learners = grid_traces[ok][:100], grid_traces[~ok][:200]
+    config = MiningConfig(n_random=30, max_generations=2, progress=False)
+    first = mine(experts, learners, config=config, seed=7)
+    second = mine(experts, learners, config=config, seed=7)
+    assert first.formula == second.formula and first.fitness == second.fitness
+    assert [g.best_fitness for g in first.history] == [g.best_fitness for g in second.history]
+    best = [g.best_fitness for g in first.history]
+    assert best == sorted(best)                         # the best so far never gets worse
+    assert all(g.unique_formulas > 0 and g.evaluations > 0 for g in first.history)
+    assert first.population[0].fitness == max(r.fitness for r in first.population)
+
+
+def test_mining_in_two_processes_gives_the_same_result(grid_traces):
+    truth = parse("s0 < 0.55 U s1 > 0.75")
+    ok = robustness(truth, grid_traces) > 0
+    experts, learners = grid_traces[ok][:60], grid_traces[~ok][:100]
+    config = MiningConfig(n_random=20, max_generations=1, progress=False)
+    serial = mine(experts, learners, config=config, seed=3)
+    parallel = mine(experts, learners, config=MiningConfig(n_random=20, max_generations=1,
+                                                           progress=False, n_workers=2), seed=3)
+    assert serial.formula == parallel.formula
+    assert [g.best_fitness for g in serial.history] == [g.best_fitness for g in parallel.history]
+
+
+def test_seed_formulas_join_the_population(grid_traces):
+    truth = parse("F (s0 > 0.75 & X s1 < 0.25)")
+    ok = robustness(truth, grid_traces) > 0
+    experts, learners = grid_traces[ok][:100], grid_traces[~ok][:200]
+    config = MiningConfig(n_random=10, max_generations=0, progress=False)
+    plain = mine(experts, learners, config=config, seed=0)
+    seeded = mine(experts, learners, config=config, seed=0,
+                  seed_formulas=[parse("F (s0 > 0 & X s1 < 0)")])
+    assert seeded.fitness == 1.0 and seeded.fitness >= plain.fitness
+
+
+def test_mine_rejects_bad_input():
+    good = np.zeros((3, 4, 2))
+    with pytest.raises(ValueError, match=r"\(N, T, k\)"):
+        mine(np.zeros((4, 2)), good)
+    with pytest.raises(ValueError, match="NaN"):
+        mine(np.full((3, 4, 2), np.nan), good)
+    with pytest.raises(ValueError, match="names"):
+        mine(good, good, names=["a"])
+    with pytest.raises(ValueError, match="dims"):
+        mine(good, good, dims=[5])
+    with pytest.raises(ValueError, match="fit_method"):
+        MiningConfig(fit_method="grid")
