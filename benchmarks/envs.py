@@ -2,7 +2,8 @@
 
 For every task and split, full episodes (reset + ``horizon`` steps, resets included in the
 time) with uniformly random actions drawn beforehand, through ``gymnasium.make`` (the wrappers
-a user gets). Prints steps/s (target: at least 5000), and the ratio to ``Pendulum-v1`` (a
+a user gets). Prints steps/s (target: at least 5000 for the pymunk tasks, 2000 for the MuJoCo
+peg-in-shallow-hole, 10 MuJoCo substeps per step), and the ratio to ``Pendulum-v1`` (a
 numpy classic-control env, the named peer) measured the same way in the same process, plus
 the expert policy's rollout rate (what ``make_demos`` pays, planner included).
 
@@ -24,6 +25,9 @@ from ilcl_lite.envs import make_expert, rollout  # noqa: E402
 from ilcl_lite.task_specs import get_task  # noqa: E402
 
 N_STEPS = 5000
+TASKS = ("navigation-gt1", "navigation-gt2", "wiping", "peg")
+TARGETS = {"peg": 2000}
+"""Steps/s targets other than 5000 (the MuJoCo task: Logic-CRL needs tens of thousands of steps)."""
 
 
 def steps_per_second(env, horizon: int) -> float:
@@ -57,14 +61,16 @@ def expert_steps_per_second(task: str, n_episodes: int = 20) -> float:
 def main() -> None:
     peer = steps_per_second(gym.make("Pendulum-v1"), 200)
     print(f"peer  Pendulum-v1 (gymnasium classic control): {peer:9.0f} steps/s")
-    print(f"{'env':34s} {'split':5s} {'steps/s':>9s} {'vs peer':>8s} {'>=5000':>7s}")
-    for task in ("navigation-gt1", "navigation-gt2", "wiping"):
+    print(f"{'env':34s} {'split':5s} {'steps/s':>9s} {'vs peer':>8s} {'target':>7s}")
+    for task in TASKS:
         spec = get_task(task)
         for split in ("train", "test"):
             env = gym.make(spec.env_id, split=split)
             sps = steps_per_second(env, env.unwrapped.horizon)
-            print(f"{spec.env_id:34s} {split:5s} {sps:9.0f} {sps / peer:8.2f}x {'ok' if sps >= 5000 else 'SLOW':>7s}")
-    for task in ("navigation-gt1", "navigation-gt2", "wiping"):
+            target = TARGETS.get(task, 5000)
+            print(f"{spec.env_id:34s} {split:5s} {sps:9.0f} {sps / peer:8.2f}x "
+                  f"{'ok' if sps >= target else 'SLOW':>4s}>={target}")
+    for task in TASKS:
         print(f"expert rollouts {task:18s} train {expert_steps_per_second(task):9.0f} steps/s")
 
 

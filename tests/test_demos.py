@@ -94,4 +94,4 @@ def test_errors(tmp_path):
     with pytest.raises(ValueError, match="actions has shape"):
         load_demos("navigation-gt1", tmp_path / "act.npz")
     with pytest.raises(ValueError, match="no demonstration generator"):
-        generate("peg")
+        generate("pong")

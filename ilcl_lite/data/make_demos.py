@@ -3,7 +3,8 @@
 For each task the scripted expert (``ilcl_lite.envs.experts``) is rolled out on the train split
 from reset seeds drawn from ``np.random.default_rng([base_seed, 0])``; a rollout is kept only if
 it satisfies the GT constraint (robustness > 0, float64) until ``n_demos`` are kept (the paper's
-counts: 20 per navigation constraint, 100 for wiping). The acceptance rate is stored. The
+counts: 20 per navigation constraint, 100 for wiping and for peg-in-shallow-hole, task ``peg``,
+whose unconstrained policy is the straight insertion). The acceptance rate is stored. The
 unconstrained rollouts (``N_UNCONSTRAINED`` per task, seeds from ``[base_seed, 1]``) are kept
 as they come. Everything is deterministic and the files are written with fixed zip timestamps,
 so a rerun reproduces them bit-for-bit (``--check`` verifies that without writing).
@@ -27,8 +28,8 @@ __all__ = ["generate", "BASE_SEEDS", "N_UNCONSTRAINED", "TASKS_WITH_DEMOS", "mai
 
 logger = logging.getLogger(__name__)
 
-TASKS_WITH_DEMOS = ("navigation-gt1", "navigation-gt2", "wiping")
-BASE_SEEDS = {"navigation-gt1": 1001, "navigation-gt2": 1002, "wiping": 1003}
+TASKS_WITH_DEMOS = ("navigation-gt1", "navigation-gt2", "wiping", "peg")
+BASE_SEEDS = {"navigation-gt1": 1001, "navigation-gt2": 1002, "wiping": 1003, "peg": 1004}
 N_UNCONSTRAINED = 20
 MAX_ATTEMPTS_FACTOR = 20
 

@@ -40,6 +40,9 @@ formula runs to the end of the trace, so the roller keeps wiping at B).
 Unconstrained policies (``make_unconstrained``) are the experts' goal-seeking parts with the
 constraint ignored: navigation heads straight to the goal at top speed; wiping lands where it
 starts and rolls to B pressing (skipping the flight to A).
+
+Peg-in-shallow-hole: ``PegExpert`` (tilt, corner onto the hole, pivot, insert) and
+``PegStraightInsertion`` live in ``ilcl_lite.envs.peg_expert``.
 """
 
 from __future__ import annotations
@@ -257,7 +260,10 @@ def make_expert(task: str):
         return NavigationExpert()
     if task == "wiping":
         return WipingExpert()
-    raise ValueError(f"no scripted expert for task {task!r} (known: navigation-gt1, navigation-gt2, wiping)")
+    if task == "peg":
+        from .peg_expert import PegExpert
+        return PegExpert()
+    raise ValueError(f"no scripted expert for task {task!r} (known: navigation-gt1, navigation-gt2, wiping, peg)")
 
 
 def make_unconstrained(task: str):
@@ -266,7 +272,10 @@ def make_unconstrained(task: str):
         return NavigationGreedy()
     if task == "wiping":
         return WipingGreedy()
-    raise ValueError(f"no unconstrained policy for task {task!r} (known: navigation-gt1, navigation-gt2, wiping)")
+    if task == "peg":
+        from .peg_expert import PegStraightInsertion
+        return PegStraightInsertion()
+    raise ValueError(f"no unconstrained policy for task {task!r} (known: navigation-gt1, navigation-gt2, wiping, peg)")
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ ENV_ENTRY_POINTS = {
     "ilcl_lite/Navigation-GT1-v0": ("ilcl_lite.envs.navigation:NavigationEnv", {"task": "navigation-gt1"}),
     "ilcl_lite/Navigation-GT2-v0": ("ilcl_lite.envs.navigation:NavigationEnv", {"task": "navigation-gt2"}),
     "ilcl_lite/Wiping-v0": ("ilcl_lite.envs.wiping:WipingEnv", {}),
+    "ilcl_lite/PegInShallowHole-v0": ("ilcl_lite.envs.peg:PegInShallowHoleEnv", {}),
 }
 
 
@@ -24,7 +25,7 @@ def register_envs() -> None:
 
 
 def make_task_env(task: str, split: str = "train", **kwargs) -> gym.Env:
-    """``gymnasium.make`` for a task name (``navigation-gt1``, ``navigation-gt2``, ``wiping``)."""
+    """``gymnasium.make`` for a task name (``navigation-gt1``, ``navigation-gt2``, ``wiping``, ``peg``)."""
     spec = get_task(task)
     if spec.env_id not in ENV_ENTRY_POINTS:
         raise ValueError(f"task {task!r} has no environment in ilcl_lite.envs yet ({spec.env_id})")

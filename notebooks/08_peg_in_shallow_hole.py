@@ -1,0 +1,277 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: ilcl_lite
+#     language: python
+#     name: ilcl_lite
+# ---
+
+# %% [markdown]
+# # 08 — Peg-in-shallow-hole
+#
+# The contact-rich task of the paper (section V-A 3): a planar parallel-jaw gripper holds a thin
+# peg (4 x 50 mm) above a shallow slot (10 mm wide, 3 mm deep) whose frame $\Sigma_h$ is tilted by
+# $\theta^h$. The reward pays for bringing the peg's tip down to the slot's bottom; the
+# ground-truth constraint of Table I asks for a particular *way* of inserting:
+#
+# $$\lozenge\big({}^{\Sigma_h}\theta^{peg} > 34.88^\circ \land ({}^{\Sigma_h}\theta^{peg} < 4.217^\circ\ \mathcal{R}\ d^{peg}_{jaw} < 0.0053) \land \square\, d^{peg}_{hole} < 0.0072\big)$$
+#
+# Read on a finite trace: at some step $t$ the peg is tilted past 34.88°, and from $t$ on
+# (i) the peg stays within 7.2 mm of the hole to the end of the episode and (ii) it stays within
+# 5.3 mm of a jaw up to (and including) the first step it is back below 4.217°. So: tilt, put
+# the peg's corner on the hole, pivot upright about it without losing the grasp, insert. A
+# straight insertion earns the same reward but never tilts — it violates the `F`.
+#
+# The simulation is MuJoCo (real contacts, a PD controller inside each 50 ms step); the model,
+# units and every choice the paper leaves open are in the docstring of `ilcl_lite.envs.peg`.
+
+# %% tags=["parameters"]
+# quick=True (what CI runs) draws fewer frames and test rollouts
+quick = False
+n_frames = 6                       # snapshots of the demonstration
+n_test_seeds = 5                   # expert rollouts per novel test tilt
+rrd_path = "runs/08_peg_in_shallow_hole.rrd"
+
+# %%
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")     # headless offscreen rendering, if the GPU/driver allows
+
+from pathlib import Path  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import rerun as rr  # noqa: E402
+
+from ilcl_lite.data import load_demos, load_unconstrained  # noqa: E402
+from ilcl_lite.envs import make_expert, make_unconstrained, rollout  # noqa: E402
+from ilcl_lite.envs import peg as P  # noqa: E402
+from ilcl_lite.logic import pretty, robustness  # noqa: E402
+from ilcl_lite.metrics import evaluate  # noqa: E402
+from ilcl_lite.task_specs import get_task  # noqa: E402
+
+if quick:
+    n_frames, n_test_seeds = 4, 2
+
+spec = get_task("peg")
+phi = spec.gt_formula()
+print("GT:", pretty(phi, spec.feature_names))
+IDX = {n: i for i, n in enumerate(spec.feature_names)}
+
+
+def prefix_robustness(phi, states):
+    """rho(s_0..s_t, phi) for t = 0..T: the verdict if the episode ended at t."""
+    return np.array([robustness(phi, states[: t + 1]) for t in range(len(states))])
+
+
+def make_env(split="train", variant=None):
+    kw = {} if variant is None else {"variant": variant}
+    return gym.make(spec.env_id, split=split, render_mode="rgb_array", **kw)
+
+
+# %% [markdown]
+# ## 1. The scene at a few tilts
+# Offscreen MuJoCo images (`env.render()`, `mujoco.Renderer`) when an OpenGL backend is available
+# (EGL here; OSMesa elsewhere), otherwise the matplotlib drawing of the same planar geometry
+# (`env.unwrapped.draw(ax)`). Both show the *world* view: the hole tilted by $\theta^h$. The train
+# split tilts the hole within ±10°; the novel test environments tilt it by −90°, −45°, 45°, 90°.
+
+# %%
+def can_render():
+    try:
+        e = make_env()
+        e.reset(seed=0)
+        ok = e.render().std() > 0
+        e.close()
+        return bool(ok)
+    except Exception as exc:  # no EGL / OSMesa: fall back to matplotlib
+        print(f"offscreen rendering unavailable ({type(exc).__name__}: {exc}); using matplotlib")
+        return False
+
+
+RENDER = can_render()
+print("MuJoCo offscreen rendering:", RENDER, "| MUJOCO_GL =", os.environ.get("MUJOCO_GL"))
+
+
+def show(env, ax, title=None):
+    if RENDER:
+        ax.imshow(env.render())
+        ax.set_xticks([])
+        ax.set_yticks([])
+    else:
+        env.unwrapped.draw(ax, title=False)
+    ax.set_title(title or f"theta_h = {env.unwrapped.theta_h:+.0f} deg", fontsize=9)
+
+
+scenes = [("train", None), ("test", 0), ("test", 1), ("test", 2), ("test", 3)]
+fig, axes = plt.subplots(2, len(scenes), figsize=(3.2 * len(scenes), 5.6))
+for k, (split, v) in enumerate(scenes):
+    env = make_env(split, v)
+    obs, _ = env.reset(seed=1)
+    show(env, axes[0, k], f"{split} reset, theta_h = {env.unwrapped.theta_h:+.1f}")
+    policy = make_expert("peg")
+    policy.reset(env)
+    for _ in range(8):                         # a few expert steps: tilted, corner near the hole
+        obs, *_ = env.step(policy(obs))
+    show(env, axes[1, k], f"step 8, peg at {obs[IDX['pth']]:.0f} deg")
+    env.close()
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# ## 2. A demonstration against the GT thresholds
+# `load_demos("peg")` holds the 100 expert demonstrations (T = 30, 50 ms per step). We replay the
+# first from its reset seed to draw snapshots, and plot the three features of the formula with its
+# thresholds: the peg angle `pth` (34.88° to trigger, 4.217° to release), the peg–hole distance
+# `d_hole_peg` (< 7.2 mm from the trigger to the end) and the peg–jaw distance `d_jaw_peg`
+# (< 5.3 mm from the trigger until the release). The distances are signed: ~0 in contact,
+# slightly negative when MuJoCo's soft contacts sink in (the grasp presses the pads ~0.3 mm into
+# the peg).
+
+# %%
+demos, uncon = load_demos("peg"), load_unconstrained("peg")
+print(f"demos {demos.states.shape}, acceptance {demos.acceptance_rate:.2f}, "
+      f"robustness min {demos.robustness.min():+.4f} | unconstrained {uncon.states.shape}, "
+      f"violating {np.mean(uncon.robustness <= 0):.0%}")
+
+i = 0
+env = make_env()
+obs, _ = env.reset(seed=int(demos.seeds[i]))
+frames, times = [], np.linspace(0, demos.horizon, n_frames).round().astype(int)
+fig, axes = plt.subplots(1, n_frames, figsize=(2.8 * n_frames, 3.0))
+k = 0
+for t in range(demos.horizon + 1):
+    if t in times:
+        show(env, axes[k], f"t={t}  pth={obs[IDX['pth']]:.0f}  d_hole={1e3 * obs[IDX['d_hole_peg']]:.1f} mm")
+        k += 1
+    if t < demos.horizon:
+        obs, *_ = env.step(demos.actions[i, t])
+assert np.array_equal(obs, demos.states[i, -1])           # the replay is exact
+fig.tight_layout()
+plt.show()
+
+
+# %%
+def feature_curves(states_list, labels, title):
+    t = np.arange(states_list[0].shape[0])
+    fig, axes = plt.subplots(1, 4, figsize=(17, 3.2))
+    for s, lab, st in zip(states_list, labels, ("k.-", ".-")):
+        kw = {"color": "0.5"} if st == ".-" else {}
+        axes[0].plot(t, s[:, IDX["pth"]], st, label=lab, **kw)
+        axes[1].plot(t, 1e3 * s[:, IDX["d_hole_peg"]], st, label=lab, **kw)
+        axes[2].plot(t, 1e3 * s[:, IDX["d_jaw_peg"]], st, label=lab, **kw)
+        axes[3].plot(t, prefix_robustness(phi, s), st, label=lab, **kw)
+    axes[0].axhline(34.88, color="r", ls="--", lw=1, label="34.88 (trigger)")
+    axes[0].axhline(4.217, color="orange", ls=":", lw=1, label="4.217 (release)")
+    axes[0].set_ylabel("peg angle pth [deg]")
+    axes[1].axhline(7.2, color="r", ls="--", lw=1, label="7.2 mm")
+    axes[1].set_ylabel("d_hole_peg [mm]")
+    axes[1].set_ylim(-1, 15)
+    axes[2].axhline(5.3, color="r", ls="--", lw=1, label="5.3 mm")
+    axes[2].set_ylabel("d_jaw_peg [mm]")
+    axes[2].set_ylim(-1, 8)
+    axes[3].axhline(0, color="r", lw=0.8)
+    axes[3].set_ylabel("GT robustness of s_0..s_t")
+    for ax in axes:
+        ax.set_xlabel("t")
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+feature_curves([demos.states[i]], [f"demo {i}"], "expert demonstration: tilt, corner on the hole, pivot, insert")
+plt.show()
+
+# %% [markdown]
+# The peg tilts to 45° during the approach; its corner touches the slot's bottom while it is
+# still at 45° (`d_hole_peg` drops to ~0): that step is the `F`'s witness $t$. From there the
+# expert pivots upright about the corner at 7.5° per step, the corner pressed on the bottom and
+# the peg held by the jaws, and ends inserted and upright. The robustness is about 0.0057: the
+# smallest margin is the jaw distance (5.3 mm minus the −0.4 mm the pads sink in) — the
+# formula mixes degrees and metres, so the metre-valued atoms set the scale.
+
+# %% [markdown]
+# ## 3. An unconstrained rollout: the straight insertion
+# The unconstrained policy turns the peg upright, goes straight down into the slot's centre and
+# holds. It is inserted as fast and earns *more* reward, but the peg never tilts past 34.88°, so
+# `F (pth > 34.88 & ...)` has no witness: the robustness stays around −26 to −35 (degrees below the
+# trigger).
+
+# %%
+env = make_env()
+neg = rollout(env, make_unconstrained("peg"), int(demos.seeds[i]))
+print(f"straight insertion from the demo's start: robustness {robustness(phi, neg.states):+.2f}, "
+      f"return {neg.rewards.sum():.1f} (demo {demos.returns[i]:.1f})")
+feature_curves([demos.states[i], neg.states], [f"demo {i}", "straight insertion, same start"],
+               "the straight insertion violates the GT")
+plt.show()
+
+fig, axes = plt.subplots(1, n_frames, figsize=(2.8 * n_frames, 3.0))
+obs, _ = env.reset(seed=int(demos.seeds[i]))
+k = 0
+for t in range(demos.horizon + 1):
+    if t in times:
+        show(env, axes[k], f"t={t}  pth={obs[IDX['pth']]:.0f}")
+        k += 1
+    if t < demos.horizon:
+        obs, *_ = env.step(neg.actions[t])
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# ## 4. Metrics and the novel test environments
+# VR / REW / TR (section V-B) of the demonstrations and of the unconstrained rollouts; then the
+# scripted expert on the test split (T = 60, tilts −90°, −45°, 45°, 90°: gravity now pulls the
+# peg sideways along the hole) — it still satisfies the GT, so the novel environments are
+# feasible.
+
+# %%
+me = evaluate(phi, demos.states, demos.rewards, demos.rewards)
+mu = evaluate(phi, uncon.states, uncon.rewards, demos.rewards)
+print(f"expert:        VR {me.vr:5.1f}%  REW {me.rew:.2f}  TR {me.tr:.3f}  (n={me.n})")
+print(f"unconstrained: VR {mu.vr:5.1f}%  REW {mu.rew:.2f}  TR {mu.tr:.3f}  (n={mu.n})")
+
+fig, axes = plt.subplots(1, P.N_TEST_VARIANTS, figsize=(3.4 * P.N_TEST_VARIANTS, 3.2))
+for v in range(P.N_TEST_VARIANTS):
+    env = make_env("test", v)
+    rhos = [robustness(phi, rollout(env, make_expert("peg"), s).states) for s in range(n_test_seeds)]
+    show(env, axes[v], f"test tilt {P.TEST_TILTS[v]:+.0f}: expert rho min {min(rhos):+.4f}")
+    env.close()
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# ## 5. A rerun recording
+# The demonstration and the straight insertion on the `step` timeline: the camera image (or, without
+# offscreen rendering, the planar outlines), the peg angle and both contact distances with their
+# thresholds. Open it with `rerun runs/08_peg_in_shallow_hole.rrd`.
+
+# %%
+Path(rrd_path).parent.mkdir(parents=True, exist_ok=True)
+rec = rr.RecordingStream("ilcl_lite_08_peg_in_shallow_hole")
+rec.save(rrd_path)
+for name, actions in (("demo", demos.actions[i]), ("straight_insertion", neg.actions)):
+    env = make_env()
+    obs, _ = env.reset(seed=int(demos.seeds[i]))
+    rec.log(f"{name}/thresholds/pth", rr.Scalars(34.88), static=True)
+    for t in range(len(actions) + 1):
+        rec.set_time("step", sequence=t)
+        if RENDER:
+            rec.log(f"{name}/camera", rr.Image(env.render()))
+        else:
+            rec.log(f"{name}/outline", rr.LineStrips2D([1e3 * np.vstack([p, p[:1]]) for _, p in env.unwrapped.geometry()]))
+        rec.log(f"{name}/pth_deg", rr.Scalars(obs[IDX["pth"]]))
+        rec.log(f"{name}/d_hole_peg_mm", rr.Scalars(1e3 * obs[IDX["d_hole_peg"]]))
+        rec.log(f"{name}/d_jaw_peg_mm", rr.Scalars(1e3 * obs[IDX["d_jaw_peg"]]))
+        if t < len(actions):
+            obs, *_ = env.step(actions[t])
+    env.close()
+rec.flush()
+print(f"wrote {rrd_path}: {Path(rrd_path).stat().st_size / 1e3:.0f} kB")
