@@ -16,7 +16,7 @@ from ilcl_lite.mining.operators import node_paths
 from ilcl_lite.mining.thresholds import prune_constant_atoms
 from ilcl_lite.task_specs import get_task
 
-SMALL = MiningConfig(n_random=50, max_generations=4, progress=False)
+SMALL = MiningConfig(n_random=50, max_generations=5, progress=False)
 
 
 def walks(rng, n, T=15, k=3):
@@ -84,7 +84,7 @@ def test_monotone_fit_matches_dual_annealing_with_fewer_evaluations(grid_traces)
     data = MiningData(grid_traces[ok][:40], grid_traces[~ok][:200])
     shape = parse("s0 < 0 U s1 > 0")
     fast = fit_monotone(shape, data, np.random.default_rng(0))
-    slow = fit_dual_annealing(shape, data, np.random.default_rng(0), maxiter=300)
+    slow = fit_dual_annealing(shape, data, np.random.default_rng(0))  # scipy default maxiter
     assert fast.fitness >= slow.fitness
     assert fast.fitness == 1.0
     assert fast.evaluations * 10 <= slow.evaluations

@@ -234,6 +234,14 @@ def _initial_population(dims: np.ndarray, seed_formulas: Sequence[Formula], conf
     return list(unique.values())
 
 
+def _unique(results: list[FitResult]) -> list[FitResult]:
+    """Drop trees that pruning made equal to an earlier one (same canonical shape)."""
+    kept: dict[Formula, FitResult] = {}
+    for result in results:
+        kept.setdefault(shape_key(result.formula), result)
+    return list(kept.values())
+
+
 def _tournament(scores: np.ndarray, rng: np.random.Generator, size: int) -> int:
     entrants = rng.integers(len(scores), size=size)
     return int(entrants[np.argmax(scores[entrants])])
@@ -302,7 +310,7 @@ def mine(expert_states, learner_states, *, names: Sequence[str] | None = None,
     try:
         population = _initial_population(dims, seed_formulas, config, rng)
         seen = {shape_key(phi) for phi in population}
-        results = fitter.fit(population)
+        results = _unique(fitter.fit(population))
         history: list[Generation] = []
         best: FitResult | None = None
         bar = tqdm(total=config.max_generations + 1, desc="GA-TL-Mining",
@@ -332,7 +340,7 @@ def mine(expert_states, learner_states, *, names: Sequence[str] | None = None,
             elite = [results[i] for i in order[:config.n_elite]]
             children = _offspring(parents, parent_scores, len(results) - len(elite), seen, dims,
                                   config, rng)
-            results = elite + fitter.fit(children)
+            results = _unique(elite + fitter.fit(children))
         bar.close()
     finally:
         fitter.close()

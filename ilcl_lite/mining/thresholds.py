@@ -107,7 +107,7 @@ def _no_parameters(phi: Formula, data: MiningData) -> FitResult:
 MAX_PROBES = 60
 
 
-ACTIVE_EXPERTS = 16
+ACTIVE_EXPERTS = 4
 """Experts the boundary searches start from; more are added only when the check on all fails."""
 
 
@@ -158,19 +158,28 @@ def fit_monotone(phi: Formula, data: MiningData, rng: np.random.Generator,
     if not expert_robustness(np.zeros((1, n)), data.experts).min() >= delta:
         return FitResult(phi.with_params(loose), 0.0, evaluations)
 
-    # rays in units of each threshold's range and coordinate orders, one per restart
+    # rays in units of each threshold's range and coordinate orders, one per restart; the
+    # rays are stratified (evenly spread in angle for two thresholds, Dirichlet draws
+    # otherwise) so they cover the boundary evenly
     k = 1 if n == 1 else restarts
-    rays = rng.dirichlet(np.ones(n), size=k) * room
+    if n == 2:
+        angle = (np.arange(k) + rng.random(k)) / k * (np.pi / 2)
+        rays = np.stack([np.cos(angle), np.sin(angle)], axis=1) * room
+    else:
+        rays = rng.dirichlet(np.ones(n), size=k) * room
     orders = np.stack([rng.permutation(n) for _ in range(k)])
 
     def boundary_points(experts) -> np.ndarray:
-        """Tighten along each ray from the loosest corner, then one threshold at a time."""
+        """Tighten along each ray from the loosest corner (those points are candidates too),
+        then one threshold at a time: (2k, n) candidate points ((1, n) for one threshold)."""
         u = np.zeros((k, n))
-        if n > 1:
-            u = to_boundary(u, rays / rays.max(axis=1, keepdims=True), experts)
+        if n == 1:
+            return to_boundary(u, np.ones((1, 1)), experts)
+        u = to_boundary(u, rays / rays.max(axis=1, keepdims=True), experts)
+        on_rays = u
         for step in range(n):
             u = to_boundary(u, np.eye(n)[orders[:, step]], experts)
-        return u
+        return np.concatenate([on_rays, u])
 
     # active set: search against a few experts, check on all, add the ones that broke
     # (the searches keep a margin of delta; half of it is allowed for rounding)
@@ -178,7 +187,7 @@ def fit_monotone(phi: Formula, data: MiningData, rng: np.random.Generator,
     while True:
         subset = data.experts if len(active) == data.n_experts else data.experts.subset(active)
         u = boundary_points(subset)
-        rho = expert_robustness(u, data.experts)                       # (k, N_E)
+        rho = expert_robustness(u, data.experts)                       # (2k, N_E)
         broken = rho.min(axis=1) < delta / 2
         grown = np.union1d(active, np.argmin(rho[broken], axis=1))
         if not broken.any() or len(active) == data.n_experts:

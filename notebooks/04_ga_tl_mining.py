@@ -1,0 +1,199 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: ilcl_lite
+#     language: python
+#     name: ilcl_lite
+# ---
+
+# %% [markdown]
+# # 04 — GA-TL-Mining: searching for a constraint
+#
+# The constraint player of ILCL (paper IV-B) looks for a pTLTL formula that **accepts every
+# expert demonstration** and **rejects as many learner trajectories as possible**. Its score is
+# the fitness of Eq. (5),
+#
+# $$\mathcal{F}_k(\phi) = \frac{|\{\xi \in \Xi_{1:k} : \rho(\xi, \phi) \le 0\}|}{|\Xi_{1:k}|}
+#   \cdot \prod_{\xi_E \in \Xi_E} \mathbb{1}[\rho(\xi_E, \phi) > 0],$$
+#
+# and a genetic algorithm searches over formula *trees* without templates; every tree's
+# thresholds are fitted to the data before it is scored. Here the learner trajectories are the
+# shipped *unconstrained* rollouts of navigation GT1 (straight to the goal), as in the first
+# round of ILCL.
+
+# %% tags=["parameters"]
+# quick=True (what CI runs) shrinks the population and the number of generations
+quick = False
+seed = 0
+n_random = 200
+max_generations = 5
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ilcl_lite.data import load_demos, load_unconstrained
+from ilcl_lite.logic import parse, pretty, robustness
+from ilcl_lite.mining import (MiningConfig, MiningData, basis_trees, crossover,
+                              fit_dual_annealing, fit_monotone, fitness, mine, mutation_a,
+                              mutation_r, random_tree)
+from ilcl_lite.task_specs import get_task
+
+if quick:
+    n_random, max_generations = 30, 2
+
+# %% [markdown]
+# ## 1. The data
+# 20 demonstrations that satisfy GT1 and 20 unconstrained rollouts that do not. Each trajectory
+# is the state sequence $s_0..s_T$ (T = 25) of the 10-D navigation state.
+
+# %%
+spec = get_task("navigation-gt1")
+names = spec.feature_names
+experts = load_demos(spec.name).states              # (20, 26, 10)
+learners = load_unconstrained(spec.name).states     # (20, 26, 10)
+print("experts", experts.shape, " learners", learners.shape)
+print("GT1:", pretty(spec.gt_formula(), names))
+
+fig, axes = plt.subplots(1, 3, figsize=(13, 3.2), sharey=True)
+for ax, feature in zip(axes, ["pR_dist", "pB_dist", "pG_dist"]):
+    i = names.index(feature)
+    ax.plot(experts[:, :, i].T, color="C0", alpha=0.5)
+    ax.plot(learners[:, :, i].T, color="C3", alpha=0.5)
+    ax.set(title=feature, xlabel="t")
+axes[0].plot([], color="C0", label="expert")
+axes[0].plot([], color="C3", label="unconstrained")
+axes[0].legend()
+fig.tight_layout()
+
+# %% [markdown]
+# ## 2. Basis trees
+# For each state dimension $i$ there are two parametric atoms, $s^{(i)} < \theta$ and
+# $s^{(i)} > \theta$. The basis trees apply $\bigcirc, \lozenge, \square$ to each atom and
+# $\mathcal{U}, \mathcal{R}$ to each ordered pair: $6\kappa + 8\kappa^2$ trees over
+# $\kappa$ dimensions. We mine over the six region features (dims 4..9).
+
+# %%
+dims = [4, 5, 6, 7, 8, 9]
+basis = basis_trees(dims)
+print(f"{len(basis)} basis trees over {len(dims)} dimensions (6k + 8k^2 = {6 * 6 + 8 * 36})")
+for phi in basis[::97]:
+    print("  ", pretty(phi, names))
+
+# %% [markdown]
+# ## 3. Fitting thresholds
+# Take the basis tree $\lozenge\, p^G_{dist} < \theta$. Robustness grows with $\theta$ (a `<`
+# atom), so the experts accept every $\theta$ above some boundary, and the learners are rejected
+# more the smaller $\theta$ is: the best threshold is the *tightest* one that still accepts
+# every expert. The monotone fit finds it with a few batched evaluations; the sweep below
+# shows the whole fitness curve for comparison.
+
+# %%
+data = MiningData(experts, learners)
+tree = parse("F pG_dist < 0", names)
+fit = fit_monotone(tree, data, np.random.default_rng(seed))
+thetas = np.linspace(-0.1, 0.6, 300 if not quick else 80)
+curve = fitness(robustness(tree, experts, params=thetas[:, None]),
+                robustness(tree, learners, params=thetas[:, None]))
+fig, ax = plt.subplots(figsize=(7, 3))
+ax.plot(thetas, curve, label="fitness F(theta)")
+ax.axvline(fit.formula.params[0], color="C2", ls="--",
+           label=f"monotone fit: {fit.formula.params[0]:.4f} ({fit.evaluations} evaluations)")
+ax.set(xlabel="theta in  F pG_dist < theta", ylabel="Eq. (5)")
+ax.legend()
+print(pretty(fit.formula, names), "fitness", fit.fitness)
+
+# %% [markdown]
+# With two thresholds the feasible set (every expert accepted) is a region closed under
+# loosening; the best points lie on its boundary. The monotone fit searches that boundary
+# along random rays and then one threshold at a time; dual annealing (the paper's choice)
+# samples the whole box. Both land on the best fitness; count the evaluations.
+
+# %%
+tree2 = parse("pB_dist > 0 U pG_dist < 0", names)
+grid = 60 if not quick else 25
+t1, t2 = np.meshgrid(np.linspace(-0.1, 0.6, grid), np.linspace(-0.1, 0.6, grid))
+params = np.stack([t1.ravel(), t2.ravel()], axis=1)
+rho_e = robustness(tree2, experts, params=params)
+landscape = fitness(rho_e, robustness(tree2, learners, params=params)).reshape(t1.shape)
+feasible = (rho_e > 0).all(axis=1).reshape(t1.shape)
+fast = fit_monotone(tree2, data, np.random.default_rng(seed))
+slow = fit_dual_annealing(tree2, data, np.random.default_rng(seed), maxiter=200 if quick else 1000)
+fig, ax = plt.subplots(figsize=(6, 4.5))
+mesh = ax.pcolormesh(t1, t2, np.where(feasible, landscape, np.nan), shading="auto")
+ax.contour(t1, t2, feasible, levels=[0.5], colors="k", linewidths=0.8)
+ax.plot(*fast.formula.params, "*", color="C1", mec="k", ms=16,
+        label=f"monotone ({fast.evaluations} evals)")
+ax.plot(*slow.formula.params, "rx", ms=10, label=f"dual annealing ({slow.evaluations} evals)")
+ax.set(xlabel="theta_1 (pB_dist > theta_1)", ylabel="theta_2 (pG_dist < theta_2)",
+       title="fitness where every expert is accepted")
+fig.colorbar(mesh, ax=ax)
+ax.legend(loc="upper left", fontsize=8)
+print("monotone      ", pretty(fast.formula, names), f"F = {fast.fitness:.3f}")
+print("dual annealing", pretty(slow.formula, names), f"F = {slow.fitness:.3f}")
+
+# %% [markdown]
+# ## 4. Genetic operators
+# Random trees grow from basis trees by inserting operators above random nodes. Offspring come
+# from **CROSSOVER** (swap random subtrees of two parents), **MUTATION-R** (replace a node by
+# one of the same kind, or remove it with its subtree) and **MUTATION-A** (insert an operator
+# above a node). Every result is simplified and must be *temporally consistent*: each non-root
+# node is temporal or lies below a temporal operator.
+
+# %%
+rng = np.random.default_rng(seed)
+a = random_tree(basis, dims, rng)
+b = random_tree(basis, dims, rng)
+print("parent a      ", pretty(a, names, digits=1))
+print("parent b      ", pretty(b, names, digits=1))
+for child in crossover(a, b, rng):
+    print("crossover     ", pretty(child, names, digits=1))
+for label, op, parent in (("mutation-R    ", mutation_r, a), ("mutation-A    ", mutation_a, b)):
+    child = None
+    while child is None:
+        child = op(parent, dims, rng)
+    print(label, pretty(child, names, digits=1))
+
+# %% [markdown]
+# ## 5. Mining
+# `mine` runs the whole search: initial population (basis + random trees), then generations of
+# parent selection by the size-regularised fitness of Eq. (7) and offspring. It stops when a
+# formula accepts every expert and rejects every learner trajectory, or at the generation cap.
+
+# %%
+config = MiningConfig(n_random=n_random, max_generations=max_generations)
+result = mine(experts, learners, names=names, dims=dims, config=config, seed=seed)
+print("mined:", result)
+print("text: ", result.text)
+for g in result.history:
+    print(f"  generation {g.index}: best {g.best_fitness:.3f}  mean {g.mean_fitness:.3f}  "
+          f"{g.unique_formulas} trees  {g.evaluations:.3g} evaluations  {g.seconds:.1f}s")
+
+# %%
+fig, ax = plt.subplots(figsize=(6, 3))
+ax.plot([g.index for g in result.history], [g.best_fitness for g in result.history], "o-",
+        label="best")
+ax.plot([g.index for g in result.history], [g.mean_fitness for g in result.history], "s-",
+        label="population mean")
+ax.set(xlabel="generation", ylabel="Eq. (5) fitness", ylim=(0, 1.05))
+ax.legend()
+
+# %% [markdown]
+# ## 6. What was learned
+# The first round separates the demonstrations from *straight-to-goal* behaviour, so a simple
+# formula is enough; it is usually not GT1 yet. In ILCL the next policy is trained under this
+# constraint, its trajectories join the learner set, and mining runs again (notebook 06).
+
+# %%
+gt = spec.gt_formula()
+for label, phi in (("mined", result.formula), ("GT1", gt)):
+    print(f"{label:5s} accepts {np.mean(robustness(phi, experts) > 0):.0%} of the demos, "
+          f"rejects {np.mean(robustness(phi, learners) <= 0):.0%} of the unconstrained rollouts")
+print("top of the last population:")
+for r in result.population[:5]:
+    print(f"  {r.fitness:.3f}  {pretty(r.formula, names)}")
