@@ -135,7 +135,14 @@ def _check_params(phi: Formula, params) -> np.ndarray:
 
 
 class _Evaluator:
-    """Evaluates every node of one formula on time-major features ``{index: (T, N)}``."""
+    """Evaluates every node of one formula on time-major features ``{index: (T, N)}``.
+
+    Every array a node returns is a fresh scratch buffer owned by this evaluation (atoms and
+    constants allocate; every other node computes in place into a child's buffer), so a call
+    allocates about one array per atom: fresh memory is expensive to touch (page faults) at
+    the sizes mining uses. When recording sub-formula traces, a copy is kept of each result
+    before a parent overwrites it.
+    """
 
     def __init__(self, features: dict[int, np.ndarray], shape: tuple[int, int],
                  thresholds: np.ndarray | None, record: bool):
@@ -151,14 +158,20 @@ class _Evaluator:
         return np.full((self.T, 1, self.N), value)
 
     def eval(self, node: Formula) -> np.ndarray:
-        """Robustness of ``node`` at every t: (T, M or 1, N)."""
+        """Robustness of ``node`` at every t: (T, M or 1, N), a scratch buffer."""
         if self.recorded is not None:
             slot = len(self.recorded)
             self.recorded.append((node, None))
         out = self._eval(node)
         if self.recorded is not None:
-            self.recorded[slot] = (node, out)
+            self.recorded[slot] = (node, out.copy())
         return out
+
+    @staticmethod
+    def _into_either(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """The operand whose buffer can hold the broadcast result (None: allocate)."""
+        shape = np.broadcast_shapes(a.shape, b.shape)
+        return a if a.shape == shape else b if b.shape == shape else None
 
     def _eval(self, node: Formula) -> np.ndarray:
         if isinstance(node, Atom):
@@ -171,41 +184,41 @@ class _Evaluator:
                 c = self.thresholds[None, :, column, None]               # (1, M, 1)
             return c - feature if node.op == "<" else feature - c
         if isinstance(node, Not):
-            return -self.eval(node.child)
+            child = self.eval(node.child)
+            return np.negative(child, out=child)
         if isinstance(node, Top):
             return self.constant(np.inf)
         if isinstance(node, Bottom):
             return self.constant(-np.inf)
-        if isinstance(node, And):
-            return np.minimum(self.eval(node.left), self.eval(node.right))
-        if isinstance(node, Or):
-            return np.maximum(self.eval(node.left), self.eval(node.right))
+        if isinstance(node, (And, Or)):
+            a, b = self.eval(node.left), self.eval(node.right)
+            combine = np.minimum if isinstance(node, And) else np.maximum
+            return combine(a, b, out=self._into_either(a, b))
         if isinstance(node, Next):
             child = self.eval(node.child)
-            out = np.empty_like(child)
-            out[:-1] = child[1:]
-            out[-1] = -np.inf
-            return out
+            child[:-1] = child[1:]
+            child[-1] = -np.inf
+            return child
         if isinstance(node, (Eventually, Always)):
             # backward running max/min, row by row in place (faster than ufunc.accumulate)
             child = self.eval(node.child)
             combine = np.maximum if isinstance(node, Eventually) else np.minimum
-            out = np.empty_like(child)
-            out[-1] = child[-1]
-            rows, child_rows = list(out), list(child)
+            rows = list(child)
             for t in range(self.T - 2, -1, -1):
-                combine(child_rows[t], rows[t + 1], out=rows[t])
-            return out
+                combine(rows[t], rows[t + 1], out=rows[t])
+            return child
         if isinstance(node, (Until, Release)):
+            # out[t] = outer(g[t], inner(f[t], out[t + 1])), out[T-1] = g[T-1]: in g's buffer
             f, g = self.eval(node.left), self.eval(node.right)
             inner, outer = (np.minimum, np.maximum) if isinstance(node, Until) else \
                 (np.maximum, np.minimum)
-            out = np.empty(np.broadcast_shapes(f.shape, g.shape))
-            out[-1] = g[-1]
-            rows, f_rows, g_rows = list(out), list(f), list(g)
+            shape = np.broadcast_shapes(f.shape, g.shape)
+            out = g if g.shape == shape else np.broadcast_to(g, shape).copy()
+            rows, f_rows = list(out), list(f)
+            step = np.empty(shape[1:])
             for t in range(self.T - 2, -1, -1):
-                inner(f_rows[t], rows[t + 1], out=rows[t])
-                outer(g_rows[t], rows[t], out=rows[t])
+                inner(f_rows[t], rows[t + 1], out=step)
+                outer(rows[t], step, out=rows[t])
             return out
         raise TypeError(f"unknown formula node {type(node).__name__}")
 
