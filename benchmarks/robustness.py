@@ -29,38 +29,18 @@ import rtamt
 sys.path.insert(0, str(Path(__file__).parent))
 from _timing import best_time  # noqa: E402
 
-from ilcl_lite.logic import prepare_states, robustness, to_text  # noqa: E402
-from ilcl_lite.logic.syntax import (Always, And, Atom, Eventually, Not, Or, Release,  # noqa: E402
-                                    Until)
+from ilcl_lite.logic import prepare_states, robustness, to_stl, to_text  # noqa: E402
 from ilcl_lite.task_specs import TASKS  # noqa: E402
 
 N, T, M = 1000, 50, 256
 N_RTAMT = 20
 
 
-def rtamt_text(phi) -> str:
-    """Our formula in rtamt's STL syntax (release through its dual)."""
-    if isinstance(phi, Atom):
-        return f"(s{phi.index} {phi.op} {phi.threshold!r})"
-    if isinstance(phi, Not):
-        return f"(not {rtamt_text(phi.child)})"
-    if isinstance(phi, (And, Or, Until)):
-        word = {And: "and", Or: "or", Until: "until"}[type(phi)]
-        return f"({rtamt_text(phi.left)} {word} {rtamt_text(phi.right)})"
-    if isinstance(phi, Eventually):
-        return f"(eventually {rtamt_text(phi.child)})"
-    if isinstance(phi, Always):
-        return f"(always {rtamt_text(phi.child)})"
-    if isinstance(phi, Release):
-        return f"(not ((not {rtamt_text(phi.left)}) until (not {rtamt_text(phi.right)})))"
-    raise TypeError(f"no rtamt translation for {type(phi).__name__}")
-
-
 def rtamt_monitor(phi, k: int):
     spec = rtamt.StlDiscreteTimeOfflineSpecification()
     for i in range(k):
         spec.declare_var(f"s{i}", "float")
-    spec.spec = rtamt_text(phi)
+    spec.spec = to_stl(phi)
     spec.parse()
     return spec
 

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from ilcl_lite.logic import (FALSE, TRUE, Always, And, Atom, Bottom, Eventually, Next, Not, Or,
                              Release, Top, Until, parse, prepare_states, robustness,
-                             robustness_trace, satisfied, subformula_traces)
+                             robustness_trace, satisfied, subformula_traces, to_stl)
 from ilcl_lite.task_specs import TASKS
 
 INF = math.inf
@@ -129,33 +129,11 @@ def test_navigation_gt1_by_hand():
 # ---------------------------------------------------------------------------------------------
 # rtamt's discrete-time offline monitor as an independent oracle
 # ---------------------------------------------------------------------------------------------
-def to_rtamt(phi) -> str:
-    """Our formula in rtamt's STL syntax; R through its dual, next excluded."""
-    if isinstance(phi, Atom):
-        return f"(s{phi.index} {phi.op} {phi.threshold!r})"
-    if isinstance(phi, Not):
-        return f"(not {to_rtamt(phi.child)})"
-    if isinstance(phi, And):
-        return f"({to_rtamt(phi.left)} and {to_rtamt(phi.right)})"
-    if isinstance(phi, Or):
-        return f"({to_rtamt(phi.left)} or {to_rtamt(phi.right)})"
-    if isinstance(phi, Eventually):
-        return f"(eventually {to_rtamt(phi.child)})"
-    if isinstance(phi, Always):
-        return f"(always {to_rtamt(phi.child)})"
-    if isinstance(phi, Until):
-        return f"({to_rtamt(phi.left)} until {to_rtamt(phi.right)})"
-    if isinstance(phi, Release):
-        left, right = to_rtamt(phi.left), to_rtamt(phi.right)
-        return f"(not ((not {left}) until (not {right})))"
-    raise TypeError(phi)
-
-
 def rtamt_robustness(phi, trace: np.ndarray) -> float:
     spec = rtamt.StlDiscreteTimeOfflineSpecification()
     for i in range(trace.shape[1]):
         spec.declare_var(f"s{i}", "float")
-    spec.spec = to_rtamt(phi)
+    spec.spec = to_stl(phi)
     spec.parse()
     data = {"time": list(range(len(trace)))}
     data.update({f"s{i}": trace[:, i].tolist() for i in range(trace.shape[1])})
@@ -183,6 +161,15 @@ def test_matches_rtamt(phi, states):
     # (rtamt 0.4 fails on one-sample traces; those are covered by the brute-force oracle)
     trace = states[0]
     assert robustness(phi, trace) == pytest.approx(rtamt_robustness(phi, trace), abs=1e-12)
+
+
+def test_to_stl_text():
+    phi = parse("G s0 < 1 & (s1 > 2 R !(s2 < 0.5))")
+    assert to_stl(phi) == ("((always (s0 < 1.0)) and (not ((not (s1 > 2.0)) until "
+                           "(not (not (s2 < 0.5))))))")
+    assert to_stl(parse("F x < 1", ["x"]), ["x"]) == "(eventually (x < 1.0))"
+    with pytest.raises(ValueError, match="Next"):
+        to_stl(parse("X s0 < 1"))
 
 
 def test_rtamt_on_table_one_formulas():

@@ -27,7 +27,7 @@ from typing import Mapping, Sequence
 from .syntax import (FALSE, TRUE, Always, And, Atom, Bottom, Eventually, Formula, Next, Not, Or,
                      Release, Top, Until)
 
-__all__ = ["ParseError", "parse", "to_text", "pretty", "to_latex", "feature_index"]
+__all__ = ["ParseError", "parse", "to_text", "pretty", "to_latex", "to_stl", "feature_index"]
 
 KEYWORDS = frozenset({"true", "false", "X", "F", "G", "U", "R"})
 _UNICODE = {"□": "G", "◇": "F", "○": "X", "∧": "&", "∨": "|", "¬": "!", "𝒰": "U", "ℛ": "R",
@@ -318,3 +318,32 @@ def to_latex(phi: Formula, names: Sequence[str] | Mapping[str, int] | None = Non
     _check_names(names)
     return _render(phi, _LATEX, lambda a: (f"{_latex_name(_name_of(names, a.index))} {a.op} "
                                            f"{_number(a.threshold, digits)}"))
+
+
+def to_stl(phi: Formula, names: Sequence[str] | Mapping[str, int] | None = None) -> str:
+    """The formula in the STL syntax of rtamt's discrete-time monitors (``always``,
+    ``eventually``, ``until``, ``and``, ``or``, ``not``), fully parenthesised.
+
+    Release is written through its dual, ``not((not f) until (not g))``. ``next`` has no
+    counterpart with our semantics (rtamt's next is not strong at the last sample), nor do
+    ``true``/``false``: both raise ``ValueError``.
+    """
+    _check_names(names)
+
+    def go(node: Formula) -> str:
+        if isinstance(node, Atom):
+            return f"({_name_of(names, node.index)} {node.op} {node.threshold!r})"
+        if isinstance(node, Not):
+            return f"(not {go(node.child)})"
+        if isinstance(node, (And, Or, Until)):
+            word = {And: "and", Or: "or", Until: "until"}[type(node)]
+            return f"({go(node.left)} {word} {go(node.right)})"
+        if isinstance(node, Eventually):
+            return f"(eventually {go(node.child)})"
+        if isinstance(node, Always):
+            return f"(always {go(node.child)})"
+        if isinstance(node, Release):
+            return f"(not ((not {go(node.left)}) until (not {go(node.right)})))"
+        raise ValueError(f"{type(node).__name__} has no rtamt STL counterpart with these semantics")
+
+    return go(phi)
