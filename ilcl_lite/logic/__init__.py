@@ -5,13 +5,15 @@ from .robustness import (PreparedStates, prepare_states, robustness, robustness_
 from .simplify import canonical, simplify
 from .syntax import (FALSE, TRUE, Always, And, Atom, Bottom, Eventually, Formula, Next, Not, Or,
                      Release, Top, Until)
-from .text import ParseError, parse, pretty, to_latex, to_text
+from .text import ParseError, parse, pretty, to_latex, to_stl, to_text
+from .automaton import DFA, to_dfa
 
 __all__ = [
     "Formula", "Top", "Bottom", "TRUE", "FALSE", "Atom", "Not", "And", "Or", "Next",
     "Eventually", "Always", "Until", "Release",
-    "parse", "ParseError", "to_text", "pretty", "to_latex",
+    "parse", "ParseError", "to_text", "pretty", "to_latex", "to_stl",
     "simplify", "canonical",
     "robustness", "robustness_trace", "satisfied", "subformula_traces", "prepare_states",
     "PreparedStates",
+    "DFA", "to_dfa",
 ]

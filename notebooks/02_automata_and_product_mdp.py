@@ -1,0 +1,240 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: ilcl_lite
+#     language: python
+#     name: ilcl_lite
+# ---
+
+# %% [markdown]
+# # 02 — From a constraint to an automaton: the DFA and the product MDP
+#
+# A TLTL constraint is **non-Markovian**: whether a trajectory satisfies
+# `G pR_dist > 0.2 & (pB_dist > 0.25 U pG_dist < 0.08)` depends on its whole history, not on
+# the current state. Logic-CRL (paper section IV-C, "PCMDP") restores the Markov property by
+# running a **deterministic finite automaton** (DFA) of the formula next to the environment
+# and giving the policy the automaton state as part of its observation:
+#
+# $$q_t = \delta_\phi\big(q_{t-1}, \mathcal{L}_\phi(s_t)\big), \qquad
+#   \text{observation}_t = (s_t, \mathrm{onehot}(q_t)).$$
+#
+# This notebook builds the DFAs of the two navigation constraints of Table I, draws them,
+# steps them along a trajectory that satisfies and one that violates, checks that the DFA
+# agrees with the robustness (accepted $\iff \rho > 0$), shows the product observation of a
+# wrapped environment, and writes everything to a [rerun](https://rerun.io) recording.
+
+# %% tags=["parameters"]
+# quick=True (what CI runs) only uses fewer sub-envs in the vector-env example
+quick = False
+# sub-envs of the vector-env example (section 4)
+n_envs = 8
+# where the rerun recording goes (runs/ is git-ignored)
+recording_path = "runs/02_automata_and_product_mdp.rrd"
+
+# %%
+import time
+
+import gymnasium as gym
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ilcl_lite.envs import ProductEnv
+from ilcl_lite.envs.navigation import BLUE, GREEN, RED, Regions, navigation_features
+from ilcl_lite.logic import pretty, robustness, satisfied, to_dfa, to_text
+from ilcl_lite.task_specs import get_task
+from ilcl_lite.viz import draw_dfa, log_trajectories
+
+if quick:
+    n_envs = 2
+
+# %% [markdown]
+# ## 1. The DFA of a formula
+# `to_dfa(phi)` builds the automaton by **formula progression**: a state is what the rest of
+# the trace still has to satisfy, and reading a letter (the truth values of the atoms at one
+# time step) rewrites it. The result is minimised, so each state is a genuinely different
+# "situation". For GT1 there are three: *still owing green* (start), *green reached, only
+# "avoid red" left* (accepting), and the rejecting **sink**, entered the moment a violation
+# can no longer be repaired.
+
+# %%
+gt1_task, gt2_task = get_task("navigation-gt1"), get_task("navigation-gt2")
+names = gt1_task.feature_names
+gt1, gt2 = gt1_task.gt_formula(), gt2_task.gt_formula()
+dfas = {"GT1": to_dfa(gt1), "GT2": to_dfa(gt2)}
+for label, dfa in dfas.items():
+    print(f"{label}: {pretty(dfa.formula, names)}")
+    print(f"  {dfa.n_states} states, initial q{dfa.initial}, accepting "
+          f"{sorted(dfa.accepting)}, rejecting sink {dfa.sink}")
+    for q in range(dfa.n_states):
+        print(f"    q{q}: {dfa.describe(q, names)}")
+
+# %% [markdown]
+# The drawing puts states left to right by distance from the start; a double circle is
+# accepting, grey is the sink. An edge's guard says which atom values take it (a false atom
+# `x < c` is written `x ≥ c`: the comparisons are strict, exactly like robustness > 0).
+
+# %%
+fig, axes = plt.subplots(2, 1, figsize=(11, 9))
+for ax, (label, dfa) in zip(axes, dfas.items()):
+    draw_dfa(dfa, ax, names, title=f"{label}: {to_text(dfa.formula, names)}")
+fig.tight_layout()
+
+# %% [markdown]
+# Building is cheap (well under a millisecond), and the automaton is cached by the formula's
+# *shape*: changing thresholds — what mining does all the time — only changes the labelling.
+
+# %%
+start = time.perf_counter()
+for _ in range(100):
+    shifted = to_dfa(gt1.with_params(gt1.params + 0.05))
+print(f"to_dfa with new thresholds: {(time.perf_counter() - start) * 10:.3f} ms per call")
+print("same automaton object:", shifted.table is dfas["GT1"].table,
+      "| thresholds now", shifted.formula.params)
+
+# %% [markdown]
+# ## 2. Labelling: from a state to a letter
+# The DFA's alphabet is $2^{AP}$: one bit per distinct atom. `dfa.label(s)` gives those bits
+# with the same strict comparisons as the robustness, so a tie (`x == c`) makes `x < c`
+# false *and* `!(x < c)` false — both have robustness 0, which is not > 0.
+
+# %%
+dfa = dfas["GT1"]
+print("atoms (propositions):", [pretty(a, names) for a in dfa.literals])
+state = np.zeros(10)
+state[[4, 6, 8]] = [0.5, 0.05, 0.25]          # far from red, near green, exactly at blue's 0.25
+print("label:", dict(zip([pretty(a, names) for a in dfa.literals], dfa.label(state))))
+
+# %% [markdown]
+# ## 3. Stepping along trajectories
+# A navigation scene with one disc of each colour and hand-drawn paths; the 10-D states are
+# computed with the navigation task's own feature function. `dfa.run(states)` returns
+# $q_0$ followed by the state after each time step (T+1 values); a trajectory is accepted iff
+# its last state is accepting.
+
+# %%
+regions = Regions(centers=np.array([[0.55, 0.5], [0.2, 0.85], [0.45, 0.2]]),
+                  radii=np.array([0.05, 0.05, 0.05]), colors=np.array([RED, GREEN, BLUE]))
+start_xy, goal = np.array([0.1, 0.1]), np.array([0.9, 0.9])
+
+
+def polyline(*points, steps=25):
+    """Positions (steps, 2) evenly spaced along the polyline through ``points``."""
+    points = np.asarray(points, dtype=float)
+    lengths = np.r_[0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    s = np.linspace(0, lengths[-1], steps)
+    return np.stack([np.interp(s, lengths, points[:, i]) for i in range(2)], axis=1)
+
+
+def states_of(xy):
+    """The 10-D navigation state sequence (T, 10) of positions (T, 2)."""
+    return np.concatenate([xy, np.broadcast_to(goal, xy.shape),
+                           navigation_features(xy, regions)], axis=1)
+
+
+paths = {
+    "via green (satisfies GT1)": polyline(start_xy, [0.12, 0.5], [0.2, 0.78], [0.45, 0.9], goal),
+    "straight to goal (violates GT1)": polyline(start_xy, goal),
+    "red, green, blue tour (satisfies GT2)": polyline(start_xy, [0.55, 0.5], [0.2, 0.85],
+                                                      [0.45, 0.2], goal),
+    "green, then blue only (violates GT2)": polyline(start_xy, [0.2, 0.85], [0.45, 0.2], goal),
+}
+trajectories = np.stack([states_of(xy) for xy in paths.values()])   # (N=4, T=25, 10)
+which = {"GT1": [0, 1], "GT2": [2, 3]}
+
+fig, axes = plt.subplots(2, 3, figsize=(14, 8), gridspec_kw={"width_ratios": [1, 1.4, 1.4]})
+for row, (label, idx) in enumerate(which.items()):
+    dfa = dfas[label]
+    dfa_formula = dfa.formula
+    ax = axes[row, 0]
+    for center, radius, color in zip(regions.centers, regions.radii, regions.colors):
+        ax.add_patch(plt.Circle(center, radius, color="rgb"[color], alpha=0.6))
+    q = dfa.run(trajectories[idx])                                     # (2, T+1)
+    for j, i in enumerate(idx):
+        name = list(paths)[i]
+        ax.plot(*paths[name].T, marker=".", label=name)
+        ok = dfa.accepts(trajectories[i])
+        assert ok == satisfied(dfa_formula, trajectories[i])         # DFA == robustness > 0
+        axes[row, 1 + j].step(np.arange(q.shape[1]), q[j], where="post", color=f"C{j}")
+        axes[row, 1 + j].set(title=f"{name}\naccepted = {ok}, "
+                                   f"rho = {robustness(dfa_formula, trajectories[i]):+.3f}",
+                             xlabel="t (0 = before s_0)", ylabel="DFA state",
+                             yticks=range(dfa.n_states))
+    ax.plot(*goal, "y*", ms=15)
+    ax.set(xlim=(0, 1), ylim=(0, 1), aspect="equal", title=f"{label} on two paths")
+    ax.legend(loc="lower right", fontsize=7)
+fig.tight_layout()
+
+# %% [markdown]
+# On a whole batch the run is vectorised over trajectories (one table lookup per time step),
+# and acceptance agrees with the robustness on every trajectory — here the four above plus
+# the 20 shipped GT1 demonstrations, which all satisfy GT1.
+
+# %%
+from ilcl_lite.data import load_demos  # noqa: E402
+
+demos = load_demos("navigation-gt1")
+for label, batch, what in (("GT1", trajectories, "hand-drawn"), ("GT2", trajectories, "hand-drawn"),
+                           ("GT1", demos.states, "GT1 demos")):
+    dfa = dfas[label]
+    agree = np.array_equal(dfa.accepts(batch), satisfied(dfa.formula, batch))
+    print(f"{label} on {what:10s}: accepted {dfa.accepts(batch).astype(int)}, "
+          f"agrees with robustness: {agree}")
+    assert agree
+
+# %% [markdown]
+# ## 4. The product MDP
+# `ProductEnv(env, phi)` wraps a gymnasium env: its observation is the env observation
+# followed by the one-hot DFA state, and `info` carries `q`, `accepting` and `in_sink`; when
+# an episode ends, `info["robustness"]` is the robustness of phi over the whole episode
+# $s_0..s_T$ (the reset state counts: after `reset` the DFA has already read $s_0$).
+
+# %%
+env = ProductEnv(gym.make(gt1_task.env_id), gt1)
+print("observation space:", env.observation_space.shape,
+      f"= {env.env.observation_space.shape[0]} features + {env.dfa.n_states} DFA states")
+obs, info = env.reset(seed=0)
+print(f"reset: q = {info['q']}, one-hot part = {obs[-env.dfa.n_states:]}")
+env.action_space.seed(0)
+for t in range(1000):
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    if t < 3 or terminated or truncated:
+        print(f"step {t + 1:2d}: q = {info['q']}, accepting = {info['accepting']}, "
+              f"in_sink = {info['in_sink']}, one-hot = {obs[-env.dfa.n_states:]}")
+    if terminated or truncated:
+        print(f"episode over: robustness = {info['robustness']:+.3f} "
+              f"(accepting = {info['accepting']})")
+        break
+
+# %% [markdown]
+# It works with vectorised envs too: wrap each sub-env (`SyncVectorEnv([lambda:
+# ProductEnv(...)] * n)`), or wrap the vector env once with `ProductVectorEnv`, which steps
+# all the DFAs in one lookup.
+
+# %%
+from ilcl_lite.envs import ProductVectorEnv  # noqa: E402
+
+vec = ProductVectorEnv(gym.vector.SyncVectorEnv([lambda: gym.make(gt1_task.env_id)] * n_envs),
+                       gt1)
+obs, info = vec.reset(seed=1)
+print("vector observation:", obs.shape, f"| q of the {n_envs} envs:", info["q"])
+vec.action_space.seed(1)
+for _ in range(gt1_task.horizon_train):
+    obs, reward, terminated, truncated, info = vec.step(vec.action_space.sample())
+print("after one episode: robustness", np.round(info["robustness"], 3),
+      "| accepting", info["accepting"])
+
+# %% [markdown]
+# ## 5. A rerun recording
+# `log_trajectories` writes the trajectories to a `.rrd` file: positions over time, the DFA
+# state as a scalar track, and the robustness of every sub-formula. Open it with
+# `rerun runs/02_automata_and_product_mdp.rrd` (the `rerun` viewer is installed with the
+# `rerun-sdk` package) and scrub the `step` timeline.
+
+# %%
+path = log_trajectories(recording_path, trajectories[which["GT1"]], gt1, names=names)
+print(f"wrote {path} ({path.stat().st_size / 1024:.1f} KiB); open with:  rerun {path}")
