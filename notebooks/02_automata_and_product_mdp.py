@@ -44,7 +44,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ilcl_lite.envs import ProductEnv
-from ilcl_lite.envs.navigation import BLUE, GREEN, RED, Regions, navigation_features
+from ilcl_lite.envs.navigation import BLUE, GREEN, RED, Regions, navigation_states, polyline
 from ilcl_lite.logic import pretty, robustness, satisfied, to_dfa, to_text
 from ilcl_lite.task_specs import get_task
 from ilcl_lite.viz import draw_dfa, log_trajectories
@@ -122,18 +122,9 @@ regions = Regions(centers=np.array([[0.55, 0.5], [0.2, 0.85], [0.45, 0.2]]),
 start_xy, goal = np.array([0.1, 0.1]), np.array([0.9, 0.9])
 
 
-def polyline(*points, steps=25):
-    """Positions (steps, 2) evenly spaced along the polyline through ``points``."""
-    points = np.asarray(points, dtype=float)
-    lengths = np.r_[0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
-    s = np.linspace(0, lengths[-1], steps)
-    return np.stack([np.interp(s, lengths, points[:, i]) for i in range(2)], axis=1)
-
-
 def states_of(xy):
     """The 10-D navigation state sequence (T, 10) of positions (T, 2)."""
-    return np.concatenate([xy, np.broadcast_to(goal, xy.shape),
-                           navigation_features(xy, regions)], axis=1)
+    return navigation_states(xy, goal, regions)
 
 
 paths = {

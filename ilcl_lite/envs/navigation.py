@@ -46,7 +46,8 @@ from gymnasium import spaces
 from ..task_specs import get_task
 
 __all__ = [
-    "NavigationEnv", "Regions", "navigation_features", "navigation_reward",
+    "NavigationEnv", "Regions", "navigation_features", "navigation_states", "navigation_reward",
+    "polyline",
     "RED", "GREEN", "BLUE", "N_TEST_VARIANTS", "V_MAX",
 ]
 
@@ -99,6 +100,27 @@ def navigation_features(agent: np.ndarray, regions: Regions) -> np.ndarray:
         out[..., 2 * color] = dj
         out[..., 2 * color + 1] = np.arctan2(dy, dx)
     return out
+
+
+def navigation_states(agent: np.ndarray, goal: np.ndarray, regions: Regions) -> np.ndarray:
+    """The 10-D state sequence of positions ``agent`` (T, 2) with a fixed ``goal`` (2,):
+    ``(x_agt, y_agt, x_goal, y_goal, pR_dist, pR_ang, pG_dist, pG_ang, pB_dist, pB_ang)``,
+    (T, 10) -- what the env observes along a path (for hand-drawn trajectories)."""
+    agent = np.asarray(agent, dtype=float)
+    if agent.ndim != 2 or agent.shape[1] != 2:
+        raise ValueError(f"agent positions must have shape (T, 2), got {agent.shape}")
+    goal = np.broadcast_to(np.asarray(goal, dtype=float), agent.shape)
+    return np.concatenate([agent, goal, navigation_features(agent, regions)], axis=1)
+
+
+def polyline(*points, steps: int = 25) -> np.ndarray:
+    """Positions (steps, 2) evenly spaced along the polyline through ``points`` (each (2,))."""
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2 or steps < 2:
+        raise ValueError("polyline needs two or more 2-D points and steps >= 2")
+    lengths = np.r_[0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    s = np.linspace(0, lengths[-1], steps)
+    return np.stack([np.interp(s, lengths, points[:, i]) for i in range(2)], axis=1)
 
 
 def navigation_reward(states: np.ndarray) -> np.ndarray:
