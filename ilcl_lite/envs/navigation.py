@@ -44,6 +44,7 @@ import pymunk
 from gymnasium import spaces
 
 from ..task_specs import get_task
+from .splits import check_split
 
 __all__ = [
     "NavigationEnv", "Regions", "navigation_features", "navigation_states", "navigation_reward",
@@ -392,13 +393,7 @@ class NavigationEnv(gym.Env):
     def __init__(self, task: str = "navigation-gt1", split: str = "train", variant: int | None = None):
         if task not in ("navigation-gt1", "navigation-gt2"):
             raise ValueError(f"NavigationEnv task must be 'navigation-gt1' or 'navigation-gt2', got {task!r}")
-        if split not in ("train", "test"):
-            raise ValueError(f"split must be 'train' or 'test', got {split!r}")
-        if variant is not None:
-            if split != "test":
-                raise ValueError("variant selects a novel test environment; use it with split='test'")
-            if not (isinstance(variant, (int, np.integer)) and 0 <= variant < N_TEST_VARIANTS):
-                raise ValueError(f"variant must be None or an int in [0, {N_TEST_VARIANTS}), got {variant!r}")
+        check_split(split, variant, N_TEST_VARIANTS)
         self.spec_ = get_task(task)
         self.task = task
         self.constraint = task.rsplit("-", 1)[1]

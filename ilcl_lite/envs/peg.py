@@ -72,6 +72,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..task_specs import get_task
+from .splits import check_split
 
 __all__ = ["PegInShallowHoleEnv", "peg_reward", "MODEL_PATH", "TEST_TILTS", "N_TEST_VARIANTS",
            "PEG_WIDTH", "PEG_LENGTH", "HOLE_WIDTH", "HOLE_DEPTH", "Y_STAR", "INSERT_TOL",
@@ -206,13 +207,7 @@ class PegInShallowHoleEnv(gym.Env):
 
     def __init__(self, split: str = "train", variant: int | None = None,
                  render_mode: str | None = None, width: int = 480, height: int = 360):
-        if split not in ("train", "test"):
-            raise ValueError(f"split must be 'train' or 'test', got {split!r}")
-        if variant is not None:
-            if split != "test":
-                raise ValueError("variant selects a novel test environment; use it with split='test'")
-            if not (isinstance(variant, (int, np.integer)) and 0 <= variant < N_TEST_VARIANTS):
-                raise ValueError(f"variant must be None or an int in [0, {N_TEST_VARIANTS}), got {variant!r}")
+        check_split(split, variant, N_TEST_VARIANTS)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.spec_ = get_task("peg")

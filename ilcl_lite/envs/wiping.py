@@ -42,6 +42,7 @@ import pymunk
 from gymnasium import spaces
 
 from ..task_specs import get_task
+from .splits import check_split
 
 __all__ = ["WipingEnv", "wiping_reward", "TEST_FREQUENCIES", "N_TEST_VARIANTS",
            "ROLLER_RADIUS", "F_MAX", "DT", "GRAVITY", "MASS"]
@@ -158,13 +159,7 @@ class WipingEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, split: str = "train", variant: int | None = None):
-        if split not in ("train", "test"):
-            raise ValueError(f"split must be 'train' or 'test', got {split!r}")
-        if variant is not None:
-            if split != "test":
-                raise ValueError("variant selects a novel test environment; use it with split='test'")
-            if not (isinstance(variant, (int, np.integer)) and 0 <= variant < N_TEST_VARIANTS):
-                raise ValueError(f"variant must be None or an int in [0, {N_TEST_VARIANTS}), got {variant!r}")
+        check_split(split, variant, N_TEST_VARIANTS)
         self.spec_ = get_task("wiping")
         self.task = "wiping"
         self.split = split
