@@ -1,0 +1,17 @@
+"""Logic-CRL (paper IV-C): SAC-Lagrangian on the product MDP with constraint redistribution.
+
+- ``costs``: Eq. (8) dense trajectory cost, Eq. (9) redistribution, Eq. (10) threshold;
+- ``buffer``: replay of whole trajectories in the product space, relabelled per formula;
+- ``lagrange``: multiplier updates (dual gradient ascent, PID Lagrangian);
+- ``sac_lagrangian``: the agent, ``train``, ``Policy`` (sample, save, load).
+"""
+
+from .buffer import TrajectoryBuffer
+from .costs import cost_threshold, dense_cost, step_costs, violation
+from .lagrange import GradientLagrange, PIDLagrange, make_lagrange
+from .sac_lagrangian import (Actor, CRLConfig, Critics, Policy, Rollouts, make_vector_env,
+                             sample_trajectories, train)
+
+__all__ = ["CRLConfig", "train", "Policy", "Rollouts", "sample_trajectories", "Actor", "Critics",
+           "TrajectoryBuffer", "dense_cost", "step_costs", "cost_threshold", "violation",
+           "GradientLagrange", "PIDLagrange", "make_lagrange", "make_vector_env"]

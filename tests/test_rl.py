@@ -1,0 +1,196 @@
+"""Logic-CRL (ilcl_lite.rl): Eq. 8-10 costs, trajectory replay, multiplier updates, a tiny train.
+
+Fast tests only (the navigation training test is tests/test_crl_navigation.py).
+"""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from ilcl_lite.logic import parse, robustness, to_dfa
+from ilcl_lite.rl import (CRLConfig, Critics, GradientLagrange, PIDLagrange, Policy,
+                          TrajectoryBuffer, cost_threshold, dense_cost, step_costs, train)
+from ilcl_lite.rl.sac_lagrangian import make_vector_env, _Runner
+from ilcl_lite.task_specs import get_task
+
+GT1 = get_task("navigation-gt1")
+
+
+# -- Eq. (8)-(10) ------------------------------------------------------------------------
+def test_dense_cost_eq8():
+    rho = np.array([0.5, 1e-9, 0.0, -0.3, -5.0, -np.inf, np.inf])
+    c = dense_cost(rho, alpha=0.5, upsilon=1.0)
+    np.testing.assert_allclose(c, [0.0, 0.0, 0.5, 0.5 + 0.5 * 0.3, 1.0, 1.0, 0.0])
+    c2 = dense_cost(np.array([-0.3]), alpha=0.2, upsilon=0.5)
+    np.testing.assert_allclose(c2, [0.2 + 0.8 / 0.5 * 0.3])
+    with pytest.raises(ValueError):
+        dense_cost(rho, alpha=1.5)
+    with pytest.raises(ValueError):
+        dense_cost(rho, upsilon=0.0)
+    with pytest.raises(ValueError):
+        dense_cost(np.array([np.nan]))
+
+
+def test_step_costs_uniform_and_delay():
+    c = np.array([0.0, 0.7, 1.0])
+    u = step_costs(c, 5)
+    assert u.shape == (3, 5) and (u == c[:, None]).all()
+    d = step_costs(c, 5, delay=True)
+    assert (d[:, :-1] == 0).all() and (d[:, -1] == c).all()
+    assert cost_threshold(0.5, 0.5, 10) == pytest.approx(0.025)
+    with pytest.raises(ValueError):
+        cost_threshold(0.5, 0.5, 0)
+
+
+# -- replay buffer -----------------------------------------------------------------------
+def _random_trajs(rng, n, T=6, k=3, m=2):
+    states = rng.normal(size=(n, T + 1, k))
+    return states, rng.uniform(-1, 1, (n, T, m)), rng.normal(size=(n, T))
+
+
+@pytest.mark.parametrize("delay", [False, True])
+def test_buffer_redistribution(delay):
+    rng = np.random.default_rng(0)
+    phi = parse("G s0 < 0.8 & F s1 > 0.5")
+    buf = TrajectoryBuffer(50, 6, 3, 2, phi, alpha=0.5, upsilon=1.0, delay=delay, batch_size=64)
+    s, a, r = _random_trajs(rng, 20)
+    traj_cost = buf.add(s, a, r)
+    rho = robustness(phi, s)
+    np.testing.assert_allclose(traj_cost, dense_cost(rho, 0.5, 1.0))
+    assert ((rho <= 0) == (traj_cost >= 0.5)).all() and (traj_cost[rho > 0] == 0).all()
+    costs = buf.step_costs_of(np.arange(20))
+    traj_cost = traj_cost.astype(np.float32)     # the replay stores float32
+    if delay:        # ILCL-Delay: only the last step carries C'(xi)
+        np.testing.assert_array_equal(costs[:, -1], traj_cost)
+        assert (costs[:, :-1] == 0).all()
+    else:            # Eq. (9): every step carries exactly its trajectory's C'(xi)
+        np.testing.assert_array_equal(costs, np.repeat(traj_cost[:, None], 6, 1))
+    # the sampled costs are those of the sampled trajectory
+    obs, act, rew, cost, nobs, done = buf.sample()
+    assert obs.dtype == torch.float32 and obs.shape == (64, 3 + buf.n_q + 1)
+    i, t = buf._i.numpy(), buf._t.numpy()
+    np.testing.assert_allclose(cost.numpy(), costs[i, t], rtol=1e-6)
+    np.testing.assert_allclose(rew.numpy(), r[i, t], rtol=1e-6)
+    np.testing.assert_allclose(obs[:, :3].numpy(), s[i, t], rtol=1e-6)
+    np.testing.assert_allclose(nobs[:, :3].numpy(), s[i, t + 1], rtol=1e-6)
+    np.testing.assert_allclose(obs[:, -1].numpy(), t / 6, rtol=1e-6)
+    np.testing.assert_array_equal(done.numpy(), (t == 5).astype(np.float32))
+    # DFA states: the state after s_0..s_t, one-hot in the input
+    q = to_dfa(phi).run(s)[:, 1:]
+    np.testing.assert_array_equal(buf.q[:20], q)
+    np.testing.assert_array_equal(obs[:, 3:3 + buf.n_q].argmax(1).numpy(), q[i, t])
+    assert (obs[:, 3:3 + buf.n_q].sum(1) == 1).all()
+
+
+def test_buffer_relabel_and_persistent_slots():
+    rng = np.random.default_rng(1)
+    phi1, phi2 = parse("G s0 < 0.8"), parse("s1 > 0 U s2 > 1")
+    buf = TrajectoryBuffer(10, 6, 3, 2, phi1, batch_size=8)
+    expert = _random_trajs(rng, 3)
+    buf.add(*expert, persistent=True)
+    for _ in range(5):
+        buf.add(*_random_trajs(rng, 4))
+    np.testing.assert_array_equal(buf.states[:3], expert[0])     # never overwritten
+    assert buf.size == 10
+    with pytest.raises(ValueError):
+        buf.add(*expert, persistent=True)
+    buf.relabel(phi2)
+    rho = robustness(phi2, buf.states)
+    np.testing.assert_allclose(buf.traj_cost, dense_cost(rho))
+    np.testing.assert_array_equal(buf.q, to_dfa(phi2).run(buf.states)[:, 1:])
+    assert buf.sample()[0].shape == (8, 3 + to_dfa(phi2).n_states + 1)
+    with pytest.raises(ValueError, match="states"):
+        buf.add(expert[0][:, :-1], expert[1], expert[2])
+
+
+def test_buffer_persistent_share_of_batches():
+    rng = np.random.default_rng(2)
+    buf = TrajectoryBuffer(40, 6, 3, 2, parse("G s0 < 0.8"), batch_size=16, persistent_ratio=0.5)
+    buf.add(*_random_trajs(rng, 2), persistent=True)
+    buf.add(*_random_trajs(rng, 30))
+    for _ in range(20):
+        buf.sample()
+        assert (buf._i[:8] < 2).all() and (buf._i < 32).all()
+
+
+# -- multiplier --------------------------------------------------------------------------
+@pytest.mark.parametrize("make", [lambda d: GradientLagrange(d, lr=0.5),
+                                  lambda d: PIDLagrange(d, kp=1.0, ki=0.5)])
+def test_lambda_rises_while_violating_and_falls_otherwise(make):
+    d = cost_threshold(0.5, 0.5, 10)
+    lag = make(d)
+    values = [lag.update(0.6) for _ in range(10)]                 # violations above d
+    assert all(b > a for a, b in zip(values, values[1:])) and values[-1] > 0
+    falling = [lag.update(0.0) for _ in range(2000)]              # satisfied
+    assert all(b <= a for a, b in zip(falling, falling[1:]))
+    assert falling[0] < values[-1] and falling[-1] == 0.0          # projected onto lambda >= 0
+    assert lag.update(d) == 0.0                                    # at the threshold: stays
+
+
+def test_lambda_step_proportional_to_violation():
+    lag_small, lag_big = GradientLagrange(0.0, lr=1.0), GradientLagrange(0.0, lr=1.0)
+    assert lag_big.update(0.8) == pytest.approx(8 * lag_small.update(0.1))
+
+
+# -- networks ----------------------------------------------------------------------------
+def test_batched_critics_match_independent_mlps():
+    torch.manual_seed(0)
+    c = Critics(5, 8, 3)
+    x = torch.randn(4, 5)
+    out = c(x)
+    for j in range(3):
+        h = torch.relu(x @ c.w1[j] + c.b1[j])
+        h = torch.relu(h @ c.w2[j] + c.b2[j])
+        torch.testing.assert_close(out[j], (h @ c.w3[j] + c.b3[j])[:, 0])
+
+
+# -- env batch, tiny training, policy I/O ------------------------------------------------
+def test_runner_dfa_states_match_dfa_run():
+    phi = GT1.gt_formula()
+    venv = make_vector_env(GT1.env_id, phi, 3)
+    runner = _Runner(venv, time_feature=True)
+    rng = np.random.default_rng(0)
+    s, a, r, q = runner.run(lambda o: rng.uniform(-0.15, 0.15, (3, 2)), seed=0)
+    assert s.shape == (3, 26, 10) and a.shape == (3, 25, 2) and r.shape == (3, 25)
+    np.testing.assert_array_equal(q, to_dfa(phi).run(s)[:, 1:])
+    venv.close()
+
+
+def test_train_tiny_save_load_sample(tmp_path):
+    from ilcl_lite.data import load_demos
+
+    phi = GT1.gt_formula()
+    cfg = CRLConfig(total_steps=400, num_envs=4, hidden=16, batch_size=32, utd=0.25,
+                    learning_starts=100, progress=False)
+    pol = train(GT1.env_id, phi, cfg, demos=load_demos("navigation-gt1"), seed=3)
+    h = pol.history
+    assert len(h["step"]) == 4 and h["updates"][-1] > 0 and (h["lambda"] >= 0).all()
+    ro = pol.sample(6, seed=5, num_envs=3)
+    assert ro.states.shape == (6, 26, 10) and ro.rho.shape == (6,)
+    np.testing.assert_allclose(ro.rho, robustness(phi, ro.states))
+    again = pol.sample(6, seed=5, num_envs=3)
+    np.testing.assert_array_equal(ro.states, again.states)
+    pol.save(tmp_path / "p.pt")
+    back = Policy.load(tmp_path / "p.pt")
+    assert back.phi == phi and back.env_id == GT1.env_id
+    np.testing.assert_array_equal(back.sample(6, seed=5, num_envs=3).actions, ro.actions)
+    # determinism of training given the seed
+    pol2 = train(GT1.env_id, phi, cfg, demos=load_demos("navigation-gt1"), seed=3)
+    np.testing.assert_array_equal(pol2.history["return"], h["return"])
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="lagrangian"):
+        CRLConfig(lagrangian="adam")
+    with pytest.raises(TypeError, match="Formula"):
+        train(GT1.env_id, "G s4 > 0.2", CRLConfig(total_steps=10, progress=False))
+
+    class Bad:
+        states = np.zeros((2, 10, 10))
+        actions = np.zeros((2, 9, 2))
+        rewards = np.zeros((2, 9))
+
+    with pytest.raises(ValueError, match="demos"):
+        train(GT1.env_id, GT1.gt_formula(), CRLConfig(total_steps=10, progress=False), demos=Bad())
