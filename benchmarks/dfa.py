@@ -36,27 +36,12 @@ from _timing import best_time  # noqa: E402
 
 from ilcl_lite.logic import satisfied, to_dfa, to_text  # noqa: E402
 from ilcl_lite.logic import automaton  # noqa: E402
-from ilcl_lite.logic.progression import slotted, to_formula  # noqa: E402
-from ilcl_lite.logic.syntax import (FALSE, TRUE, Always, And, Atom, Eventually, Next,  # noqa: E402
+from ilcl_lite.logic.progression import slotted, to_formula, to_ltlf  # noqa: E402
+from ilcl_lite.logic.syntax import (Always, And, Atom, Eventually, Next,  # noqa: E402
                                     Not, Or, Release, Until)
 from ilcl_lite.task_specs import TASKS  # noqa: E402
 
 N, T = 1000, 50
-
-
-def ltlf_text(node) -> str:
-    """A slotted formula in the LTLf syntax flloat and ltlf2dfa share."""
-    if isinstance(node, Atom):
-        return f"p{node.index}"
-    if node == TRUE:
-        return "true"
-    if node == FALSE:
-        return "false"
-    if isinstance(node, (And, Or, Until, Release)):
-        op = {And: "&", Or: "|", Until: "U", Release: "R"}[type(node)]
-        return f"({ltlf_text(node.left)} {op} {ltlf_text(node.right)})"
-    op = {Next: "X", Eventually: "F", Always: "G"}[type(node)]
-    return f"{op}({ltlf_text(node.child)})"
 
 
 def random_formula(rng: np.random.Generator, n_atoms: int, k: int = 10):
@@ -160,7 +145,7 @@ def main() -> None:
     worst_table1 = 0.0
     for name, phi in cases:
         shape, lits = slotted(phi)
-        text = ltlf_text(to_formula(shape))
+        text = to_ltlf(to_formula(shape))
         ours_t, ours_q = our_build(phi)
         if not name.startswith("random"):
             worst_table1 = max(worst_table1, ours_t)

@@ -19,7 +19,7 @@ from formula_strategies import formulas, traces
 from ilcl_lite.logic import (FALSE, TRUE, Always, And, Atom, Eventually, Next, Not, Or, Release,
                              Until, parse, satisfied, to_dfa)
 from ilcl_lite.logic.automaton import EAGER_MAX_PROPS
-from ilcl_lite.logic.progression import slotted, to_formula
+from ilcl_lite.logic.progression import slotted, to_formula, to_ltlf
 from ilcl_lite.task_specs import get_task
 
 PROPERTY = settings(max_examples=300, deadline=None)
@@ -62,21 +62,6 @@ def dfa_accepts_word(dfa, word) -> bool:
 
 
 # -- flloat as a second oracle ---------------------------------------------------------------
-def flloat_text(node) -> str:
-    """A slotted formula in flloat's LTLf syntax (propositions p0, p1, ...)."""
-    if isinstance(node, Atom):
-        return f"p{node.index}"
-    if type(node) is type(TRUE):
-        return "true"
-    if type(node) is type(FALSE):
-        return "false"
-    if isinstance(node, (And, Or, Until, Release)):
-        op = {And: "&", Or: "|", Until: "U", Release: "R"}[type(node)]
-        return f"({flloat_text(node.left)} {op} {flloat_text(node.right)})"
-    op = {Next: "X", Eventually: "F", Always: "G"}[type(node)]
-    return f"{op}({flloat_text(node.child)})"
-
-
 _FLLOAT = None
 
 
@@ -85,7 +70,7 @@ def flloat_formula(shape):
     if _FLLOAT is None:
         from flloat.parser.ltlf import LTLfParser
         _FLLOAT = LTLfParser()
-    return _FLLOAT(flloat_text(shape))
+    return _FLLOAT(to_ltlf(shape))
 
 
 def letters_of(dfa, states) -> np.ndarray:

@@ -77,7 +77,8 @@ from dataclasses import dataclass
 from .syntax import (FALSE, TRUE, Always, And, Atom, Bottom, Eventually, Formula, Next, Not, Or,
                      Release, Top, Until)
 
-__all__ = ["literal_of", "literals", "slotted", "to_formula", "n_slots_of", "RawAutomaton",
+__all__ = ["literal_of", "literals", "slotted", "to_formula", "to_ltlf", "n_slots_of",
+           "RawAutomaton",
            "explore", "evaluate_diagram", "diagram_paths", "diagram_leaves", "clause_items",
            "MAX_SLOTS", "MAX_CLAUSES"]
 
@@ -460,3 +461,21 @@ def diagram_paths(diagram, prefix=()):
     slot, lo, hi = diagram
     yield from diagram_paths(lo, prefix + ((slot, False),))
     yield from diagram_paths(hi, prefix + ((slot, True),))
+
+
+def to_ltlf(node: Formula) -> str:
+    """A slotted formula (``to_formula(slotted(phi))``: atom index = proposition slot) in the
+    LTLf syntax that flloat and ltlf2dfa share, with propositions ``p0, p1, ...``."""
+    if isinstance(node, Atom):
+        return f"p{node.index}"
+    if isinstance(node, Top):
+        return "true"
+    if isinstance(node, Bottom):
+        return "false"
+    if isinstance(node, (And, Or, Until, Release)):
+        op = {And: "&", Or: "|", Until: "U", Release: "R"}[type(node)]
+        return f"({to_ltlf(node.left)} {op} {to_ltlf(node.right)})"
+    if isinstance(node, (Next, Eventually, Always)):
+        op = {Next: "X", Eventually: "F", Always: "G"}[type(node)]
+        return f"{op}({to_ltlf(node.child)})"
+    raise ValueError(f"{type(node).__name__} has no place in a slotted formula")
