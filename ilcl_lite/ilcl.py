@@ -27,6 +27,12 @@ Choices the paper leaves open, pinned here:
   ``true``), later policies contribute the trajectories that satisfy the constraint they were
   trained under.  Mining sees only the features of the GT constraint (``dims="gt"``, the paper's
   rule that every method receives the same features for the GT constraints).
+- Mining keeps an expert margin of 1% of each feature's range (``EXPERT_MARGIN``) instead of
+  the paper's bare rho > 0.  The scripted demonstrations touch their waypoints exactly (every
+  Navigation-GT1 demo comes to pG_dist = 0.0600), so at rho > 0 mining separates the learners
+  by hair-thin bands no policy can follow, e.g. ``F (pG_dist < 0.0600 & pG_dist > 0.0595)``
+  (fitness 0.997 on seed 0's round-3 learner set); at 1% it returns
+  ``G (pR_dist > 0.251 & pB_dist > 0.262)`` there (0.986; GT itself scores 0.861).
 - Number of rounds N: 5 at the ``paper`` budget (the paper does not give it); 2 at ``quick``.
 - Eq. (11) uses ``select_samples`` sampled actions per expert state (fixed torch seed); the
   observation of the expert state is its DFA state under the candidate's own formula and t/T.
@@ -64,6 +70,10 @@ __all__ = ["ILCLConfig", "ILCLResult", "Round", "learn", "learn_delay", "transfe
 log = logging.getLogger(__name__)
 
 
+EXPERT_MARGIN = 0.01
+"""Expert robustness margin of mining in the game, 1% of each feature's range (see above)."""
+
+
 @dataclass
 class ILCLConfig:
     """Hyper-parameters of the two-player game; ``ILCLConfig.preset(budget)`` for the presets."""
@@ -78,8 +88,9 @@ class ILCLConfig:
     """Sampled actions per expert state in the selection of Eq. (11)."""
     dims: str | tuple[int, ...] = "gt"
     """State dimensions mining may use: "gt" (the GT constraint's features), "all" or indices."""
-    mining: MiningConfig = field(default_factory=lambda: MiningConfig(progress=False))
-    """GA-TL-Mining per round."""
+    mining: MiningConfig = field(
+        default_factory=lambda: MiningConfig(expert_margin=EXPERT_MARGIN, progress=False))
+    """GA-TL-Mining per round (thresholds keep ``EXPERT_MARGIN`` robustness on the demos)."""
     crl: CRLConfig = field(default_factory=lambda: CRLConfig(progress=False))
     """Logic-CRL per round (and, with the multiplier off, for ``pi_1``)."""
     reward_only_steps: int = 30_000
@@ -107,7 +118,8 @@ class ILCLConfig:
             cfg = cls()
         else:
             cfg = cls(rounds=2, n_learner=40, n_eval=100, select_samples=4,
-                      mining=MiningConfig(n_random=40, max_generations=2, progress=False),
+                      mining=MiningConfig(n_random=40, max_generations=2,
+                                          expert_margin=EXPERT_MARGIN, progress=False),
                       crl=CRLConfig(total_steps=12_000, progress=False),
                       reward_only_steps=6_000,
                       transfer_crl=CRLConfig(total_steps=8_000, progress=False),

@@ -162,8 +162,10 @@ for label, op, parent in (("mutation-R    ", mutation_r, a), ("mutation-A    ", 
 # %% [markdown]
 # ## 5. Mining
 # `mine` runs the whole search: initial population (basis + random trees), then generations of
-# parent selection by the size-regularised fitness of Eq. (7) and offspring. It stops when a
-# formula accepts every expert and rejects every learner trajectory, or at the generation cap.
+# parent selection by the size-regularised fitness of Eq. (7) and offspring. It returns the tree
+# ranked first by Eq. (7), so a small tree that rejects almost every learner trajectory beats a
+# large one that rejects them all through an artefact of the data. It stops when that tree accepts
+# every expert and rejects every learner trajectory, or at the generation cap.
 
 # %%
 config = MiningConfig(n_random=n_random, max_generations=max_generations)
@@ -171,13 +173,15 @@ result = mine(experts, learners, names=names, dims=dims, config=config, seed=see
 print("mined:", result)
 print("text: ", result.text)
 for g in result.history:
-    print(f"  generation {g.index}: best {g.best_fitness:.3f}  mean {g.mean_fitness:.3f}  "
-          f"{g.unique_formulas} trees  {g.evaluations:.3g} evaluations  {g.seconds:.1f}s")
+    print(f"  generation {g.index}: selected {g.selected_fitness:.3f} (size {g.selected_size})  "
+          f"best {g.best_fitness:.3f}  mean {g.mean_fitness:.3f}  {g.unique_formulas} trees  {g.evaluations:.3g} evaluations  {g.seconds:.1f}s")
 
 # %%
 fig, ax = plt.subplots(figsize=(6, 3))
 ax.plot([g.index for g in result.history], [g.best_fitness for g in result.history], "o-",
         label="best")
+ax.plot([g.index for g in result.history], [g.selected_fitness for g in result.history], "x--",
+        label="ranked first by Eq. (7)")
 ax.plot([g.index for g in result.history], [g.mean_fitness for g in result.history], "s-",
         label="population mean")
 ax.set(xlabel="generation", ylabel="Eq. (5) fitness", ylim=(0, 1.05))
@@ -194,6 +198,6 @@ gt = spec.gt_formula()
 for label, phi in (("mined", result.formula), ("GT1", gt)):
     print(f"{label:5s} accepts {np.mean(robustness(phi, experts) > 0):.0%} of the demos, "
           f"rejects {np.mean(robustness(phi, learners) <= 0):.0%} of the unconstrained rollouts")
-print("top of the last population:")
+print("top of the last population (ranked by Eq. 7):")
 for r in result.population[:5]:
-    print(f"  {r.fitness:.3f}  {pretty(r.formula, names)}")
+    print(f"  {r.fitness:.3f}  size {r.formula.size:2d}  {pretty(r.formula, names)}")

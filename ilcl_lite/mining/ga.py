@@ -12,17 +12,22 @@
 
 Every tree's thresholds are fitted to the data (``thresholds.py``) before it is scored by
 Eq. (5); atoms that end up constant on the data are then replaced by true/false and the tree
-simplified (same fitness, smaller tree). Mining stops when the best tree accepts every expert and rejects every learner
-trajectory, or after ``max_generations`` offspring generations (the paper's cap: 5, 4 for
-wiping).
+simplified (same fitness, smaller tree). Mining stops when the tree ranked first by Eq. (7)
+accepts every expert and rejects every learner trajectory, or after ``max_generations``
+offspring generations (the paper's cap: 5, 4 for wiping).
 
 Choices the paper leaves open, pinned here: population size N = N_B + N_R with N_R = 200;
 N_p = 64 parents; tournaments of 3; the ``n_elite`` = 8 best trees survive unchanged into
 the next generation (the other N - 8 are offspring); zeta = 0.01; trees of at most 15 nodes;
-the returned formula is the one of highest Eq. (5) fitness seen in any generation (ties: the
-smaller tree, then the earlier one). A tree's thresholds are fitted with a generator seeded
-by (seed, its canonical shape), so results do not depend on evaluation order or on the
-number of worker processes.
+the returned formula is the tree of highest *regularised* fitness (Eq. 7) in the last generation
+(ties: higher Eq. 5 fitness, then the smaller tree, then the earlier one), the same ranking that
+picks parents and elites.  Returning the highest Eq. (5) fitness instead undoes the paper's
+"penalizing large tree sizes, encouraging the discovery of simpler constraints": on
+Navigation-GT1 round 2 it returned the 6-node artefact
+``(pG_dist > 0.0596 & X pR_dist > 0.258) U pB_dist > 0.749`` (fitness 1.0) over the 3-node
+``pB_dist > 0.27 U pG_dist < 0.06`` (fitness 0.985, the GT constraint's own fitness there).
+A tree's thresholds are fitted with a generator seeded by (seed, its canonical shape), so
+results do not depend on evaluation order or on the number of worker processes.
 """
 
 from __future__ import annotations
@@ -72,6 +77,9 @@ class MiningConfig:
     """Tree-size penalty weight of Eq. (7)."""
     max_size: int = 15
     """Largest tree (node count) offspring may have."""
+    expert_margin: float = 1e-6
+    """Robustness every expert keeps at the fitted thresholds, as a fraction of each feature's
+    data range (the paper's rho > 0 is the default, up to rounding)."""
     fit_method: str = "monotone"
     """Threshold fitting: 'monotone' (exact boundary search) or 'dual_annealing' (paper)."""
     fit_restarts: int = 32
@@ -91,6 +99,9 @@ class MiningConfig:
                 raise ValueError(f"MiningConfig.{name} must be positive, got {getattr(self, name)}")
         if self.n_random < 0 or self.n_elite < 0 or self.zeta < 0:
             raise ValueError("MiningConfig.n_random, n_elite and zeta must be >= 0")
+        if not 0 < self.expert_margin < 0.5:
+            raise ValueError(f"MiningConfig.expert_margin must be in (0, 0.5), got "
+                             f"{self.expert_margin}")
         if not 0 <= self.random_stop <= 1:
             raise ValueError(f"MiningConfig.random_stop must be in [0, 1], got {self.random_stop}")
         if self.basis_dims is not None and self.basis_dims < 1:
@@ -106,27 +117,31 @@ class Generation:
 
     index: int
     best_fitness: float
+    """Highest Eq. (5) fitness in the generation."""
     mean_fitness: float
-    best_size: int
+    selected_fitness: float
+    """Eq. (5) fitness of the tree ranked first by Eq. (7) (what ``mine`` would return)."""
+    selected_size: int
     mean_size: float
     unique_formulas: int
     evaluations: int
     """Robustness evaluations (threshold vector x trajectory) spent so far, cumulative."""
     seconds: float
     """Wall time so far, cumulative."""
-    best_formula: Formula
+    selected_formula: Formula
 
 
 @dataclass
 class MiningResult:
-    """The outcome of ``mine``: the best formula, its fitness, and per-generation history."""
+    """The outcome of ``mine``: the formula ranked first by Eq. (7), its Eq. (5) fitness, and the
+    per-generation history."""
 
     formula: Formula
     fitness: float
     history: list[Generation]
     names: Sequence[str] | None = None
     population: list[FitResult] = field(default_factory=list)
-    """The last generation, best first."""
+    """The last generation, ranked by Eq. (7) (the returned formula first)."""
 
     @property
     def text(self) -> str:
@@ -148,7 +163,8 @@ _WORKER: dict = {}
 
 
 def _worker_init(experts, learners, config: MiningConfig, seed: int) -> None:
-    _WORKER.update(data=MiningData(experts, learners), config=config, seed=seed)
+    _WORKER.update(data=MiningData(experts, learners, config.expert_margin), config=config,
+                   seed=seed)
 
 
 def _fit_one(phi: Formula, data: MiningData, config: MiningConfig, seed: int) -> FitResult:
@@ -173,7 +189,7 @@ class _Fitter:
     """Fits thresholds of many trees; caches by canonical shape."""
 
     def __init__(self, experts, learners, config: MiningConfig, seed: int):
-        self.data = MiningData(experts, learners)
+        self.data = MiningData(experts, learners, config.expert_margin)
         self.config, self.seed = config, seed
         self.cache: dict[Formula, FitResult] = {}
         self.pool = None
@@ -312,29 +328,27 @@ def mine(expert_states, learner_states, *, names: Sequence[str] | None = None,
         seen = {shape_key(phi) for phi in population}
         results = _unique(fitter.fit(population))
         history: list[Generation] = []
-        best: FitResult | None = None
         bar = tqdm(total=config.max_generations + 1, desc="GA-TL-Mining",
                    disable=not config.progress, leave=False)
         for generation in range(config.max_generations + 1):
             fitnesses = np.array([r.fitness for r in results])
             sizes = np.array([r.formula.size for r in results])
-            regularized = regularized_fitness(fitnesses, sizes, config.zeta)
-            ranked = sorted(range(len(results)), key=lambda i: (-fitnesses[i], sizes[i], i))
-            if best is None or (fitnesses[ranked[0]], -sizes[ranked[0]]) > \
-                    (best.fitness, -best.formula.size):
-                best = results[ranked[0]]
+            regularized = regularized_fitness(fitnesses, sizes, config.zeta)       # Eq. (7)
+            order = sorted(range(len(results)),
+                           key=lambda i: (-regularized[i], -fitnesses[i], sizes[i], i))
+            selected = results[order[0]]
             history.append(Generation(
-                index=generation, best_fitness=float(best.fitness),
-                mean_fitness=float(fitnesses.mean()), best_size=best.formula.size,
-                mean_size=float(sizes.mean()), unique_formulas=len(results),
-                evaluations=fitter.evaluations, seconds=time.perf_counter() - started,
-                best_formula=best.formula))
+                index=generation, best_fitness=float(fitnesses.max()),
+                mean_fitness=float(fitnesses.mean()), selected_fitness=float(selected.fitness),
+                selected_size=selected.formula.size, mean_size=float(sizes.mean()),
+                unique_formulas=len(results), evaluations=fitter.evaluations,
+                seconds=time.perf_counter() - started, selected_formula=selected.formula))
             bar.update()
-            bar.set_postfix(best=f"{best.fitness:.3f}", size=best.formula.size)
-            logger.info("generation %d: best %.3f %s", generation, best.fitness, best.formula)
-            if best.fitness >= 1.0 or generation == config.max_generations:
+            bar.set_postfix(fitness=f"{selected.fitness:.3f}", size=selected.formula.size)
+            logger.info("generation %d: selected %.3f %s (best %.3f)", generation,
+                        selected.fitness, selected.formula, fitnesses.max())
+            if selected.fitness >= 1.0 or generation == config.max_generations:
                 break
-            order = np.argsort(-regularized, kind="stable")
             parents = [results[i].formula for i in order[:config.n_parents]]
             parent_scores = regularized[order[:config.n_parents]]
             elite = [results[i] for i in order[:config.n_elite]]
@@ -344,6 +358,6 @@ def mine(expert_states, learner_states, *, names: Sequence[str] | None = None,
         bar.close()
     finally:
         fitter.close()
-    population = sorted(results, key=lambda r: (-r.fitness, r.formula.size))
-    return MiningResult(formula=best.formula, fitness=float(best.fitness), history=history,
+    population = [results[i] for i in order]
+    return MiningResult(formula=selected.formula, fitness=float(selected.fitness), history=history,
                         names=names, population=population)

@@ -25,11 +25,13 @@ as many learner trajectories as possible while accepting every expert one. Two m
     (ties: the tightest).
 
 Pinned choices: thresholds range over the data range of their feature (experts and learners)
-padded by 1% on each side; ``delta = 1e-6`` of that range is the expert margin kept at the
-boundary; searches stop when the bracket is narrower than delta (one parameter) or 1e-3 of
-the smallest range (several), or after ``MAX_PROBES`` probes (the point kept is always
-feasible, so a capped search is still valid, only possibly looser). A tree that rejects some expert even at its
-loosest thresholds has fitness 0 (it is returned at its loosest).
+padded by 1% on each side; ``delta`` = ``margin`` (default 1e-6) of that range is the expert
+margin kept at the boundary -- every expert keeps robustness >= delta at the fitted
+thresholds, and the fitness of Eq. (5) is that of those thresholds; searches stop when the
+bracket is narrower than delta (one parameter) or 1e-3 of the smallest range (several), or
+after ``MAX_PROBES`` probes (the point kept is always feasible, so a capped search is still
+valid, only possibly looser). A tree that rejects some expert even at its loosest thresholds
+has fitness 0 (it is returned at its loosest).
 
 Work is counted in *robustness evaluations*: one (threshold vector, trajectory) pair.
 """
@@ -54,9 +56,13 @@ class MiningData:
     """Expert and learner trajectories prepared once for many threshold fits.
 
     experts: (N_E, T, k), learners: (N_L, T', k) float arrays (T' may differ from T).
+    ``margin``: the expert robustness kept at fitted thresholds, as a fraction of each
+    feature's data range (module docstring).
     """
 
-    def __init__(self, experts, learners):
+    def __init__(self, experts, learners, margin: float = DELTA):
+        if not 0 < margin < 0.5:
+            raise ValueError(f"margin must be in (0, 0.5) of the feature range, got {margin}")
         experts, learners = np.asarray(experts, dtype=float), np.asarray(learners, dtype=float)
         for label, array in (("expert", experts), ("learner", learners)):
             if array.ndim != 3 or array.shape[0] == 0 or array.shape[1] == 0:
@@ -73,7 +79,7 @@ class MiningData:
         self.feature_min, self.feature_max = lo, hi                   # (k,)
         span = np.where(hi > lo, hi - lo, np.maximum(1.0, np.abs(hi)))
         self.lower, self.upper = lo - PAD * span, hi + PAD * span     # (k,) threshold box
-        self.delta = DELTA * span                                     # (k,)
+        self.delta = margin * span                                    # (k,) expert margin
 
     def evaluate(self, phi: Formula, params: np.ndarray):
         """Fitness (M,), expert robustness (M, N_E), learner robustness (M, N_L)."""
@@ -210,6 +216,7 @@ def fit_dual_annealing(phi: Formula, data: MiningData, rng: np.random.Generator,
         return _no_parameters(phi, data)
     indices = [a.index for a in phi.atoms]
     bounds = list(zip(data.lower[indices], data.upper[indices]))
+    margin = data.delta[indices].min()
     evaluations = 0
 
     def objective(theta: np.ndarray) -> float:
@@ -217,7 +224,7 @@ def fit_dual_annealing(phi: Formula, data: MiningData, rng: np.random.Generator,
         params = theta[None]
         rho_e = robustness(phi, data.experts, params=params)[0]
         evaluations += data.n_experts
-        rejected = float((rho_e <= 0).mean())
+        rejected = float((rho_e < margin).mean())          # below the expert margin
         if rejected > 0:
             return rejected
         evaluations += data.n_learners
