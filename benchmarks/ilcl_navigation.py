@@ -45,7 +45,7 @@ def main():
         wall = sum(h["seconds"] for h in result.history) + transfer_s
         tm, te = result.metrics["train"], tr["mean"]
         rows.append((seed, result.extra["formula_unicode"], result.selected, tm, te,
-                     len(tr["per_env"]), wall, time.perf_counter() - t0))
+                     len(tr["per_env"]), wall, time.perf_counter() - t0, result.history))
         print(f"seed {seed}: {result.extra['formula_unicode']}  (round {result.selected})  "
               f"train VR {tm.vr:.1f}% REW {tm.rew:.3f} TR {tm.tr:.4f} | test VR {te.vr:.1f}% "
               f"REW {te.rew:.3f} TR {te.tr:.4f} ({len(tr['per_env'])} envs) | {wall / 60:.1f} min",
@@ -67,10 +67,20 @@ def main():
              "| seed | learned constraint | round | train VR % | train REW | train TR | "
              "test VR % | test REW | test TR | wall min |",
              "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for seed, f, sel, tm, te, _, wall, _ in rows:
+    for seed, f, sel, tm, te, _, wall, _, _ in rows:
         lines.append(f"| {seed} | `{f}` | {sel} | {tm.vr:.1f} | {tm.rew:.3f} | {tm.tr:.4f} | "
                      f"{te.vr:.1f} | {te.rew:.3f} | {te.tr:.4f} | {wall / 60:.1f} |")
-    lines += ["", verdict, ""]
+    lines += ["", verdict, "", "## The rounds of the game", "",
+              "Every policy of every seed (train split, GT): round 0 is the reward-only pi_1; "
+              "Eq. (11) selects the lowest action error.", "",
+              "| seed | round | formula | fitness | VR % | REW | action error | learner set |",
+              "|---:|---:|---|---:|---:|---:|---:|---:|"]
+    for seed, *_, history in rows:
+        for h in history:
+            lines.append(f"| {seed} | {h['round']} | `{h['formula_unicode']}` | "
+                         f"{h['fitness']:.3f} | {h['VR']:.1f} | {h['REW']:.3f} | "
+                         f"{h['action_error']:.4f} | {h['n_learner']} |")
+    lines.append("")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text("\n".join(lines))
     print(f"wrote {RESULTS}")
