@@ -31,8 +31,8 @@ Choices the paper leaves open, pinned here:
   the paper's bare rho > 0.  The scripted demonstrations touch their waypoints exactly (every
   Navigation-GT1 demo comes to pG_dist = 0.0600), so at rho > 0 mining separates the learners
   by hair-thin bands no policy can follow, e.g. ``F (pG_dist < 0.0600 & pG_dist > 0.0595)``
-  (fitness 0.997 on seed 0's round-3 learner set); at 1% it returns
-  ``G (pR_dist > 0.251 & pB_dist > 0.262)`` there (0.986; GT itself scores 0.861).
+  (fitness 0.997 on the round-3 learner set of a seed-0 paper run mined without the margin);
+  at 1% it returns ``G (pR_dist > 0.251 & pB_dist > 0.262)`` there (0.986; GT scores 0.861).
 - Number of rounds N: 5 at the ``paper`` budget (the paper does not give it); 2 at ``quick``.
 - Eq. (11) uses ``select_samples`` sampled actions per expert state (fixed torch seed); the
   observation of the expert state is its DFA state under the candidate's own formula and t/T.
