@@ -114,16 +114,14 @@ class ILCLConfig:
     def preset(cls, budget: str = "paper", delay: bool = False) -> "ILCLConfig":
         """``quick`` (a few minutes on 2 cores; CI and ``make demo``) or ``paper``."""
         check_budget(budget)
-        if budget == "paper":
-            cfg = cls()
-        else:
-            cfg = cls(rounds=2, n_learner=40, n_eval=100, select_samples=4,
-                      mining=MiningConfig(n_random=40, max_generations=2,
-                                          expert_margin=EXPERT_MARGIN, progress=False),
-                      crl=CRLConfig(total_steps=12_000, progress=False),
-                      reward_only_steps=6_000,
-                      transfer_crl=CRLConfig(total_steps=8_000, progress=False),
-                      transfer_variants=1, n_transfer_eval=50)
+        cfg = cls()
+        if budget == "quick":
+            cfg = replace(cfg, rounds=2, n_learner=40, n_eval=100, select_samples=4,
+                          mining=replace(cfg.mining, n_random=40, max_generations=2),
+                          crl=replace(cfg.crl, total_steps=12_000),
+                          reward_only_steps=6_000,
+                          transfer_crl=replace(cfg.transfer_crl, total_steps=8_000),
+                          transfer_variants=1, n_transfer_eval=50)
         if delay:
             cfg = replace(cfg, crl=replace(cfg.crl, delay=True),
                           transfer_crl=replace(cfg.transfer_crl, delay=True))
