@@ -70,6 +70,10 @@ GT2_RINGS = {RED: 0.06, GREEN: 0.05, BLUE: 0.04}
 # `load_demos(task)` returns the expert rollouts that satisfy GT (the paper's counts: 20 per
 # navigation constraint, 100 for wiping), `load_unconstrained(task)` the greedy ones. States are
 # `(N, T+1, k)`: the reset state plus one per step — the sequence the formula is evaluated on.
+# The navigation demonstrator is a planner that, like a person, is not the same twice: each
+# episode it draws how much clearance to keep from each colour (0.005-0.05 beyond the GT
+# threshold) and its actions carry a little noise. (A perfectly repeatable planner would end
+# every approach at exactly the same distance, and mining would learn that habit as a rule.)
 
 # %%
 TASKS = ("navigation-gt1", "navigation-gt2", "wiping")

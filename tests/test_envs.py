@@ -256,3 +256,33 @@ def test_gt_satisfiable_on_novel_test_environments(task):
         env = make(task, "test", variant=v)
         for seed in range(3):
             assert robustness(phi, envs.rollout(env, policy, seed).states) > 0
+
+
+@pytest.mark.parametrize("task", ["navigation-gt1", "navigation-gt2"])
+def test_demonstrating_navigation_expert_varies_per_episode(task):
+    """With an rng the expert draws its margins per episode and acts with noise, reproducibly."""
+    from ilcl_lite.envs.experts import DEMO_MARGIN_RANGE, NavigationExpert
+    from ilcl_lite.logic import robustness
+
+    env = make(task, "train")
+    plain = envs.rollout(env, envs.make_expert(task), 5)
+    runs = [[envs.rollout(env, envs.make_expert(task, rng=3), s) for s in (5, 6)] for _ in range(2)]
+    for a, b in zip(*runs):                                  # same rng, same demonstrations
+        np.testing.assert_array_equal(a.actions, b.actions)
+    assert not np.allclose(runs[0][0].actions, plain.actions)   # noise and other margins
+    expert = NavigationExpert(rng=0)
+    drawn = []
+    for s in range(10):
+        env.reset(seed=s)
+        expert.reset(env)
+        drawn += list(expert.margins.values())
+    lo, hi = DEMO_MARGIN_RANGE
+    assert min(drawn) >= lo and max(drawn) <= hi and np.std(drawn) > 0.005
+    phi = get_task(task).gt_formula()
+    policy = envs.make_expert(task, rng=1)
+    kept = [robustness(phi, envs.rollout(env, policy, s).states) > 0 for s in range(20)]
+    assert np.mean(kept) >= 0.6
+    with pytest.raises(ValueError, match="margin_range"):
+        NavigationExpert(margin_range=(0.0, 0.1))
+    with pytest.raises(ValueError, match="action_noise"):
+        NavigationExpert(action_noise=-1.0)

@@ -1,7 +1,9 @@
 """Regenerate the shipped demonstrations: ``python -m ilcl_lite.data.make_demos --task TASK``.
 
-For each task the scripted expert (``ilcl_lite.envs.experts``) is rolled out on the train split
-from reset seeds drawn from ``np.random.default_rng([base_seed, 0])``; a rollout is kept only if
+For each task the scripted expert (``ilcl_lite.envs.experts``; the navigation expert varies its
+margins and acts with noise drawn from ``np.random.default_rng([base_seed, 2])``) is rolled out
+on the train split from reset seeds drawn from ``np.random.default_rng([base_seed, 0])``; a
+rollout is kept only if
 it satisfies the GT constraint (robustness > 0, float64) until ``n_demos`` are kept (the paper's
 counts: 20 per navigation constraint, 100 for wiping and for peg-in-shallow-hole, task ``peg``,
 whose unconstrained policy is the straight insertion). The acceptance rate is stored. The
@@ -48,7 +50,8 @@ def generate(task: str, kind: str = "expert", n: int | None = None, base_seed: i
     n = (spec.n_demos if kind == "expert" else N_UNCONSTRAINED) if n is None else int(n)
     base_seed = BASE_SEEDS[task] if base_seed is None else int(base_seed)
     env = make_task_env(task, split="train")
-    policy = make_expert(task) if kind == "expert" else make_unconstrained(task)
+    policy = (make_expert(task, rng=np.random.default_rng([base_seed, 2])) if kind == "expert"
+              else make_unconstrained(task))
     max_attempts = n * MAX_ATTEMPTS_FACTOR if kind == "expert" else n
     seeds = np.random.default_rng([base_seed, 0 if kind == "expert" else 1]).integers(
         0, 2**31 - 1, size=max_attempts)

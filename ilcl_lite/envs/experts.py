@@ -18,6 +18,11 @@ Navigation expert (``NavigationExpert``), a planner:
 - The path is walked at the top speed ``V_MAX`` with a stop exactly at every leg end; the
   policy tracks these positions in closed loop (``action = target - position``) and then holds
   the goal. ``margin = 0.02`` is the GT robustness the plan keeps.
+- The demonstrating expert (``make_expert(task, rng)``, what ``data/`` holds) varies per
+  episode: each colour's margin is drawn from ``U(0.005, 0.05)`` and every action gets
+  Gaussian noise of std 0.01.  A noise-free planner would reach every waypoint at exactly the
+  same distance, and GA-TL-Mining would then separate learners by that style (a band
+  ``pG_dist > 0.0595`` that every demo ends at) instead of by the constraint.
 
 Wiping expert (``WipingExpert``), a state machine on the observation (+ its phase):
 
@@ -59,6 +64,10 @@ __all__ = ["NavigationExpert", "NavigationGreedy", "WipingExpert", "WipingGreedy
            "make_expert", "make_unconstrained", "rollout", "Trajectory"]
 
 MARGIN = 0.02
+DEMO_MARGIN_RANGE = (0.005, 0.05)
+"""Per-colour GT margins of the demonstrating navigation expert, drawn per episode."""
+DEMO_ACTION_NOISE = 0.01
+"""Std of the demonstrating navigation expert's action noise (``V_MAX`` = 0.15)."""
 
 
 def _cut_at_disc(path: np.ndarray, center: np.ndarray, radius: float) -> np.ndarray:
@@ -79,36 +88,58 @@ def _cut_at_disc(path: np.ndarray, center: np.ndarray, radius: float) -> np.ndar
 
 
 class NavigationExpert:
-    """The planner described in the module docstring; ``margin`` is the kept GT robustness."""
+    """The planner described in the module docstring.
 
-    def __init__(self, margin: float = MARGIN):
+    ``margin`` is the kept GT robustness.  With ``rng`` the expert varies from episode to
+    episode like a human demonstrator (the shipped demonstrations, see ``make_expert``): at
+    every ``reset`` each colour's margin is drawn from ``U(margin_range)`` and every action gets
+    Gaussian noise of std ``action_noise`` (then the ``V_MAX`` clip).  Without ``rng`` it plans
+    with ``margin`` for every colour and acts noise-free.
+    """
+
+    def __init__(self, margin: float = MARGIN, rng: np.random.Generator | int | None = None,
+                 margin_range: tuple[float, float] = DEMO_MARGIN_RANGE,
+                 action_noise: float = DEMO_ACTION_NOISE):
+        lo, hi = margin_range
+        if not 0 < lo <= hi:
+            raise ValueError(f"margin_range must satisfy 0 < low <= high, got {margin_range}")
+        if action_noise < 0:
+            raise ValueError(f"action_noise must be >= 0, got {action_noise}")
         self.margin = margin
+        self.rng = None if rng is None else np.random.default_rng(rng)
+        self.margin_range = (float(lo), float(hi))
+        self.action_noise = float(action_noise)
+        self.margins = {c: margin for c in (nav.RED, nav.GREEN, nav.BLUE)}
         self.plan: np.ndarray | None = None
         self.legs: list[np.ndarray] = []
 
     def reset(self, env) -> None:
         e = env.unwrapped
         start, goal, reg = e.start, e.goal, e.regions
-        m, lo, hi = self.margin, 0.0, e.size
+        if self.rng is not None:
+            self.margins = {c: float(self.rng.uniform(*self.margin_range))
+                            for c in (nav.RED, nav.GREEN, nav.BLUE)}
+        mr, mg, mb = (self.margins[c] for c in (nav.RED, nav.GREEN, nav.BLUE))
+        lo, hi = 0.0, e.size
         legs = None
         if e.constraint == "gt1":
             rc, rr = reg.of(nav.RED)
             bc, br = reg.of(nav.BLUE)
             gc, gr = reg.of(nav.GREEN)
             zone1_c = np.concatenate([rc, bc])
-            zone1_r = np.concatenate([rr + 0.2 + m, br + 0.25 + m])
+            zone1_r = np.concatenate([rr + 0.2 + mr, br + 0.25 + mb])
             best = np.inf
             ring = np.stack([np.cos(np.arange(16) * np.pi / 8), np.sin(np.arange(16) * np.pi / 8)], 1)
             for c, r in zip(gc, gr):
                 # aim at the centre, or (centre inside a zone) at points of the reach disc
-                for tgt in np.concatenate([c[None], c + (r + 0.08 - m - 1e-3) * ring]):
+                for tgt in np.concatenate([c[None], c + (r + 0.08 - mg - 1e-3) * ring]):
                     p1 = shortest_path(start, tgt, zone1_c, zone1_r, lo=lo, hi=hi)
                     if p1 is not None:
                         break
                 if p1 is None:
                     continue
-                p1 = _cut_at_disc(p1, c, r + 0.08 - m)
-                p2 = shortest_path(p1[-1], goal, rc, rr + 0.2 + m, lo=lo, hi=hi)
+                p1 = _cut_at_disc(p1, c, r + 0.08 - mg)
+                p2 = shortest_path(p1[-1], goal, rc, rr + 0.2 + mr, lo=lo, hi=hi)
                 if p2 is None:
                     continue
                 total = path_length(p1) + path_length(p2)
@@ -126,7 +157,7 @@ class NavigationExpert:
                         pos, cand = start, []
                         for c, r, col in ((rc[i], rr[i], nav.RED), (gc[j], gr[j], nav.GREEN),
                                           (bc[k], br[k], nav.BLUE)):
-                            leg = _cut_at_disc(np.stack([pos, c]), c, r + thr[col] - m)
+                            leg = _cut_at_disc(np.stack([pos, c]), c, r + thr[col] - self.margins[col])
                             cand.append(leg)
                             pos = leg[-1]
                         cand.append(np.stack([pos, goal]))
@@ -144,7 +175,10 @@ class NavigationExpert:
         if self.plan is None:                        # no plan: behave greedily
             return NavigationGreedy.step_towards(pos, obs[2:4])
         target = self.plan[t] if t < len(self.plan) else obs[2:4]
-        return np.clip(target - pos, -nav.V_MAX, nav.V_MAX)
+        action = target - pos
+        if self.rng is not None and self.action_noise > 0:
+            action = action + self.rng.normal(0.0, self.action_noise, size=2)
+        return np.clip(action, -nav.V_MAX, nav.V_MAX)
 
 
 class NavigationGreedy:
@@ -254,10 +288,14 @@ class WipingGreedy(WipingExpert):
         super().__init__(skip_to_contact=True)
 
 
-def make_expert(task: str):
-    """The scripted expert policy of a task name."""
+def make_expert(task: str, rng: np.random.Generator | int | None = None):
+    """The scripted expert policy of a task name.
+
+    ``rng`` makes the navigation expert vary per episode (margins and action noise, see
+    ``NavigationExpert``), as the shipped demonstrations do; the other experts ignore it.
+    """
     if task in ("navigation-gt1", "navigation-gt2"):
-        return NavigationExpert()
+        return NavigationExpert(rng=rng)
     if task == "wiping":
         return WipingExpert()
     if task == "peg":
