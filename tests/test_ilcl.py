@@ -96,6 +96,11 @@ def test_run_folders_are_protected(result, tmp_path):
     shutil.copy(RUN / "run.json", tmp_path / "run.json")
     with pytest.raises(ValueError, match="different settings"):
         learn(TASK, budget="quick", seed=1, out_dir=tmp_path, resume=True, progress=False)
+    meta = json.loads((RUN / "run.json").read_text())            # rounds of other demos
+    (tmp_path / "run.json").write_text(json.dumps({**meta, "demos": "0" * 16}))
+    with pytest.raises(ValueError, match=r"different settings \(demos\)"):
+        learn(TASK, budget="quick", seed=0, out_dir=tmp_path, resume=True, progress=False)
+    shutil.copy(RUN / "run.json", tmp_path / "run.json")
     shutil.copytree(RUN / "round_0", tmp_path / "round_0")
     with pytest.raises(ValueError, match="resume=True"):
         learn(TASK, budget="quick", seed=0, out_dir=tmp_path, progress=False)

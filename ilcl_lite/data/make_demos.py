@@ -3,8 +3,8 @@
 For each task the scripted expert (``ilcl_lite.envs.experts``; the navigation expert varies its
 margins and acts with noise drawn from ``np.random.default_rng([base_seed, 2])``) is rolled out
 on the train split from reset seeds drawn from ``np.random.default_rng([base_seed, 0])``; a
-rollout is kept only if
-it satisfies the GT constraint (robustness > 0, float64) until ``n_demos`` are kept (the paper's
+rollout is kept only if it satisfies the GT constraint (robustness > 0, float64) until
+``n_demos`` are kept (the paper's
 counts: 20 per navigation constraint, 100 for wiping and for peg-in-shallow-hole, task ``peg``,
 whose unconstrained policy is the straight insertion). The acceptance rate is stored. The
 unconstrained rollouts (``N_UNCONSTRAINED`` per task, seeds from ``[base_seed, 1]``) are kept
