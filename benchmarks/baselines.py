@@ -10,11 +10,19 @@ package is skipped with a message.  Prints one line per run and writes a markdow
 what it measured.  The budget actually used (the preset and any ``--config`` overrides) is
 written into the table.
 
+Resumable (the paper budgets take hours per seed): every run keeps its folder
+``--runs/<task>/<method>/<budget>/<seed>/`` -- ``run.json`` (settings and the train-split score),
+``transfer/test_<v>.json`` per finished test environment and ``row.json`` once the run is
+complete for ``--variants``.  A rerun takes a complete run from ``row.json``; an incomplete one
+is learned again (deterministic for a seed: the train-split score must come out identical,
+else it stops with an error) and its transfer continues with the environments not done yet.
+
 The paper's expectation: these Markovian learners violate the temporal constraint far more
 often than ILCL (test-split VR above 85% for every baseline).
 
     python benchmarks/baselines.py [--methods icrl,mticl,tcl] [--budget paper] [--seeds 3]
         [--variants 10] [--n-eval 100] [--config 'icrl={"n_iters": 5}'] [--out PATH]
+        [--runs runs/baselines]
 """
 
 from __future__ import annotations
@@ -23,7 +31,6 @@ import argparse
 import json
 import math
 import platform
-import time
 import traceback
 from datetime import datetime, timezone
 from pathlib import Path
@@ -35,6 +42,40 @@ from ilcl_lite.methods import METHODS, get_learn
 
 TASK = "navigation-gt1"
 DEFAULT_OUT = Path(__file__).parent / "results" / "baselines_navigation.md"
+DEFAULT_RUNS = Path("runs") / "baselines"
+
+
+def run_once(folder: Path, identity: dict, learn, args, config) -> dict:
+    """One (method, seed) run in ``folder``, resumed from what the folder holds (see above)."""
+    done, meta_path = folder / "row.json", folder / "run.json"
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else None
+    if meta is not None and meta["identity"] != identity:
+        raise ValueError(f"{folder} holds a run with other settings ({meta['identity']}); "
+                         f"delete it or choose another --runs")
+    if done.exists() and json.loads(done.read_text())["variants"] == args.variants:
+        return json.loads(done.read_text())
+    res = learn(args.task, budget=args.budget, seed=identity["seed"], config=config,
+                progress=False)
+    train_m = score(res.policy, args.task, n=args.n_eval)
+    train = {"VR": train_m.vr, "REW": train_m.rew, "TR": train_m.tr, "n": train_m.n}
+    if meta is not None and meta["train"] != train:
+        raise RuntimeError(f"{folder}: learning again gave train-split score {train}, the "
+                           f"folder's finished environments belong to {meta['train']}; the "
+                           f"method is not deterministic here, delete the folder")
+    folder.mkdir(parents=True, exist_ok=True)
+    meta_path.write_text(json.dumps({"identity": identity, "train": train,
+                                     "learn_s": res.wall_time}, indent=2) + "\n")
+    test_m = res.transfer(variants=args.variants, n=args.n_eval, progress=False,
+                          out_dir=folder)["mean"]
+    transfer_s = sum(json.loads(p.read_text())["seconds"]
+                     for p in (folder / "transfer").glob("test_*.json"))
+    r = {"seed": identity["seed"], "train_vr": train_m.vr, "train_rew": train_m.rew,
+         "train_tr": train_m.tr, "test_vr": test_m.vr, "test_rew": test_m.rew,
+         "test_tr": test_m.tr, "learn_s": res.wall_time, "transfer_s": transfer_s}
+    if not all(math.isfinite(v) for v in r.values()):
+        raise RuntimeError(f"non-finite metrics for {identity}: {r}")
+    done.write_text(json.dumps({**r, "variants": args.variants}, indent=2) + "\n")
+    return r
 
 
 def _fmt(values) -> str:
@@ -100,6 +141,8 @@ def main(argv=None) -> None:
     p.add_argument("--config", action="append", default=[],
                    help='per-method config overrides, METHOD=JSON (repeatable)')
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    p.add_argument("--runs", type=Path, default=DEFAULT_RUNS,
+                   help="folder of the resumable per-run records (default: runs/baselines)")
     args = p.parse_args(argv)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     unknown = [m for m in methods if m not in METHODS]
@@ -123,24 +166,16 @@ def main(argv=None) -> None:
             continue
         rows[method] = []
         for seed in range(args.seeds):
+            identity = {"method": method, "task": args.task, "budget": args.budget,
+                        "seed": seed, "config": overrides.get(method), "n_eval": args.n_eval}
+            folder = args.runs / args.task / method / args.budget / str(seed)
             try:
-                res = learn(args.task, budget=args.budget, seed=seed,
-                            config=overrides.get(method), progress=False)
-                train_m = score(res.policy, args.task, n=args.n_eval)
-                t0 = time.perf_counter()
-                test_m = res.transfer(variants=args.variants, n=args.n_eval,
-                                      progress=False)["mean"]
+                r = run_once(folder, identity, learn, args, overrides.get(method))
             except Exception as e:          # a failing method must not lose the others' runs
                 traceback.print_exc()
                 print(f"FAILED {method} seed {seed}: {type(e).__name__}: {e}", flush=True)
                 skipped[method] = f"failed at seed {seed}: {type(e).__name__}: {e}"
                 break
-            r = {"seed": seed, "train_vr": train_m.vr, "train_rew": train_m.rew,
-                 "train_tr": train_m.tr, "test_vr": test_m.vr, "test_rew": test_m.rew,
-                 "test_tr": test_m.tr, "learn_s": res.wall_time,
-                 "transfer_s": time.perf_counter() - t0}
-            if not all(math.isfinite(v) for v in r.values()):
-                raise RuntimeError(f"non-finite metrics for {method} seed {seed}: {r}")
             rows[method].append(r)
             print(line_of(method, r), flush=True)
             write_table(args.out, rows, args, overrides, skipped)
