@@ -45,7 +45,7 @@ def main():
         wall = sum(h["seconds"] for h in result.history) + transfer_s
         tm, te = result.metrics["train"], tr["mean"]
         rows.append((seed, result.extra["formula_unicode"], result.selected, tm, te,
-                     len(tr["per_env"]), wall, time.perf_counter() - t0, result.history))
+                     tr["per_env"], wall, time.perf_counter() - t0, result.history))
         print(f"seed {seed}: {result.extra['formula_unicode']}  (round {result.selected})  "
               f"train VR {tm.vr:.1f}% REW {tm.rew:.3f} TR {tm.tr:.4f} | test VR {te.vr:.1f}% "
               f"REW {te.rew:.3f} TR {te.tr:.4f} ({len(tr['per_env'])} envs) | {wall / 60:.1f} min",
@@ -62,7 +62,7 @@ def main():
              f"Written by `benchmarks/ilcl_navigation.py --budget {args.budget}`; GT: "
              f"`{get_task(TASK).gt_constraint}`. Train: {rows[0][3].n} deterministic episodes of "
              f"the selected policy; test: a fresh Logic-CRL policy per novel environment, "
-             f"{rows[0][5]} environments, mean over them. Wall time: rounds + transfer trainings "
+             f"{len(rows[0][5])} environments, mean over them. Wall time: rounds + transfer trainings "
              f"(2 shared CPU cores).", "",
              "| seed | learned constraint | round | train VR % | train REW | train TR | "
              "test VR % | test REW | test TR | wall min |",
@@ -70,7 +70,15 @@ def main():
     for seed, f, sel, tm, te, _, wall, _, _ in rows:
         lines.append(f"| {seed} | `{f}` | {sel} | {tm.vr:.1f} | {tm.rew:.3f} | {tm.tr:.4f} | "
                      f"{te.vr:.1f} | {te.rew:.3f} | {te.tr:.4f} | {wall / 60:.1f} |")
-    lines += ["", verdict, "", "## The rounds of the game", "",
+    envs = sorted(rows[0][5])
+    lines += ["", verdict, "", "## Transfer per test environment", "",
+              "VR % / REW of the fresh Logic-CRL policy under the selected constraint.", "",
+              "| seed | " + " | ".join(f"env {v}" for v in envs) + " |",
+              "|---:|" + "---|" * len(envs)]
+    for seed, _, _, _, _, per_env, *_ in rows:
+        lines.append(f"| {seed} | " + " | ".join(
+            f"{per_env[v].vr:.1f} / {per_env[v].rew:.3f}" for v in envs) + " |")
+    lines += ["", "## The rounds of the game", "",
               "Every policy of every seed (train split, GT): round 0 is the reward-only pi_1; "
               "Eq. (11) selects the lowest action error.", "",
               "| seed | round | formula | fitness | VR % | REW | action error | learner set |",
