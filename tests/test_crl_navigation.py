@@ -38,11 +38,11 @@ def _run(setup, **kw):
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    "regression with the varied demonstrations (session 4), not fixed yet: seed 0 at this "
-    "budget on a quiet machine gives VR 8.5% but REW 0.483 (< 0.7); 60k steps: VR 2.5%, REW "
-    "0.591; seed 1: VR 11.0%, REW 0.715 (39.6k steps, time-limited). With the old noise-free "
-    "demos seed 0 passed alone but gave VR 14.5%, REW 0.736 when time-limited at 38.8k steps, "
-    "so the test was already at its margin"))
+    "seed variance of SAC at this budget, measured in session 4 (40k steps, VR % / REW): "
+    "new demos seed 0 8.5/0.483, seed 1 2.5/0.756, seed 2 8.0/0.719; old noise-free demos "
+    "seed 1 0.0/0.806, seed 2 0.5/0.663 -- 2 of 3 seeds pass with either set, so the single "
+    "seed this test trains is a coin toss; to be made robust (mean over seeds or longer "
+    "training) without loosening the bounds"))
 def test_logic_crl_obeys_gt1_and_unconstrained_does_not(setup):
     constrained, wall = _run(setup)
     unconstrained, _ = _run(setup, lagrangian="none")
