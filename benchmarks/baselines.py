@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ilcl_lite.harness import BUDGETS, n_test_envs, score
+from ilcl_lite.harness import BUDGETS, metrics_json, n_test_envs, score, transfer_seconds
 from ilcl_lite.methods import METHODS, get_learn
 
 TASK = "navigation-gt1"
@@ -45,19 +45,20 @@ DEFAULT_OUT = Path(__file__).parent / "results" / "baselines_navigation.md"
 DEFAULT_RUNS = Path("runs") / "baselines"
 
 
-def run_once(folder: Path, identity: dict, learn, args, config) -> dict:
+def run_once(folder: Path, identity: dict, learn, args) -> dict:
     """One (method, seed) run in ``folder``, resumed from what the folder holds (see above)."""
     done, meta_path = folder / "row.json", folder / "run.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else None
     if meta is not None and meta["identity"] != identity:
         raise ValueError(f"{folder} holds a run with other settings ({meta['identity']}); "
                          f"delete it or choose another --runs")
-    if done.exists() and json.loads(done.read_text())["variants"] == args.variants:
-        return json.loads(done.read_text())
-    res = learn(args.task, budget=args.budget, seed=identity["seed"], config=config,
+    row = json.loads(done.read_text()) if done.exists() else None
+    if row is not None and row["variants"] == args.variants:
+        return row
+    res = learn(args.task, budget=args.budget, seed=identity["seed"], config=identity["config"],
                 progress=False)
     train_m = score(res.policy, args.task, n=args.n_eval)
-    train = {"VR": train_m.vr, "REW": train_m.rew, "TR": train_m.tr, "n": train_m.n}
+    train = metrics_json(train_m)
     if meta is not None and meta["train"] != train:
         raise RuntimeError(f"{folder}: learning again gave train-split score {train}, the "
                            f"folder's finished environments belong to {meta['train']}; the "
@@ -67,8 +68,7 @@ def run_once(folder: Path, identity: dict, learn, args, config) -> dict:
                                      "learn_s": res.wall_time}, indent=2) + "\n")
     test_m = res.transfer(variants=args.variants, n=args.n_eval, progress=False,
                           out_dir=folder)["mean"]
-    transfer_s = sum(json.loads(p.read_text())["seconds"]
-                     for p in (folder / "transfer").glob("test_*.json"))
+    transfer_s = transfer_seconds(folder)
     r = {"seed": identity["seed"], "train_vr": train_m.vr, "train_rew": train_m.rew,
          "train_tr": train_m.tr, "test_vr": test_m.vr, "test_rew": test_m.rew,
          "test_tr": test_m.tr, "learn_s": res.wall_time, "transfer_s": transfer_s}
@@ -170,7 +170,7 @@ def main(argv=None) -> None:
                         "seed": seed, "config": overrides.get(method), "n_eval": args.n_eval}
             folder = args.runs / args.task / method / args.budget / str(seed)
             try:
-                r = run_once(folder, identity, learn, args, overrides.get(method))
+                r = run_once(folder, identity, learn, args)
             except Exception as e:          # a failing method must not lose the others' runs
                 traceback.print_exc()
                 print(f"FAILED {method} seed {seed}: {type(e).__name__}: {e}", flush=True)

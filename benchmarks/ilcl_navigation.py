@@ -13,13 +13,13 @@ to the test environments (fresh Logic-CRL policies, also resumable per environme
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
 from ilcl_lite.cli import default_out
+from ilcl_lite.harness import transfer_seconds
 from ilcl_lite.ilcl import learn
 from ilcl_lite.task_specs import get_task
 
@@ -40,8 +40,7 @@ def main():
         result = learn(TASK, budget=args.budget, seed=seed, out_dir=out, resume=True)
         tr = result.transfer(variants=args.variants, out_dir=out)
         result.write(out)
-        transfer_s = sum(json.loads(p.read_text()).get("seconds", 0.0)
-                         for p in (out / "transfer").glob("test_*.json"))
+        transfer_s = transfer_seconds(out)
         wall = sum(h["seconds"] for h in result.history) + transfer_s
         tm, te = result.metrics["train"], tr["mean"]
         rows.append((seed, result.extra["formula_unicode"], result.selected, tm, te,

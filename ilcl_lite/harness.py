@@ -36,7 +36,8 @@ from .metrics import Metrics, evaluate
 from .task_specs import get_task
 
 __all__ = ["BUDGETS", "check_budget", "expert_rewards", "score", "score_transfer",
-           "mean_metrics", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED"]
+           "mean_metrics", "metrics_json", "transfer_seconds", "MethodResult", "n_test_envs",
+           "torch_threads", "EVAL_SEED"]
 
 BUDGETS = ("quick", "paper")
 EVAL_SEED = 20_000
@@ -164,12 +165,19 @@ def score_transfer(train_fresh: Callable[[dict, int], Any], task: str, split: st
             folder.mkdir(parents=True, exist_ok=True)
             if hasattr(policy, "save"):
                 policy.save(folder / f"{split}_{v}.pt")
-            done.write_text(json.dumps({**_metrics_json(per_env[v]), "seed": seed,
+            done.write_text(json.dumps({**metrics_json(per_env[v]), "seed": seed,
                                         "seconds": seconds}) + "\n")
     return {"per_env": per_env, "mean": mean_metrics(list(per_env.values()))}
 
 
-def _metrics_json(m: Metrics | None):
+def transfer_seconds(out_dir, split: str = "test") -> float:
+    """Training + scoring seconds of the transfers :func:`score_transfer` kept in ``out_dir``."""
+    return sum(json.loads(p.read_text()).get("seconds", 0.0)
+               for p in (Path(out_dir) / "transfer").glob(f"{split}_*.json"))
+
+
+def metrics_json(m: Metrics | None):
+    """``{"VR", "REW", "TR", "n"}`` of ``m`` (None stays None): the layout of every JSON record."""
     return None if m is None else {"VR": m.vr, "REW": m.rew, "TR": m.tr, "n": m.n}
 
 
@@ -213,13 +221,13 @@ class MethodResult:
         out = {"method": self.method, "task": self.task, "seed": self.seed,
                "budget": self.budget, "constraint": self.constraint,
                "wall_time": self.wall_time,
-               "metrics": {k: _metrics_json(v) for k, v in self.metrics.items()},
+               "metrics": {k: metrics_json(v) for k, v in self.metrics.items()},
                "history": self.history, **self.extra}
         if self.transfer_result is not None:
             out["transfer"] = {
-                "per_env": {str(k): _metrics_json(v)
+                "per_env": {str(k): metrics_json(v)
                             for k, v in self.transfer_result["per_env"].items()},
-                "mean": _metrics_json(self.transfer_result["mean"])}
+                "mean": metrics_json(self.transfer_result["mean"])}
         return out
 
     def write(self, path) -> Path:

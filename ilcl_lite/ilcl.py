@@ -28,11 +28,13 @@ Choices the paper leaves open, pinned here:
   trained under.  Mining sees only the features of the GT constraint (``dims="gt"``, the paper's
   rule that every method receives the same features for the GT constraints).
 - Mining keeps an expert margin of 1% of each feature's range (``EXPERT_MARGIN``) instead of
-  the paper's bare rho > 0.  The scripted demonstrations touch their waypoints exactly (every
-  Navigation-GT1 demo comes to pG_dist = 0.0600), so at rho > 0 mining separates the learners
-  by hair-thin bands no policy can follow, e.g. ``F (pG_dist < 0.0600 & pG_dist > 0.0595)``
-  (fitness 0.997 on the round-3 learner set of a seed-0 paper run mined without the margin);
-  at 1% it returns ``G (pR_dist > 0.251 & pB_dist > 0.262)`` there (0.986; GT scores 0.861).
+  the paper's bare rho > 0.  With the earlier noise-free demonstrations (every Navigation-GT1
+  demo came to pG_dist = 0.0600) mining at rho > 0 separated the learners by hair-thin bands
+  no policy can follow, e.g. ``F (pG_dist < 0.0600 & pG_dist > 0.0595)`` (fitness 0.997 on a
+  seed-0 round-3 learner set); at 1% it returned ``G (pR_dist > 0.251 & pB_dist > 0.262)``
+  there (0.986; GT scored 0.861).  The shipped demonstrations now vary (see
+  ``envs.experts``); at 0.2% a paper-budget run of seed 0 did worse in round 2 (VR 26.7% vs
+  15.7%), so the margin stays 1%.
 - Number of rounds N: 5 at the ``paper`` budget (the paper does not give it); 2 at ``quick``.
 - Eq. (11) uses ``select_samples`` sampled actions per expert state (fixed torch seed); the
   observation of the expert state is its DFA state under the candidate's own formula and t/T.
