@@ -112,6 +112,16 @@ def test_hooks_reach_the_learner():
     ro = seen[0]["trajectories"]
     assert ro.states.shape == (4, 26, 10) and ro.costs.shape == (4, 25)
     np.testing.assert_allclose(ro.costs.sum(1).mean(), seen[0]["cost"])
+    # the rollout PPO trains on: unclipped samples whose clip is what the env received, and
+    # their log-densities; the second iteration's rollout is not the first one's buffer
+    rollout = seen[0]["rollout"]
+    assert rollout["inputs"].shape == (25, 4, 12) and rollout["logp"].shape == (25, 4)
+    y = rollout["actions"]                                       # (T, N, m)
+    assert y.shape == (25, 4, 2) and (y.abs() > 1.0).any()      # log_std -0.5: some > 1
+    np.testing.assert_allclose(policy.actor.to_env(y.reshape(-1, 2)).reshape(25, 4, 2),
+                               ro.actions.transpose(1, 0, 2))
+    assert torch.isfinite(rollout["logp"]).all()
+    assert not torch.equal(seen[1]["rollout"]["actions"], y)
     assert policy.sample(3, seed=1).states.shape == (3, 26, 10)
     with pytest.raises(ValueError, match="transition hook"):
         train(ENV, PPOConfig(total_steps=100, num_envs=2, progress=False),

@@ -59,8 +59,10 @@ Choices where the original is silent or that we changed, pinned here:
   SB3 PPO sees raw observations and stops minibatch-wise at ``1.5 target_kl``, which our
   primary and constraint policies keep (each on its own, not one shared flag).  One round is
   one PPO iteration: ``num_envs`` whole episodes (the code: ``n_envs * n_steps`` steps).
-- The generator's transitions store the normalised, clipped action (the env only sees the
-  clipped one); expert actions are normalised the same way.  The last transition of an
+- The side policies' ratios use the total policy's rollout as SB3's buffer holds it: the
+  unclipped normalised actions and their log-densities at collection.  The generator's
+  transitions for the discriminators store the normalised, clipped action (the env only sees
+  the clipped one); expert actions are normalised the same way.  The last transition of an
   episode has ``done = 1`` (zero terminal potential), as the code's time-limit ``done``.
 - The constraint's cost for heat maps (``constraint_fn``) is ``-norm(r_c(s))``, the code's
   visualisation (``constraint_fn = -1 * norm(constraint_test)``).
@@ -386,17 +388,17 @@ class _Game:
     # the round (ppo callback) -------------------------------------------------------------
     def callback(self, stats: dict) -> bool:
         policy: PPOPolicy = stats["policy"]
-        tr = stats["trajectories"]
-        cfg, T = self.cfg, self.T
-        y = _to_unit(tr.actions, self.lo, self.hi)
-        x = torch.stack([policy.inputs(tr.states, t, T) for t in range(T)])   # (T, N, D)
-        yt = torch.from_numpy(y.transpose(1, 0, 2).copy())
-        with torch.no_grad():
-            logp_total = policy.actor.dist(x).log_prob(yt).sum(-1)
+        tr, ro = stats["trajectories"], stats["rollout"]
+        cfg = self.cfg
+        # the side policies train on the total policy's rollout buffer as TCL_PPO does: its
+        # inputs, its unclipped actions and their log-densities at collection (the clipped
+        # env actions have log-densities of -100 and less under a mean outside [-1, 1], and
+        # exp(log pi_p - log pi) overflows)
+        x, yt, logp_total = ro["inputs"], ro["actions"], ro["logp"]        # (T, N, ...)
         prim, cons = self.last
         loss_p = self.side["primary"].update(x, yt, logp_total, prim, self.gen)
         loss_c = self.side["constraint"].update(x, yt, logp_total, cons, self.gen)
-        self.replay.add(tr.states, y, tr.rewards)
+        self.replay.add(tr.states, _to_unit(tr.actions, self.lo, self.hi), tr.rewards)
         disc = [self._disc_step(policy) for _ in range(cfg.disc_updates_per_round)]
         self.history.append({
             "round": int(stats["iteration"]), "step": int(stats["step"]),

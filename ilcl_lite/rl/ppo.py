@@ -436,7 +436,10 @@ def train(env_id: str, config: PPOConfig | None = None, seed: int = 0,
       (states ``0..t`` are filled); kept in the returned policy;
     - ``callback(stats)`` after every iteration with ``step, iteration, time, return (env),
       train_return (hooked), cost, lambda, kl`` and ``trajectories`` (the iteration's
-      :class:`Trajectories`, stochastic actions) and ``policy`` (the live :class:`PPOPolicy`);
+      :class:`Trajectories`, stochastic actions, clipped to the env's bounds), ``rollout``
+      (what PPO itself trains on, time-major: ``inputs`` (T, N, D) the actor inputs at
+      collection, ``actions`` (T, N, m) the *unclipped* normalised samples and ``logp`` (T, N)
+      their log-densities then) and ``policy`` (the live :class:`PPOPolicy`);
       a true return value stops training.  A ``cost_fn`` that closes over a network the
       callback updates (ICRL) sees the update from the next iteration on.
     """
@@ -612,7 +615,9 @@ def _train(env_id, cfg: PPOConfig, seed, env_kwargs, cost_fn, reward_fn, obs_fn,
         bar.update(batch)
         bar.set_postfix(ret=f"{stats['return']:.2f}", cost=f"{jc:.3f}", lam=f"{lam:.3f}")
         if callback is not None:
-            stop = callback({**stats, "policy": policy,
+            rollout = {"inputs": obs_b[:T].clone(), "actions": act_b.clone(),
+                       "logp": logp_b.clone()}
+            stop = callback({**stats, "policy": policy, "rollout": rollout,
                              "trajectories": Trajectories(s.copy(), a.copy(), r_env.copy(), c)})
             if stop:
                 log.info("stopped by the callback after %d steps", steps)
