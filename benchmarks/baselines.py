@@ -21,7 +21,7 @@ The paper's expectation: these Markovian learners violate the temporal constrain
 often than ILCL (test-split VR above 85% for every baseline).
 
     python benchmarks/baselines.py [--methods icrl,mticl,tcl] [--budget paper] [--seeds 3]
-        [--variants 10] [--n-eval 100] [--config 'icrl={"n_iters": 5}'] [--out PATH]
+        [--seed 1] [--variants 10] [--n-eval 100] [--config 'icrl={"n_iters": 5}'] [--out PATH]
         [--runs runs/baselines]
 """
 
@@ -135,6 +135,9 @@ def main(argv=None) -> None:
     p.add_argument("--task", default=TASK)
     p.add_argument("--budget", default="paper", choices=BUDGETS)
     p.add_argument("--seeds", type=int, default=3)
+    p.add_argument("--seed", type=int, default=None,
+                   help="run only this one of the seeds (one process per seed; a later run "
+                        "without it takes the finished runs and writes the whole table)")
     p.add_argument("--variants", type=int, default=None,
                    help="test environments for the transfer (default: all)")
     p.add_argument("--n-eval", type=int, default=100)
@@ -150,6 +153,8 @@ def main(argv=None) -> None:
         p.error(f"unknown methods {unknown}; known: {', '.join(METHODS)}")
     if args.variants is None:
         args.variants = n_test_envs(args.task)
+    if args.seed is not None and not 0 <= args.seed < args.seeds:
+        p.error(f"--seed {args.seed} is not one of the {args.seeds} seeds (0..{args.seeds - 1})")
     overrides = {}
     for item in args.config:
         name, _, text = item.partition("=")
@@ -165,7 +170,7 @@ def main(argv=None) -> None:
             skipped[method] = "module not available"
             continue
         rows[method] = []
-        for seed in range(args.seeds):
+        for seed in range(args.seeds) if args.seed is None else [args.seed]:
             identity = {"method": method, "task": args.task, "budget": args.budget,
                         "seed": seed, "config": overrides.get(method), "n_eval": args.n_eval}
             folder = args.runs / args.task / method / args.budget / str(seed)
