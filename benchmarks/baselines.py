@@ -12,10 +12,11 @@ written into the table.
 
 Resumable (the paper budgets take hours per seed): every run keeps its folder
 ``--runs/<task>/<method>/<budget>/<seed>/`` -- ``run.json`` (settings and the train-split score),
-``transfer/test_<v>.json`` per finished test environment and ``row.json`` once the run is
-complete for ``--variants``.  A rerun takes a complete run from ``row.json``; an incomplete one
-is learned again (deterministic for a seed: the train-split score must come out identical,
-else it stops with an error) and its transfer continues with the environments not done yet.
+``transfer/test_<v>.json`` per finished test environment.  A rerun takes a run whose first
+``--variants`` environments are done from those records (a run done for more environments
+serves a smaller ``--variants`` as it is); an incomplete one is learned again (deterministic
+for a seed: the train-split score must come out identical, else it stops with an error) and
+its transfer continues with the environments not done yet.
 
 The paper's expectation: these Markovian learners violate the temporal constraint far more
 often than ILCL (test-split VR above 85% for every baseline).
@@ -37,7 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ilcl_lite.harness import BUDGETS, metrics_json, n_test_envs, score, transfer_seconds
+from ilcl_lite.harness import BUDGETS, mean_metrics, metrics_json, n_test_envs, score
+from ilcl_lite.metrics import Metrics
 from ilcl_lite.methods import METHODS, get_learn
 
 TASK = "navigation-gt1"
@@ -45,37 +47,48 @@ DEFAULT_OUT = Path(__file__).parent / "results" / "baselines_navigation.md"
 DEFAULT_RUNS = Path("runs") / "baselines"
 
 
+def finished_row(folder: Path, meta: dict, args) -> dict | None:
+    """The run's row from ``run.json`` and its first ``--variants`` transfer records, or None
+    while one of them is missing (records for more environments are kept, not used)."""
+    seed, per_env, seconds = meta["identity"]["seed"], [], 0.0
+    for v in range(args.variants):
+        path = folder / "transfer" / f"test_{v}.json"
+        d = json.loads(path.read_text()) if path.exists() else None
+        if d is None or d["n"] != args.n_eval or d["seed"] != seed:
+            return None
+        per_env.append(Metrics(d["VR"], d["REW"], d["TR"], d["n"]))
+        seconds += d["seconds"]
+    test, train = mean_metrics(per_env), meta["train"]
+    r = {"seed": seed, "train_vr": train["VR"], "train_rew": train["REW"],
+         "train_tr": train["TR"], "test_vr": test.vr, "test_rew": test.rew, "test_tr": test.tr,
+         "learn_s": meta["learn_s"], "transfer_s": seconds}
+    if not all(math.isfinite(v) for v in r.values()):
+        raise RuntimeError(f"non-finite metrics in {folder}: {r}")
+    return r
+
+
 def run_once(folder: Path, identity: dict, learn, args) -> dict:
     """One (method, seed) run in ``folder``, resumed from what the folder holds (see above)."""
-    done, meta_path = folder / "row.json", folder / "run.json"
+    meta_path = folder / "run.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else None
     if meta is not None and meta["identity"] != identity:
         raise ValueError(f"{folder} holds a run with other settings ({meta['identity']}); "
                          f"delete it or choose another --runs")
-    row = json.loads(done.read_text()) if done.exists() else None
-    if row is not None and row["variants"] == args.variants:
+    row = None if meta is None else finished_row(folder, meta, args)
+    if row is not None:
         return row
     res = learn(args.task, budget=args.budget, seed=identity["seed"], config=identity["config"],
                 progress=False)
-    train_m = score(res.policy, args.task, n=args.n_eval)
-    train = metrics_json(train_m)
+    train = metrics_json(score(res.policy, args.task, n=args.n_eval))
     if meta is not None and meta["train"] != train:
         raise RuntimeError(f"{folder}: learning again gave train-split score {train}, the "
                            f"folder's finished environments belong to {meta['train']}; the "
                            f"method is not deterministic here, delete the folder")
+    meta = {"identity": identity, "train": train, "learn_s": res.wall_time}
     folder.mkdir(parents=True, exist_ok=True)
-    meta_path.write_text(json.dumps({"identity": identity, "train": train,
-                                     "learn_s": res.wall_time}, indent=2) + "\n")
-    test_m = res.transfer(variants=args.variants, n=args.n_eval, progress=False,
-                          out_dir=folder)["mean"]
-    transfer_s = transfer_seconds(folder)
-    r = {"seed": identity["seed"], "train_vr": train_m.vr, "train_rew": train_m.rew,
-         "train_tr": train_m.tr, "test_vr": test_m.vr, "test_rew": test_m.rew,
-         "test_tr": test_m.tr, "learn_s": res.wall_time, "transfer_s": transfer_s}
-    if not all(math.isfinite(v) for v in r.values()):
-        raise RuntimeError(f"non-finite metrics for {identity}: {r}")
-    done.write_text(json.dumps({**r, "variants": args.variants}, indent=2) + "\n")
-    return r
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    res.transfer(variants=args.variants, n=args.n_eval, progress=False, out_dir=folder)
+    return finished_row(folder, meta, args)
 
 
 def _fmt(values) -> str:
