@@ -23,7 +23,7 @@ often than ILCL (test-split VR above 85% for every baseline).
 
     python benchmarks/baselines.py [--methods icrl,mticl,tcl] [--budget paper] [--seeds 3]
         [--seed 1] [--variants 10] [--n-eval 100] [--config 'icrl={"n_iters": 5}'] [--out PATH]
-        [--runs runs/baselines]
+        [--runs runs/baselines] [--collect]
 """
 
 from __future__ import annotations
@@ -67,15 +67,16 @@ def finished_row(folder: Path, meta: dict, args) -> dict | None:
     return r
 
 
-def run_once(folder: Path, identity: dict, learn, args) -> dict:
-    """One (method, seed) run in ``folder``, resumed from what the folder holds (see above)."""
+def run_once(folder: Path, identity: dict, learn, args) -> dict | None:
+    """One (method, seed) run in ``folder``, resumed from what the folder holds (see above);
+    with ``learn=None`` (``--collect``) only a finished run, else None."""
     meta_path = folder / "run.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else None
     if meta is not None and meta["identity"] != identity:
         raise ValueError(f"{folder} holds a run with other settings ({meta['identity']}); "
                          f"delete it or choose another --runs")
     row = None if meta is None else finished_row(folder, meta, args)
-    if row is not None:
+    if row is not None or learn is None:
         return row
     res = learn(args.task, budget=args.budget, seed=identity["seed"], config=identity["config"],
                 progress=False)
@@ -157,6 +158,8 @@ def main(argv=None) -> None:
     p.add_argument("--config", action="append", default=[],
                    help='per-method config overrides, METHOD=JSON (repeatable)')
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    p.add_argument("--collect", action="store_true",
+                   help="learn nothing: write the table from the finished runs in --runs")
     p.add_argument("--runs", type=Path, default=DEFAULT_RUNS,
                    help="folder of the resumable per-run records (default: runs/baselines)")
     args = p.parse_args(argv)
@@ -182,21 +185,28 @@ def main(argv=None) -> None:
             print(f"skip {method}: {e}")
             skipped[method] = "module not available"
             continue
-        rows[method] = []
+        rows[method], unfinished = [], []
         for seed in range(args.seeds) if args.seed is None else [args.seed]:
             identity = {"method": method, "task": args.task, "budget": args.budget,
                         "seed": seed, "config": overrides.get(method), "n_eval": args.n_eval}
             folder = args.runs / args.task / method / args.budget / str(seed)
             try:
-                r = run_once(folder, identity, learn, args)
+                r = run_once(folder, identity, None if args.collect else learn, args)
             except Exception as e:          # a failing method must not lose the others' runs
                 traceback.print_exc()
                 print(f"FAILED {method} seed {seed}: {type(e).__name__}: {e}", flush=True)
                 skipped[method] = f"failed at seed {seed}: {type(e).__name__}: {e}"
                 break
+            if r is None:
+                unfinished.append(seed)
+                continue
             rows[method].append(r)
             print(line_of(method, r), flush=True)
             write_table(args.out, rows, args, overrides, skipped)
+        if unfinished:
+            skipped[method] = (f"seeds {unfinished} not finished for {args.variants} test "
+                               f"environments in {args.runs} (--collect)")
+            print(f"{method}: {skipped[method]}")
     write_table(args.out, rows, args, overrides, skipped)
     print(f"wrote {args.out}")
 
