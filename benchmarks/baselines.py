@@ -32,6 +32,7 @@ import argparse
 import json
 import math
 import platform
+import sys
 import traceback
 from datetime import datetime, timezone
 from pathlib import Path
@@ -111,6 +112,9 @@ def write_table(path: Path, rows: dict, args, overrides: dict, skipped: dict) ->
              f"to the expert), TR; mean ± std over seeds.  Wall times in seconds (learn: "
              f"`learn` without scoring; transfer: all test environments).",
              "",
+             f"Written by `python benchmarks/baselines.py {' '.join(args.argv)}`"
+             + (" from the runs finished earlier in that folder." if args.collect else "."),
+             "",
              "| method | budget | seeds | train VR | train REW | train TR | test VR | test REW "
              "| test TR | learn [s] | transfer [s] |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -163,6 +167,7 @@ def main(argv=None) -> None:
     p.add_argument("--runs", type=Path, default=DEFAULT_RUNS,
                    help="folder of the resumable per-run records (default: runs/baselines)")
     args = p.parse_args(argv)
+    args.argv = sys.argv[1:] if argv is None else list(argv)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
