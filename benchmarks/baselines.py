@@ -113,7 +113,7 @@ def write_table(path: Path, rows: dict, args, overrides: dict, skipped: dict) ->
              f"`learn` without scoring; transfer: all test environments).",
              "",
              f"Written by `python benchmarks/baselines.py {' '.join(args.argv)}`"
-             + (" from the runs finished earlier in that folder." if args.collect else "."),
+             + (": the table of the runs already finished in `--runs`." if args.collect else "."),
              "",
              "| method | budget | seeds | train VR | train REW | train TR | test VR | test REW "
              "| test TR | learn [s] | transfer [s] |",
