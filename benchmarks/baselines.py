@@ -39,8 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ilcl_lite.harness import BUDGETS, mean_metrics, metrics_json, n_test_envs, score
-from ilcl_lite.metrics import Metrics
+from ilcl_lite.harness import (BUDGETS, mean_metrics, metrics_json, n_test_envs,
+                               read_transfer_record, score)
 from ilcl_lite.methods import METHODS, get_learn
 
 TASK = "navigation-gt1"
@@ -51,15 +51,12 @@ DEFAULT_RUNS = Path("runs") / "baselines"
 def finished_row(folder: Path, meta: dict, args) -> dict | None:
     """The run's row from ``run.json`` and its first ``--variants`` transfer records, or None
     while one of them is missing (records for more environments are kept, not used)."""
-    seed, per_env, seconds = meta["identity"]["seed"], [], 0.0
-    for v in range(args.variants):
-        path = folder / "transfer" / f"test_{v}.json"
-        d = json.loads(path.read_text()) if path.exists() else None
-        if d is None or d["n"] != args.n_eval or d["seed"] != seed:
-            return None
-        per_env.append(Metrics(d["VR"], d["REW"], d["TR"], d["n"]))
-        seconds += d["seconds"]
-    test, train = mean_metrics(per_env), meta["train"]
+    seed = meta["identity"]["seed"]
+    records = [read_transfer_record(folder, v, args.n_eval, seed) for v in range(args.variants)]
+    if any(rec is None for rec in records):
+        return None
+    test, train = mean_metrics([m for m, _ in records]), meta["train"]
+    seconds = sum(sec for _, sec in records)
     r = {"seed": seed, "train_vr": train["VR"], "train_rew": train["REW"],
          "train_tr": train["TR"], "test_vr": test.vr, "test_rew": test.rew, "test_tr": test.tr,
          "learn_s": meta["learn_s"], "transfer_s": seconds}

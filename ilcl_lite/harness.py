@@ -36,8 +36,8 @@ from .metrics import Metrics, evaluate
 from .task_specs import get_task
 
 __all__ = ["BUDGETS", "check_budget", "expert_rewards", "score", "score_transfer",
-           "mean_metrics", "metrics_json", "transfer_seconds", "MethodResult", "n_test_envs",
-           "torch_threads", "EVAL_SEED"]
+           "mean_metrics", "metrics_json", "read_transfer_record", "transfer_seconds",
+           "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED"]
 
 BUDGETS = ("quick", "paper")
 EVAL_SEED = 20_000
@@ -150,12 +150,10 @@ def score_transfer(train_fresh: Callable[[dict, int], Any], task: str, split: st
     folder = None if out_dir is None else Path(out_dir) / "transfer"
     per_env = {}
     for v in tqdm(chosen, desc=f"transfer {task}", disable=not progress, leave=False):
-        done = None if folder is None else folder / f"{split}_{v}.json"
-        if done is not None and done.exists():
-            d = json.loads(done.read_text())
-            if d["n"] == n and d["seed"] == seed:
-                per_env[v] = Metrics(d["VR"], d["REW"], d["TR"], d["n"])
-                continue
+        record = None if folder is None else read_transfer_record(out_dir, v, n, seed, split)
+        if record is not None:
+            per_env[v] = record[0]
+            continue
         kw = {"split": split, "variant": v}
         t0 = time.perf_counter()
         policy = train_fresh(kw, seed + 1000 * (v + 1))
@@ -165,9 +163,22 @@ def score_transfer(train_fresh: Callable[[dict, int], Any], task: str, split: st
             folder.mkdir(parents=True, exist_ok=True)
             if hasattr(policy, "save"):
                 policy.save(folder / f"{split}_{v}.pt")
-            done.write_text(json.dumps({**metrics_json(per_env[v]), "seed": seed,
-                                        "seconds": seconds}) + "\n")
+            (folder / f"{split}_{v}.json").write_text(json.dumps(
+                {**metrics_json(per_env[v]), "seed": seed, "seconds": seconds}) + "\n")
     return {"per_env": per_env, "mean": mean_metrics(list(per_env.values()))}
+
+
+def read_transfer_record(out_dir, variant: int, n: int, seed: int,
+                         split: str = "test") -> tuple[Metrics, float] | None:
+    """``(metrics, seconds)`` of the environment :func:`score_transfer` kept in ``out_dir`` for
+    these ``n`` and ``seed``, or None if it has no such record."""
+    path = Path(out_dir) / "transfer" / f"{split}_{variant}.json"
+    if not path.exists():
+        return None
+    d = json.loads(path.read_text())
+    if d["n"] != n or d["seed"] != seed:
+        return None
+    return Metrics(d["VR"], d["REW"], d["TR"], d["n"]), float(d.get("seconds", 0.0))
 
 
 def transfer_seconds(out_dir, split: str = "test") -> float:
