@@ -11,12 +11,14 @@ what it measured.  The budget actually used (the preset and any ``--config`` ove
 written into the table.
 
 Resumable (the paper budgets take hours per seed): every run keeps its folder
-``--runs/<task>/<method>/<budget>/<seed>/`` -- ``run.json`` (settings and the train-split score),
+``--runs/<task>/<method>/<budget>/<seed>/`` -- ``run.json`` (settings, the demonstrations'
+fingerprint and the train-split score),
 ``transfer/test_<v>.json`` per finished test environment.  A rerun takes a run whose first
 ``--variants`` environments are done from those records (a run done for more environments
 serves a smaller ``--variants`` as it is); an incomplete one is learned again (deterministic
 for a seed: the train-split score must come out identical, else it stops with an error) and
-its transfer continues with the environments not done yet.
+its transfer continues with the environments not done yet.  A run learned from other
+demonstrations (``data/`` regenerated since) is refused, never mixed into the table.
 
 The paper's expectation: these Markovian learners violate the temporal constraint far more
 often than ILCL (test-split VR above 85% for every baseline).
@@ -39,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ilcl_lite.data import load_demos
 from ilcl_lite.harness import (BUDGETS, mean_metrics, metrics_json, n_test_envs,
                                read_transfer_record, score)
 from ilcl_lite.methods import METHODS, get_learn
@@ -71,7 +74,10 @@ def run_once(folder: Path, identity: dict, learn, args) -> dict | None:
     meta_path = folder / "run.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else None
     if meta is not None and meta["identity"] != identity:
-        raise ValueError(f"{folder} holds a run with other settings ({meta['identity']}); "
+        held = meta["identity"]
+        diff = ", ".join(f"{k}: {held.get(k)!r} there, {identity.get(k)!r} now"
+                         for k in sorted(set(held) | set(identity)) if held.get(k) != identity.get(k))
+        raise ValueError(f"{folder} holds a run with other settings ({diff}); "
                          f"delete it or choose another --runs")
     row = None if meta is None else finished_row(folder, meta, args)
     if row is not None or learn is None:
@@ -107,7 +113,8 @@ def write_table(path: Path, rows: dict, args, overrides: dict, skipped: dict) ->
              f"test split: fresh policies in {args.variants} fixed novel environments; "
              f"{args.n_eval} deterministic episodes per environment.  VR [%], REW (normalised "
              f"to the expert), TR; mean ± std over seeds.  Wall times in seconds (learn: "
-             f"`learn` without scoring; transfer: all test environments).",
+             f"`learn` without scoring; transfer: all test environments).  Demonstrations: "
+             f"`data/{args.task}/demos.npz`, fingerprint `{load_demos(args.task).fingerprint()}`.",
              "",
              f"Written by `python benchmarks/baselines.py {' '.join(args.argv)}`"
              + (": the table of the runs already finished in `--runs`." if args.collect else "."),
@@ -178,6 +185,7 @@ def main(argv=None) -> None:
         name, _, text = item.partition("=")
         overrides[name.strip()] = json.loads(text)
 
+    demos = load_demos(args.task).fingerprint()
     rows: dict[str, list] = {}
     skipped: dict[str, str] = {}
     for method in methods:
@@ -190,7 +198,8 @@ def main(argv=None) -> None:
         rows[method], unfinished = [], []
         for seed in range(args.seeds) if args.seed is None else [args.seed]:
             identity = {"method": method, "task": args.task, "budget": args.budget,
-                        "seed": seed, "config": overrides.get(method), "n_eval": args.n_eval}
+                        "seed": seed, "config": overrides.get(method), "n_eval": args.n_eval,
+                        "demos": demos}
             folder = args.runs / args.task / method / args.budget / str(seed)
             try:
                 r = run_once(folder, identity, None if args.collect else learn, args)

@@ -47,7 +47,6 @@ Choices the paper leaves open, pinned here:
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import logging
 import math
@@ -237,13 +236,6 @@ def _load_round(out: Path, k: int, names):
     return r, (z["states"], z["actions"], z["rewards"])
 
 
-def _fingerprint(demos) -> str:
-    """SHA-256 (16 hex digits) of the demonstrations' states and actions: resume needs the same."""
-    h = hashlib.sha256(np.ascontiguousarray(demos.states).tobytes())
-    h.update(np.ascontiguousarray(demos.actions).tobytes())
-    return h.hexdigest()[:16]
-
-
 def _check_resume(out: Path, meta: dict) -> None:
     path = out / "run.json"
     if path.exists():
@@ -272,7 +264,7 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         meta = {"method": method, "task": task, "budget": budget, "seed": seed,
-                "config": cfg.to_json(), "demos": _fingerprint(demos)}
+                "config": cfg.to_json(), "demos": demos.fingerprint()}
         if resume:
             _check_resume(out, meta)
         else:

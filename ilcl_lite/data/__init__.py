@@ -17,6 +17,7 @@ regenerates them bit-for-bit.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import os
@@ -79,6 +80,12 @@ class Demos:
     def returns(self) -> np.ndarray:
         """(N,) episode rewards."""
         return self.rewards.sum(axis=1)
+
+    def fingerprint(self) -> str:
+        """SHA-256 (16 hex digits) of the states and actions: runs record which demos they used."""
+        h = hashlib.sha256(np.ascontiguousarray(self.states).tobytes())
+        h.update(np.ascontiguousarray(self.actions).tobytes())
+        return h.hexdigest()[:16]
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         spec = get_task(self.task)
