@@ -1,0 +1,93 @@
+"""Logic-CRL under the true GT1 constraint on Navigation-GT1: VR / REW against env steps, per seed.
+
+The ceiling of ILCL's policy player: a round of the game can do no better than Logic-CRL trained
+under the ground truth itself.  For each seed: ``train`` with ``CRLConfig()`` defaults (the
+paper-budget settings of a round, except ``total_steps``) and the demonstrations in the replay,
+scored under GT every ``--every`` env steps on ``--n-eval`` deterministic train-split episodes
+(the checkpoint is the live policy, not a best-so-far).  Seeds run as parallel processes
+(``--workers``).  Prints a line per checkpoint, the mean over seeds per checkpoint, and writes
+the table to ``benchmarks/results/crl_navigation.md``.
+
+    python benchmarks/crl_navigation.py [--steps 120000] [--every 20000] [--seeds 0 1 2]
+        [--n-eval 200] [--workers 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from ilcl_lite.data import load_demos
+from ilcl_lite.metrics import evaluate
+from ilcl_lite.rl import CRLConfig, train
+from ilcl_lite.task_specs import get_task
+
+TASK = "navigation-gt1"
+RESULTS = Path(__file__).resolve().parent / "results" / "crl_navigation.md"
+
+
+def curve(seed: int, steps: int, every: int, n_eval: int) -> list[dict]:
+    """Checkpoints [{step, vr, rew, tr, seconds}] of one Logic-CRL training under GT."""
+    spec = get_task(TASK)
+    phi, demos = spec.gt_formula(), load_demos(TASK)
+    marks, out, t0 = list(range(every, steps + 1, every)), [], time.perf_counter()
+
+    def checkpoint(stats):
+        if marks and stats["step"] >= marks[0]:
+            marks.pop(0)
+            ro = stats["policy"].sample(n_eval, seed=10_000)
+            m = evaluate(phi, ro.states, ro.rewards, demos.rewards)
+            out.append({"step": int(stats["step"]), "vr": m.vr, "rew": m.rew, "tr": m.tr,
+                        "seconds": time.perf_counter() - t0})
+            print(f"seed {seed} step {stats['step']:7d}: VR {m.vr:5.1f}%  REW {m.rew:.3f}  "
+                  f"TR {m.tr:.4f}  ({out[-1]['seconds']:.0f}s)", flush=True)
+        return False
+
+    train(spec.env_id, phi, CRLConfig(total_steps=steps, progress=False), demos=demos,
+          seed=seed, callback=checkpoint)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--steps", type=int, default=120_000, help="env steps per training")
+    ap.add_argument("--every", type=int, default=20_000, help="env steps between checkpoints")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--n-eval", type=int, default=200, help="episodes per checkpoint")
+    ap.add_argument("--workers", type=int, default=2, help="seeds trained at once")
+    args = ap.parse_args()
+    if not 0 < args.every <= args.steps:
+        ap.error(f"--every must be in (0, --steps], got {args.every}")
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        curves = list(pool.map(curve, args.seeds, [args.steps] * len(args.seeds),
+                               [args.every] * len(args.seeds), [args.n_eval] * len(args.seeds)))
+    steps = [c["step"] for c in curves[0]]
+    default = CRLConfig().total_steps
+    lines = [f"# Logic-CRL under GT on {TASK}", "",
+             f"Written by `python benchmarks/crl_navigation.py --steps {args.steps} --every "
+             f"{args.every} --seeds {' '.join(map(str, args.seeds))} --n-eval {args.n_eval}`. "
+             f"GT: `{get_task(TASK).gt_constraint}`. `CRLConfig()` defaults (a round of the "
+             f"paper-budget game trains {default} steps); {args.n_eval} deterministic "
+             f"train-split episodes per checkpoint, VR % / REW per seed and the mean.", "",
+             "| env steps | " + " | ".join(f"seed {s}" for s in args.seeds) + " | mean |",
+             "|---:|" + "---|" * (len(args.seeds) + 1)]
+    print("mean over seeds:")
+    for i, step in enumerate(steps):
+        vr = np.mean([c[i]["vr"] for c in curves])
+        rew = np.mean([c[i]["rew"] for c in curves])
+        cells = [f"{c[i]['vr']:.1f} / {c[i]['rew']:.3f}" for c in curves]
+        lines.append(f"| {step} | " + " | ".join(cells) + f" | **{vr:.1f} / {rew:.3f}** |")
+        print(f"  step {step:7d}: VR {vr:5.1f}%  REW {rew:.3f}")
+    wall = max(c[-1]["seconds"] for c in curves)
+    lines += ["", f"Wall time of the slowest seed: {wall:.0f} s ({args.workers} processes on a "
+              f"shared machine).", ""]
+    RESULTS.write_text("\n".join(lines))
+    print(f"wrote {RESULTS}")
+
+
+if __name__ == "__main__":
+    main()
