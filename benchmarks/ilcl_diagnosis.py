@@ -1,0 +1,112 @@
+"""Which part of GT the ILCL runs on Navigation-GT1 violate, round by round and after transfer.
+
+Reads the finished runs of ``benchmarks/ilcl_navigation.py`` (``runs/<task>/<seed>/``; nothing is
+trained) and splits GT1 into its top-level conjuncts (``G pR_dist > 0.2`` and the until):
+
+- per round of the game: the share of the round's learner samples (the trajectories the next
+  mining sees) that violate GT and each conjunct, and on the mining set Xi_{1:k} of the round the
+  Eq. (5) fitness of GT next to that of the mined formula -- a mined fitness above GT's means the
+  formula separates the learners by more than the constraint;
+- per test environment: ``--n-eval`` fresh episodes of the saved transfer policy, with the share
+  violating GT, each conjunct, and the policy's own learned formula.
+
+Prints the tables and writes them to ``benchmarks/results/ilcl_diagnosis.md``.
+
+    python benchmarks/ilcl_diagnosis.py [--seeds 0 1 2] [--budget paper] [--n-eval 200]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ilcl_lite.cli import default_out
+from ilcl_lite.data import load_demos
+from ilcl_lite.logic import robustness
+from ilcl_lite.logic.syntax import And
+from ilcl_lite.logic.text import parse, pretty
+from ilcl_lite.mining.fitness import fitness
+from ilcl_lite.rl.sac_lagrangian import Policy
+from ilcl_lite.task_specs import get_task
+
+TASK = "navigation-gt1"
+RESULTS = Path(__file__).resolve().parent / "results" / "ilcl_diagnosis.md"
+
+
+def conjuncts(phi):
+    """The top-level conjuncts of ``phi`` (``[phi]`` if it is not a conjunction)."""
+    return conjuncts(phi.left) + conjuncts(phi.right) if isinstance(phi, And) else [phi]
+
+
+def violated(phi, states) -> np.ndarray:
+    """(N,) bool: the trajectories (N, T+1, k) that violate ``phi`` (rho <= 0)."""
+    return np.atleast_1d(robustness(phi, states)) <= 0
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--budget", default="paper", choices=("quick", "paper"))
+    ap.add_argument("--n-eval", type=int, default=200, help="episodes per test environment")
+    args = ap.parse_args()
+    spec = get_task(TASK)
+    names, gt = spec.feature_names, spec.gt_formula()
+    parts = conjuncts(gt)
+    heads = [f"`{pretty(p, names)}`" for p in parts]
+    demos = load_demos(TASK).states
+    expert_rho = robustness(gt, demos)
+    rounds = ["| seed | round | formula | violate GT | " + " | ".join(f"violate {h}" for h in heads)
+              + " | Eq. 5 fitness of GT / mined, on Xi_1:k |",
+              "|---:|---:|---|---:|" + "---:|" * len(parts) + "---|"]
+    tests = ["| seed | env | VR (GT) | " + " | ".join(heads) + " | own formula |",
+             "|---:|---:|---:|" + "---:|" * len(parts) + "---:|"]
+    totals = []
+    for seed in args.seeds:
+        run = default_out(TASK, seed, args.budget)
+        if not (run / "result.json").exists():
+            raise SystemExit(f"{run}: no finished run (run benchmarks/ilcl_navigation.py first)")
+        learner = []                                              # Xi_{1:k}
+        for d in sorted(run.glob("round_*"), key=lambda p: int(p.name.split("_")[1])):
+            info = json.loads((d / "round.json").read_text())
+            phi = parse(info["formula"], names)
+            fits = "--"
+            if learner:                                           # round k >= 1 mined on Xi_{1:k}
+                xi = np.concatenate(learner)
+                f_gt = float(fitness(expert_rho, robustness(gt, xi)))
+                f_phi = float(fitness(robustness(phi, demos), robustness(phi, xi)))
+                fits = f"{f_gt:.3f} / {f_phi:.3f}"
+            samples = np.load(d / "samples.npz")["states"]
+            learner.append(samples)
+            shares = [100 * violated(p, samples).mean() for p in [gt, *parts]]
+            rounds.append(f"| {seed} | {info['k']} | `{pretty(phi, names)}` | "
+                          + " | ".join(f"{s:.1f}" for s in shares) + f" | {fits} |")
+        for rec in sorted((run / "transfer").glob("test_*.pt"),
+                          key=lambda p: int(p.stem.split("_")[1])):
+            policy = Policy.load(rec)
+            states = policy.sample(args.n_eval, seed=7).states
+            shares = [100 * violated(p, states).mean() for p in [gt, *parts, policy.phi]]
+            totals.append(shares)
+            tests.append(f"| {seed} | {rec.stem.split('_')[1]} | "
+                         + " | ".join(f"{s:.1f}" for s in shares) + " |")
+    mean = np.mean(totals, axis=0)
+    tests.append("| mean | | " + " | ".join(f"**{s:.1f}**" for s in mean) + " |")
+    lines = [f"# Which part of GT the ILCL runs on {TASK} violate", "",
+             f"Written by `python benchmarks/ilcl_diagnosis.py --seeds "
+             f"{' '.join(map(str, args.seeds))} --budget {args.budget} --n-eval {args.n_eval}` "
+             f"from the runs of `benchmarks/ilcl_navigation.py`. Shares in % of trajectories.", "",
+             "## The rounds of the game", "",
+             "Each round's learner samples (what the next round's mining sees).", "", *rounds, "",
+             "## After transfer", "",
+             f"{args.n_eval} episodes of each saved transfer policy in its test environment.", "",
+             *tests, ""]
+    text = "\n".join(lines)
+    print(text)
+    RESULTS.write_text(text)
+    print(f"wrote {RESULTS}")
+
+
+if __name__ == "__main__":
+    main()
