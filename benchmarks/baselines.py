@@ -114,7 +114,7 @@ def write_table(path: Path, rows: dict, args, overrides: dict, skipped: dict) ->
              f"{args.n_eval} deterministic episodes per environment.  VR [%], REW (normalised "
              f"to the expert), TR; mean ± std over seeds.  Wall times in seconds (learn: "
              f"`learn` without scoring; transfer: all test environments).  Demonstrations: "
-             f"`data/{args.task}/demos.npz`, fingerprint `{load_demos(args.task).fingerprint()}`.",
+             f"`data/{args.task}/demos.npz`, fingerprint `{args.demos}`.",
              "",
              f"Written by `python benchmarks/baselines.py {' '.join(args.argv)}`"
              + (": the table of the runs already finished in `--runs`." if args.collect else "."),
@@ -185,7 +185,7 @@ def main(argv=None) -> None:
         name, _, text = item.partition("=")
         overrides[name.strip()] = json.loads(text)
 
-    demos = load_demos(args.task).fingerprint()
+    args.demos = load_demos(args.task).fingerprint()
     rows: dict[str, list] = {}
     skipped: dict[str, str] = {}
     for method in methods:
@@ -199,7 +199,7 @@ def main(argv=None) -> None:
         for seed in range(args.seeds) if args.seed is None else [args.seed]:
             identity = {"method": method, "task": args.task, "budget": args.budget,
                         "seed": seed, "config": overrides.get(method), "n_eval": args.n_eval,
-                        "demos": demos}
+                        "demos": args.demos}
             folder = args.runs / args.task / method / args.budget / str(seed)
             try:
                 r = run_once(folder, identity, None if args.collect else learn, args)

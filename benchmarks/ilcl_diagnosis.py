@@ -10,24 +10,33 @@ trained) and splits GT1 into its top-level conjuncts (``G pR_dist > 0.2`` and th
 - per test environment: ``--n-eval`` fresh episodes of the saved transfer policy, with the share
   violating GT, each conjunct, and the policy's own learned formula.
 
+With ``--replay-round K --margins M ...`` it also mines round K again on the run's saved Xi_{1:K}
+(the run's seed formulas and mining seed) with each expert margin M (fraction of a feature's
+range; the game ships ``ilcl.EXPERT_MARGIN``): does a tighter or looser margin change what
+round K finds?
+
 Prints the tables and writes them to ``benchmarks/results/ilcl_diagnosis.md``.
 
     python benchmarks/ilcl_diagnosis.py [--seeds 0 1 2] [--budget paper] [--n-eval 200]
+        [--replay-round 3 --margins 0.01 0.001 1e-6]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from ilcl_lite.cli import default_out
 from ilcl_lite.data import load_demos
+from ilcl_lite.ilcl import EXPERT_MARGIN, load_result
 from ilcl_lite.logic import robustness
 from ilcl_lite.logic.syntax import And
 from ilcl_lite.logic.text import parse, pretty
+from ilcl_lite.mining import mine
 from ilcl_lite.mining.fitness import fitness
 from ilcl_lite.rl.sac_lagrangian import Policy
 from ilcl_lite.task_specs import get_task
@@ -46,12 +55,31 @@ def violated(phi, states) -> np.ndarray:
     return np.atleast_1d(robustness(phi, states)) <= 0
 
 
+def replay_mining(run: Path, seed: int, k: int, margin: float, demos, learner):
+    """Round ``k``'s mining of ``run`` again, with expert margin ``margin`` (as ``ilcl.learn``)."""
+    if not 1 <= k < len(learner):
+        raise SystemExit(f"{run}: no round {k} to replay (rounds 1..{len(learner) - 1})")
+    result = load_result(run)
+    if result.config.dims != "gt":
+        raise SystemExit(f"{run}: mined with dims={result.config.dims!r}; replay knows 'gt' only")
+    spec = get_task(TASK)
+    return mine(demos, np.concatenate(learner[:k]), names=spec.feature_names,
+                config=replace(result.config.mining, expert_margin=margin, progress=False),
+                seed=seed * 1000 + k, seed_formulas=[r.formula for r in result.rounds[1:k]],
+                dims=np.array(spec.gt_features))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--budget", default="paper", choices=("quick", "paper"))
     ap.add_argument("--n-eval", type=int, default=200, help="episodes per test environment")
+    ap.add_argument("--replay-round", type=int, help="mine this round again (see --margins)")
+    ap.add_argument("--margins", type=float, nargs="+", default=[],
+                    help="expert margins of the replayed mining")
     args = ap.parse_args()
+    if (args.replay_round is None) != (not args.margins) or (args.replay_round or 1) < 1:
+        ap.error("--replay-round K (K >= 1) and --margins go together")
     spec = get_task(TASK)
     names, gt = spec.feature_names, spec.gt_formula()
     parts = conjuncts(gt)
@@ -63,6 +91,7 @@ def main():
               "|---:|---:|---|---:|" + "---:|" * len(parts) + "---|"]
     tests = ["| seed | env | VR (GT) | " + " | ".join(heads) + " | own formula |",
              "|---:|---:|---:|" + "---:|" * len(parts) + "---:|"]
+    replays = ["| seed | margin | formula | Eq. 5 fitness |", "|---:|---:|---|---:|"]
     totals = []
     for seed in args.seeds:
         run = default_out(TASK, seed, args.budget)
@@ -83,6 +112,10 @@ def main():
             shares = [100 * violated(p, samples).mean() for p in [gt, *parts]]
             rounds.append(f"| {seed} | {info['k']} | `{pretty(phi, names)}` | "
                           + " | ".join(f"{s:.1f}" for s in shares) + f" | {fits} |")
+        for margin in args.margins:
+            res = replay_mining(run, seed, args.replay_round, margin, demos, learner)
+            replays.append(f"| {seed} | {margin:g} | `{pretty(res.formula, names)}` | "
+                           f"{res.fitness:.3f} |")
         for rec in sorted((run / "transfer").glob("test_*.pt"),
                           key=lambda p: int(p.stem.split("_")[1])):
             policy = Policy.load(rec)
@@ -102,6 +135,10 @@ def main():
              "## After transfer", "",
              f"{args.n_eval} episodes of each saved transfer policy in its test environment.", "",
              *tests, ""]
+    if args.margins:
+        lines += [f"## Round {args.replay_round} mined again with other expert margins", "",
+                  f"The shipped margin is {EXPERT_MARGIN:g}; the same seed formulas and mining "
+                  f"seed as the run.", "", *replays, ""]
     text = "\n".join(lines)
     print(text)
     RESULTS.write_text(text)
