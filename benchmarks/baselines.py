@@ -42,8 +42,8 @@ from pathlib import Path
 import numpy as np
 
 from ilcl_lite.data import load_demos
-from ilcl_lite.harness import (BUDGETS, mean_metrics, metrics_json, n_test_envs,
-                               read_transfer_record, score)
+from ilcl_lite.harness import (BUDGETS, differing_keys, mean_metrics, metrics_json,
+                               n_test_envs, read_transfer_record, score)
 from ilcl_lite.methods import METHODS, get_learn
 
 TASK = "navigation-gt1"
@@ -76,7 +76,7 @@ def run_once(folder: Path, identity: dict, learn, args) -> dict | None:
     if meta is not None and meta["identity"] != identity:
         held = meta["identity"]
         diff = ", ".join(f"{k}: {held.get(k)!r} there, {identity.get(k)!r} now"
-                         for k in sorted(set(held) | set(identity)) if held.get(k) != identity.get(k))
+                         for k in differing_keys(held, identity))
         raise ValueError(f"{folder} holds a run with other settings ({diff}); "
                          f"delete it or choose another --runs")
     row = None if meta is None else finished_row(folder, meta, args)

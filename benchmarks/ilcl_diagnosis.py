@@ -32,11 +32,10 @@ import numpy as np
 
 from ilcl_lite.cli import default_out
 from ilcl_lite.data import load_demos
-from ilcl_lite.ilcl import EXPERT_MARGIN, load_result
+from ilcl_lite.ilcl import EXPERT_MARGIN, load_result, mine_round
 from ilcl_lite.logic import robustness
 from ilcl_lite.logic.syntax import And
 from ilcl_lite.logic.text import parse, pretty
-from ilcl_lite.mining import mine
 from ilcl_lite.mining.fitness import fitness
 from ilcl_lite.rl.sac_lagrangian import Policy
 from ilcl_lite.task_specs import get_task
@@ -55,18 +54,14 @@ def violated(phi, states) -> np.ndarray:
     return np.atleast_1d(robustness(phi, states)) <= 0
 
 
-def replay_mining(run: Path, seed: int, k: int, margin: float, demos, learner):
-    """Round ``k``'s mining of ``run`` again, with expert margin ``margin`` (as ``ilcl.learn``)."""
+def replay_mining(result, k: int, margin: float, demos, learner):
+    """Round ``k`` of the run ``result`` mined again (``ilcl.mine_round``) with expert margin
+    ``margin``; ``learner``: the run's per-round learner samples."""
     if not 1 <= k < len(learner):
-        raise SystemExit(f"{run}: no round {k} to replay (rounds 1..{len(learner) - 1})")
-    result = load_result(run)
-    if result.config.dims != "gt":
-        raise SystemExit(f"{run}: mined with dims={result.config.dims!r}; replay knows 'gt' only")
-    spec = get_task(TASK)
-    return mine(demos, np.concatenate(learner[:k]), names=spec.feature_names,
-                config=replace(result.config.mining, expert_margin=margin, progress=False),
-                seed=seed * 1000 + k, seed_formulas=[r.formula for r in result.rounds[1:k]],
-                dims=np.array(spec.gt_features))
+        raise SystemExit(f"no round {k} to replay (rounds 1..{len(learner) - 1})")
+    cfg = replace(result.config, mining=replace(result.config.mining, expert_margin=margin))
+    return mine_round(cfg, TASK, demos, np.concatenate(learner[:k]), result.seed, k,
+                      [r.formula for r in result.rounds[1:k]])
 
 
 def main():
@@ -112,8 +107,9 @@ def main():
             shares = [100 * violated(p, samples).mean() for p in [gt, *parts]]
             rounds.append(f"| {seed} | {info['k']} | `{pretty(phi, names)}` | "
                           + " | ".join(f"{s:.1f}" for s in shares) + f" | {fits} |")
+        result = load_result(run) if args.margins else None
         for margin in args.margins:
-            res = replay_mining(run, seed, args.replay_round, margin, demos, learner)
+            res = replay_mining(result, args.replay_round, margin, demos, learner)
             replays.append(f"| {seed} | {margin:g} | `{pretty(res.formula, names)}` | "
                            f"{res.fitness:.3f} |")
         for rec in sorted((run / "transfer").glob("test_*.pt"),

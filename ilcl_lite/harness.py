@@ -37,7 +37,7 @@ from .task_specs import get_task
 
 __all__ = ["BUDGETS", "check_budget", "expert_rewards", "score", "score_transfer",
            "mean_metrics", "metrics_json", "read_transfer_record", "transfer_seconds",
-           "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED"]
+           "differing_keys", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED"]
 
 BUDGETS = ("quick", "paper")
 EVAL_SEED = 20_000
@@ -179,6 +179,12 @@ def read_transfer_record(out_dir, variant: int, n: int, seed: int,
     if d["n"] != n or d["seed"] != seed:
         return None
     return Metrics(d["VR"], d["REW"], d["TR"], d["n"]), float(d.get("seconds", 0.0))
+
+
+def differing_keys(held: dict, now: dict) -> list[str]:
+    """Sorted keys whose values differ between a run folder's settings and the current ones
+    (a key only one of them has differs): what a refused resume names."""
+    return sorted(k for k in set(held) | set(now) if held.get(k) != now.get(k))
 
 
 def transfer_seconds(out_dir, split: str = "test") -> float:

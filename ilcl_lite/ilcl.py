@@ -60,7 +60,7 @@ import torch
 from tqdm.auto import tqdm
 
 from .data import load_demos
-from .harness import MethodResult, check_budget, score
+from .harness import MethodResult, check_budget, differing_keys, score
 from .logic import TRUE, Formula, parse, pretty, robustness, to_text
 from .metrics import Metrics
 from .mining import MiningConfig, mine
@@ -68,7 +68,7 @@ from .rl import CRLConfig, Policy, train
 from .task_specs import get_task
 
 __all__ = ["ILCLConfig", "ILCLResult", "Round", "learn", "learn_delay", "transfer",
-           "expert_action_error", "load_result"]
+           "expert_action_error", "load_result", "mine_round", "round_seed"]
 log = logging.getLogger(__name__)
 
 
@@ -209,6 +209,24 @@ def _mining_dims(cfg: ILCLConfig, spec) -> np.ndarray:
     return np.asarray(cfg.dims, dtype=int)
 
 
+def round_seed(seed: int, k: int) -> int:
+    """The seed of round ``k`` of a game seeded ``seed`` (its mining and its Logic-CRL)."""
+    return seed * 1000 + k
+
+
+def mine_round(cfg: ILCLConfig, task: str, expert_states, learner_states, seed: int, k: int,
+               earlier: Sequence[Formula] = (), progress: bool = False):
+    """Round ``k``'s GA-TL-Mining of the game (Eq. 3): ``cfg.mining`` against Xi_{1:k}.
+
+    expert_states: (N_E, T+1, k); learner_states: (N_L, T+1, k), the learner set so far;
+    ``earlier``: the constraints of rounds 1..k-1 (warm start).  Returns the ``MiningResult``.
+    """
+    spec = get_task(task)
+    return mine(expert_states, learner_states, names=spec.feature_names,
+                config=replace(cfg.mining, progress=progress), seed=round_seed(seed, k),
+                seed_formulas=list(earlier), dims=_mining_dims(cfg, spec))
+
+
 def _save_round(out: Path, r: Round, samples, names) -> None:
     d = out / f"round_{r.k}"
     d.mkdir(parents=True, exist_ok=True)
@@ -241,8 +259,8 @@ def _check_resume(out: Path, meta: dict) -> None:
     if path.exists():
         old = json.loads(path.read_text())
         if old != meta:
-            diff = sorted(k for k in set(old) | set(meta) if old.get(k) != meta.get(k))
-            raise ValueError(f"{out} holds a run with different settings ({', '.join(diff)}); "
+            raise ValueError(f"{out} holds a run with different settings "
+                             f"({', '.join(differing_keys(old, meta))}); "
                              f"use another out_dir or drop resume")
     path.write_text(json.dumps(meta, indent=2) + "\n")
 
@@ -259,7 +277,6 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
     cfg = config or ILCLConfig.preset(budget, delay=method == "ilcl-delay")
     names = spec.feature_names
     demos = load_demos(task)
-    dims = _mining_dims(cfg, spec)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -294,7 +311,7 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
             finish(r, samples)
             continue
         t0 = time.perf_counter()
-        crl_seed = seed * 1000 + k
+        crl_seed = round_seed(seed, k)
         if k == 0:                                     # pi_1: reward only
             phi, fit, mining_s = TRUE, math.nan, 0.0
             crl = replace(cfg.crl, lagrangian="none", total_steps=cfg.reward_only_steps,
@@ -302,9 +319,8 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
             feasible = None
         else:                                          # Eq. (3): mine against Xi_{1:k}
             states = np.concatenate([s[0] for s in learner])
-            res = mine(demos.states, states, names=names,
-                       config=replace(cfg.mining, progress=progress), seed=crl_seed,
-                       seed_formulas=[r.formula for r in rounds[1:]], dims=dims)
+            res = mine_round(cfg, task, demos.states, states, seed, k,
+                             [r.formula for r in rounds[1:]], progress)
             phi, fit, mining_s = res.formula, float(res.fitness), time.perf_counter() - t0
             if not np.all(np.atleast_1d(robustness(phi, demos.states)) > 0):
                 raise RuntimeError(f"round {k}: mining returned {to_text(phi, names)!r}, which "
