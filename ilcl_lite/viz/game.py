@@ -5,7 +5,10 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-__all__ = ["plot_rounds"]
+__all__ = ["plot_rounds", "FORMULA_FONTS"]
+
+FORMULA_FONTS = ["DejaVu Sans", "STIXGeneral"]
+"""Font fallback for the unicode form of formulas (``logic.pretty``); both ship with matplotlib."""
 
 
 def plot_rounds(history: list[dict], selected: int | None = None, title: str | None = None):
@@ -25,7 +28,7 @@ def plot_rounds(history: list[dict], selected: int | None = None, title: str | N
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("round")
         ax.set_xticks(k)
-    if title:
-        fig.suptitle(title, fontsize=10)
+    if title:                       # DejaVu Sans lacks the until sign 𝒰 (U+1D4B0); STIX has it
+        fig.suptitle(title, fontsize=10, fontfamily=FORMULA_FONTS)
     fig.tight_layout()
     return fig
