@@ -10,11 +10,13 @@ whether the game learns it (the selected until-only formula of seed 0 is the see
 - ``paper``: the formula ILCL learned in the paper (Table I), ``(G pR_dist > 0.205 & pB_dist >
   0.267) U pG_dist < 0.081``;
 - ``round5``: ``(pB_dist > 0.244 & pR_dist > 0.2428) U pG_dist < 0.08616``, the formula our game
-  mined in round 5 of seed 0 (paper budget) and Eq. (11) did not select: the paper's form;
+  mined in round 5 of seed 0 (paper budget) and Eq. (11) did not select: the paper's form
+  without its ``G`` on red (red is kept off only until green);
 - any other pTLTL text over the task's feature names.
 
-Settings are ILCL's paper preset (``ILCLConfig.preset("paper").transfer_crl``, the training
-seed ``seed + 1000 (v + 1)`` of environment ``v`` as in ``harness.score_transfer``), so with
+Settings are ILCL's own transfer (``ilcl.transfer_trainer`` with the paper preset's
+``transfer_crl``, the training seed ``seed + 1000 (v + 1)`` of environment ``v`` as in
+``harness.score_transfer``), so with
 ``--seed 0`` every environment trains from the same seed as ILCL seed 0's transfer did.  Each
 finished environment is kept in ``runs/transfer-navigation/<name>/`` (resumable; a folder holding
 other settings is refused).  One process per formula, then ``--collect`` writes the table to
@@ -36,10 +38,9 @@ from pathlib import Path
 import numpy as np
 
 from ilcl_lite.cli import default_out
-from ilcl_lite.harness import differing_keys, read_transfer_record, score_transfer
-from ilcl_lite.ilcl import ILCLConfig
+from ilcl_lite.harness import claim_run_folder, read_transfer_record, score_transfer
+from ilcl_lite.ilcl import ILCLConfig, transfer_trainer
 from ilcl_lite.logic import parse, pretty
-from ilcl_lite.rl import train
 from ilcl_lite.task_specs import get_task
 
 TASK = "navigation-gt1"
@@ -49,6 +50,7 @@ NAMED = {"gt": get_task(TASK).gt_constraint,
                     "U pG_dist < 0.08616116573907906")}
 ROOT = Path(__file__).resolve().parent.parent / "runs" / "transfer-navigation"
 RESULTS = Path(__file__).resolve().parent / "results" / "transfer_navigation.md"
+TRANSFER_CRL = ILCLConfig.preset("paper").transfer_crl
 
 
 def folder_of(name: str) -> Path:
@@ -57,31 +59,18 @@ def folder_of(name: str) -> Path:
 
 
 def identity(name: str, args) -> dict:
-    crl = ILCLConfig.preset("paper").transfer_crl
     return {"task": TASK, "formula": NAMED.get(name, name), "seed": args.seed, "n": args.n,
             "variants": args.variants,
-            "transfer_crl": json.loads(json.dumps(dataclasses.asdict(crl), default=str))}
+            "transfer_crl": json.loads(json.dumps(dataclasses.asdict(TRANSFER_CRL), default=str))}
 
 
 def run(name: str, args) -> None:
-    spec = get_task(TASK)
-    phi = parse(NAMED.get(name, name), names=spec.feature_names)
-    folder, ident = folder_of(name), identity(name, args)
-    meta = folder / "run.json"
-    if meta.exists():
-        held = json.loads(meta.read_text())
-        if held != ident:
-            raise SystemExit(f"{folder} holds other settings ({', '.join(differing_keys(held, ident))}); "
-                             f"delete it to run again with these")
+    phi = parse(NAMED.get(name, name), names=get_task(TASK).feature_names)
+    folder = folder_of(name)
     folder.mkdir(parents=True, exist_ok=True)
-    meta.write_text(json.dumps(ident, indent=2) + "\n")
-    crl = ILCLConfig.preset("paper").transfer_crl
-
-    def train_fresh(env_kwargs, fresh_seed):
-        return train(spec.env_id, phi, crl, seed=fresh_seed, env_kwargs=env_kwargs)
-
-    out = score_transfer(train_fresh, TASK, variants=args.variants, n=args.n, seed=args.seed,
-                         out_dir=folder)
+    claim_run_folder(folder, identity(name, args), "delete it to run again with these")
+    out = score_transfer(transfer_trainer(TASK, phi, TRANSFER_CRL), TASK, variants=args.variants,
+                         n=args.n, seed=args.seed, out_dir=folder)
     for v, m in out["per_env"].items():
         print(f"{name} env {v}: VR {m.vr:.1f} REW {m.rew:.3f} TR {m.tr:.4f}")
 
@@ -110,6 +99,7 @@ def collect(names: list[str], args) -> None:
              f"the transfer that `benchmarks/ilcl_navigation.py` kept for ILCL seed {args.seed}.",
              "", f"| formula | {head} | mean VR % | mean REW | mean TR |",
              "|---|" + "---|" * args.variants + "---:|---:|---:|"]
+    n_head = len(lines)
     for name in names:
         folder = folder_of(name)
         meta = folder / "run.json"
@@ -123,9 +113,9 @@ def collect(names: list[str], args) -> None:
         selected = json.loads((ilcl_run / "result.json").read_text())["formula_unicode"]
         lines.append(_row(f"ILCL seed {args.seed}", f"ILCL seed {args.seed}, selected: `{selected}`",
                           ilcl_run, args))
-    lines = [ln for ln in lines if ln is not None]
-    for ln in lines[6:]:
-        print(ln)
+    rows = [ln for ln in lines[n_head:] if ln is not None]
+    print("\n".join(rows))
+    lines = lines[:n_head] + rows
     RESULTS.write_text("\n".join(lines) + "\n")
     print(f"wrote {RESULTS}")
 

@@ -37,7 +37,7 @@ from .task_specs import get_task
 
 __all__ = ["BUDGETS", "check_budget", "expert_rewards", "score", "score_transfer",
            "mean_metrics", "metrics_json", "read_transfer_record", "transfer_seconds",
-           "differing_keys", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED"]
+           "differing_keys", "claim_run_folder", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED"]
 
 BUDGETS = ("quick", "paper")
 EVAL_SEED = 20_000
@@ -185,6 +185,18 @@ def differing_keys(held: dict, now: dict) -> list[str]:
     """Sorted keys whose values differ between a run folder's settings and the current ones
     (a key only one of them has differs): what a refused resume names."""
     return sorted(k for k in set(held) | set(now) if held.get(k) != now.get(k))
+
+
+def claim_run_folder(folder, settings: dict, advice: str) -> None:
+    """Write ``settings`` to ``folder/run.json``; if the folder already holds other settings,
+    raise ValueError naming the differing keys (``advice``: what the caller can do instead)."""
+    path = Path(folder) / "run.json"
+    if path.exists():
+        held = json.loads(path.read_text())
+        if held != settings:
+            raise ValueError(f"{folder} holds a run with different settings "
+                             f"({', '.join(differing_keys(held, settings))}); {advice}")
+    path.write_text(json.dumps(settings, indent=2) + "\n")
 
 
 def transfer_seconds(out_dir, split: str = "test") -> float:

@@ -60,7 +60,7 @@ import torch
 from tqdm.auto import tqdm
 
 from .data import load_demos
-from .harness import MethodResult, check_budget, differing_keys, score
+from .harness import MethodResult, check_budget, claim_run_folder, score
 from .logic import TRUE, Formula, parse, pretty, robustness, to_text
 from .metrics import Metrics
 from .mining import MiningConfig, mine
@@ -68,7 +68,7 @@ from .rl import CRLConfig, Policy, train
 from .task_specs import get_task
 
 __all__ = ["ILCLConfig", "ILCLResult", "Round", "learn", "learn_delay", "transfer",
-           "expert_action_error", "load_result", "mine_round", "round_seed"]
+           "expert_action_error", "load_result", "mine_round", "round_seed", "transfer_trainer"]
 log = logging.getLogger(__name__)
 
 
@@ -254,17 +254,6 @@ def _load_round(out: Path, k: int, names):
     return r, (z["states"], z["actions"], z["rewards"])
 
 
-def _check_resume(out: Path, meta: dict) -> None:
-    path = out / "run.json"
-    if path.exists():
-        old = json.loads(path.read_text())
-        if old != meta:
-            raise ValueError(f"{out} holds a run with different settings "
-                             f"({', '.join(differing_keys(old, meta))}); "
-                             f"use another out_dir or drop resume")
-    path.write_text(json.dumps(meta, indent=2) + "\n")
-
-
 def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
           config: ILCLConfig | None = None, progress: bool = True, out_dir=None,
           resume: bool = False, method: str = "ilcl") -> ILCLResult:
@@ -283,7 +272,7 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
         meta = {"method": method, "task": task, "budget": budget, "seed": seed,
                 "config": cfg.to_json(), "demos": demos.fingerprint()}
         if resume:
-            _check_resume(out, meta)
+            claim_run_folder(out, meta, "use another out_dir or drop resume")
         else:
             stale = sorted(out.glob("round_*/round.json"))
             if stale:
@@ -363,15 +352,21 @@ class _Traj:
     rewards: np.ndarray
 
 
+def transfer_trainer(task: str, formula: Formula, crl: CRLConfig):
+    """``train_fresh(env_kwargs, seed) -> Policy``: a fresh Logic-CRL policy under ``formula`` in
+    one environment of ``task`` (no demonstrations: they come from the train split)."""
+    env_id = get_task(task).env_id
+
+    def train_fresh(env_kwargs: dict, fresh_seed: int) -> Policy:
+        return train(env_id, formula, crl, seed=fresh_seed, env_kwargs=env_kwargs)
+
+    return train_fresh
+
+
 def _result(method, task, seed, budget, cfg, rounds, names, wall) -> ILCLResult:
     spec = get_task(task)
     selected = int(np.argmin([r.action_error for r in rounds]))        # Eq. (11)
     best = rounds[selected]
-
-    def train_fresh(env_kwargs: dict, fresh_seed: int) -> Policy:
-        return train(spec.env_id, best.formula, cfg.transfer_crl, seed=fresh_seed,
-                     env_kwargs=env_kwargs)
-
     history = [{"round": r.k, "formula": to_text(r.formula, names),
                 "formula_unicode": pretty(r.formula, names), "fitness": r.fitness,
                 "VR": r.metrics.vr, "REW": r.metrics.rew, "TR": r.metrics.tr,
@@ -380,7 +375,8 @@ def _result(method, task, seed, budget, cfg, rounds, names, wall) -> ILCLResult:
     result = ILCLResult(
         method=method, task=task, seed=seed, budget=budget, policy=best.policy,
         constraint=to_text(best.formula, names), metrics={"train": best.metrics},
-        history=history, wall_time=wall, train_fresh=train_fresh, rounds=rounds,
+        history=history, wall_time=wall,
+        train_fresh=transfer_trainer(task, best.formula, cfg.transfer_crl), rounds=rounds,
         selected=selected, names=names, config=cfg,
         extra={"formula": to_text(best.formula, names),
                "formula_unicode": pretty(best.formula, names),

@@ -55,7 +55,7 @@ def test_collect_skips_other_settings_and_unfinished_runs(bench, capsys):
 
 def test_a_folder_of_other_settings_is_refused_naming_the_keys(bench):
     _write(bench, "gt", _args(seed=1), [])
-    with pytest.raises(SystemExit, match="seed"):
+    with pytest.raises(ValueError, match=r"different settings \(seed\)"):
         bench.run("gt", _args())
 
 

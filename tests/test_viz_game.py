@@ -2,16 +2,12 @@
 
 import warnings
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-from ilcl_lite.logic import parse, pretty  # noqa: E402
-from ilcl_lite.viz.game import plot_rounds  # noqa: E402
+from ilcl_lite.logic import parse, pretty
+from ilcl_lite.viz.game import plot_rounds
 
 HISTORY = [{"round": k, "fitness": f, "VR": vr, "REW": 0.9, "action_error": e}
            for k, (f, vr, e) in enumerate([(None, 100.0, 0.05), (1.0, 90.0, 0.04),
