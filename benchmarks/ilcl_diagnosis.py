@@ -13,12 +13,14 @@ trained) and splits GT1 into its top-level conjuncts (``G pR_dist > 0.2`` and th
 With ``--replay-round K --margins M ...`` it also mines round K again on the run's saved Xi_{1:K}
 (the run's seed formulas and mining seed) with each expert margin M (fraction of a feature's
 range; the game ships ``ilcl.EXPERT_MARGIN``): does a tighter or looser margin change what
-round K finds?
+round K finds?  ``--populations N ...`` does the same with N random trees in the initial
+population (``MiningConfig.n_random``) at the run's margin: is a formula the run missed, of
+higher Eq. (5) fitness, within reach of a larger search?
 
 Prints the tables and writes them to ``benchmarks/results/ilcl_diagnosis.md``.
 
     python benchmarks/ilcl_diagnosis.py [--seeds 0 1 2] [--budget paper] [--n-eval 200]
-        [--replay-round 3 --margins 0.01 0.001 1e-6]
+        [--replay-round 3 --margins 0.01 0.001 1e-6 --populations 800]
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import numpy as np
 
 from ilcl_lite.cli import default_out
 from ilcl_lite.data import load_demos
-from ilcl_lite.ilcl import EXPERT_MARGIN, load_result, mine_round
+from ilcl_lite.ilcl import EXPERT_MARGIN, ILCLConfig, load_result, mine_round
 from ilcl_lite.logic import robustness
 from ilcl_lite.logic.syntax import And
 from ilcl_lite.logic.text import parse, pretty
@@ -54,12 +56,13 @@ def violated(phi, states) -> np.ndarray:
     return np.atleast_1d(robustness(phi, states)) <= 0
 
 
-def replay_mining(result, k: int, margin: float, demos, learner):
-    """Round ``k`` of the run ``result`` mined again (``ilcl.mine_round``) with expert margin
-    ``margin``; ``learner``: the run's per-round learner samples."""
+def replay_mining(result, k: int, demos, learner, **mining):
+    """Round ``k`` of the run ``result`` mined again (``ilcl.mine_round``) with the
+    ``MiningConfig`` fields ``mining`` changed (e.g. ``expert_margin``, ``n_random``);
+    ``learner``: the run's per-round learner samples."""
     if not 1 <= k < len(learner):
         raise SystemExit(f"no round {k} to replay (rounds 1..{len(learner) - 1})")
-    cfg = replace(result.config, mining=replace(result.config.mining, expert_margin=margin))
+    cfg = replace(result.config, mining=replace(result.config.mining, **mining))
     return mine_round(cfg, TASK, demos, np.concatenate(learner[:k]), result.seed, k,
                       [r.formula for r in result.rounds[1:k]])
 
@@ -69,12 +72,16 @@ def main():
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--budget", default="paper", choices=("quick", "paper"))
     ap.add_argument("--n-eval", type=int, default=200, help="episodes per test environment")
-    ap.add_argument("--replay-round", type=int, help="mine this round again (see --margins)")
+    ap.add_argument("--replay-round", type=int,
+                    help="mine this round again (see --margins, --populations)")
     ap.add_argument("--margins", type=float, nargs="+", default=[],
                     help="expert margins of the replayed mining")
+    ap.add_argument("--populations", type=int, nargs="+", default=[],
+                    help="random trees (n_random) of the replayed mining, at the run's margin")
     args = ap.parse_args()
-    if (args.replay_round is None) != (not args.margins) or (args.replay_round or 1) < 1:
-        ap.error("--replay-round K (K >= 1) and --margins go together")
+    replaying = bool(args.margins or args.populations)
+    if (args.replay_round is None) == replaying or (args.replay_round or 1) < 1:
+        ap.error("--replay-round K (K >= 1) goes with --margins and/or --populations")
     spec = get_task(TASK)
     names, gt = spec.feature_names, spec.gt_formula()
     parts = conjuncts(gt)
@@ -86,7 +93,8 @@ def main():
               "|---:|---:|---|---:|" + "---:|" * len(parts) + "---|"]
     tests = ["| seed | env | VR (GT) | " + " | ".join(heads) + " | own formula |",
              "|---:|---:|---:|" + "---:|" * len(parts) + "---:|"]
-    replays = ["| seed | margin | formula | Eq. 5 fitness |", "|---:|---:|---|---:|"]
+    replays = ["| seed | margin | random trees | formula | Eq. 5 fitness |",
+               "|---:|---:|---:|---|---:|"]
     totals = []
     for seed in args.seeds:
         run = default_out(TASK, seed, args.budget)
@@ -107,11 +115,14 @@ def main():
             shares = [100 * violated(p, samples).mean() for p in [gt, *parts]]
             rounds.append(f"| {seed} | {info['k']} | `{pretty(phi, names)}` | "
                           + " | ".join(f"{s:.1f}" for s in shares) + f" | {fits} |")
-        result = load_result(run) if args.margins else None
-        for margin in args.margins:
-            res = replay_mining(result, args.replay_round, margin, demos, learner)
-            replays.append(f"| {seed} | {margin:g} | `{pretty(res.formula, names)}` | "
-                           f"{res.fitness:.3f} |")
+        result = load_result(run) if replaying else None
+        changes = ([{"expert_margin": m} for m in args.margins]
+                   + [{"n_random": n} for n in args.populations])
+        for change in changes:
+            res = replay_mining(result, args.replay_round, demos, learner, **change)
+            cfg = replace(result.config.mining, **change)
+            replays.append(f"| {seed} | {cfg.expert_margin:g} | {cfg.n_random} | "
+                           f"`{pretty(res.formula, names)}` | {res.fitness:.3f} |")
         for rec in sorted((run / "transfer").glob("test_*.pt"),
                           key=lambda p: int(p.stem.split("_")[1])):
             policy = Policy.load(rec)
@@ -124,17 +135,24 @@ def main():
     tests.append("| mean | | " + " | ".join(f"**{s:.1f}**" for s in mean) + " |")
     lines = [f"# Which part of GT the ILCL runs on {TASK} violate", "",
              f"Written by `python benchmarks/ilcl_diagnosis.py --seeds "
-             f"{' '.join(map(str, args.seeds))} --budget {args.budget} --n-eval {args.n_eval}` "
-             f"from the runs of `benchmarks/ilcl_navigation.py`. Shares in % of trajectories.", "",
+             f"{' '.join(map(str, args.seeds))} --budget {args.budget} --n-eval {args.n_eval}"
+             + (f" --replay-round {args.replay_round}" if replaying else "")
+             + "".join(f" --{flag} " + " ".join(f"{v:g}" for v in values)
+                       for flag, values in (("margins", args.margins),
+                                            ("populations", args.populations)) if values)
+             + "` from the runs of `benchmarks/ilcl_navigation.py`. Shares in % of trajectories.",
+             "",
              "## The rounds of the game", "",
              "Each round's learner samples (what the next round's mining sees).", "", *rounds, "",
              "## After transfer", "",
              f"{args.n_eval} episodes of each saved transfer policy in its test environment.", "",
              *tests, ""]
-    if args.margins:
-        lines += [f"## Round {args.replay_round} mined again with other expert margins", "",
-                  f"The shipped margin is {EXPERT_MARGIN:g}; the same seed formulas and mining "
-                  f"seed as the run.", "", *replays, ""]
+    if replaying:
+        lines += [f"## Round {args.replay_round} mined again with other expert margins or "
+                  f"population sizes", "",
+                  f"The shipped margin is {EXPERT_MARGIN:g} and the shipped population "
+                  f"{ILCLConfig().mining.n_random} random trees; the same seed formulas and "
+                  f"mining seed as the run.", "", *replays, ""]
     text = "\n".join(lines)
     print(text)
     RESULTS.write_text(text)
