@@ -15,8 +15,8 @@ with the planner's own margin (``experts.MARGIN`` on every threshold):
 solved by SLSQP (analytic gradients) from the planner's actions for every green step ``t_g``
 within ``WINDOW`` steps of the planner's, the best kept (a local optimum: the gap it finds is a
 lower bound).  A second optimum adds the planner's speed limit ``|a_t| <= V_MAX`` (so the gap
-splits into speed and route).  Every optimum is replayed in the
-env and kept only if the env's own states satisfy GT (robustness > 0); its return is the env's.
+splits into speed and route).  Every optimum is replayed in the env and kept only if the env's
+own states satisfy GT (robustness > 0); its return is the env's.
 
 Prints a line per layout and the means, and writes ``benchmarks/results/expert_optimality.md``.
 
@@ -41,6 +41,7 @@ from ilcl_lite.task_specs import get_task
 
 TASK = "navigation-gt1"
 RESULTS = Path(__file__).resolve().parent / "results" / "expert_optimality.md"
+PG_DIST = get_task(TASK).feature_names.index("pG_dist")
 WINDOW = 3
 """Green steps tried: the planner's +- WINDOW (each is one SLSQP solve of ~50 variables)."""
 
@@ -162,7 +163,7 @@ def measure(env, seed: int) -> dict:
     states = np.asarray(tr.states)
     row = {"seed": seed, "planner": float(np.sum(tr.rewards)),
            "planner_rho": float(robustness(get_task(TASK).gt_formula(), states[None])[0]),
-           "planner_green": int(np.argmax(states[:, 6] < 0.08)),
+           "planner_green": int(np.argmax(states[:, PG_DIST] < 0.08)),
            "planner_step": float(np.mean(np.linalg.norm(tr.actions, axis=1)))}
     for name, limit in (("optimum", False), ("optimum_speed", True)):
         g = row["planner_green"]
@@ -199,16 +200,17 @@ def main():
                f"speed limit |a| <= V_MAX: {np.nanmean(gain_speed):+.1f}% over {len(rows)} "
                f"layouts ({failed} optimisations without a GT-satisfying replay; SLSQP solves "
                f"converged: {sum(r['optimum_converged'] for r in rows)} and "
-               f"{sum(r['optimum_speed_converged'] for r in rows)} of {len(rows) * (2 * WINDOW + 1)})")
+               f"{sum(r['optimum_speed_converged'] for r in rows)} of "
+               f"{len(rows) * (2 * WINDOW + 1)})")
     print(summary)
     lines = [f"# Is the {TASK} expert reward-optimal under GT?", "",
              f"Written by `python benchmarks/expert_optimality.py --layouts {args.layouts}`. "
              "Returns of the noise-free planner expert and of the best GT1-satisfying action "
              f"sequence SLSQP finds (margin {MARGIN} on every threshold, as the planner; "
              "replayed in the env), per train layout (reset seed). Step: mean |a| per step "
-             f"(V_MAX = {nav.V_MAX}; the box allows {nav.V_MAX * 2 ** 0.5:.3f} diagonally), holding "
-             f"at the goal included; converged: SLSQP solves (of {2 * WINDOW + 1} green steps) "
-             "that converged.",
+             f"(V_MAX = {nav.V_MAX}; the box allows {nav.V_MAX * 2 ** 0.5:.3f} diagonally), "
+             "holding at the goal included; converged: SLSQP solves (of "
+             f"{2 * WINDOW + 1} green steps) that converged.",
              "", summary, "",
              "| layout | planner return | green step | step | GT optimum | gain % | green step "
              "| step | converged | optimum at V_MAX | gain % | converged |",

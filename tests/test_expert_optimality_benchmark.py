@@ -48,7 +48,9 @@ def test_analytic_gradients_match_finite_differences(bench, scene):
 
 def test_optimum_replays_as_a_gt_path_at_least_as_good_as_the_planner(bench, scene):
     env, layout, tr = scene
-    green = int(np.argmax(np.asarray(tr.states)[:, 6] < 0.08))
+    assert float(np.sum(tr.rewards)) > 0 and tr.states.shape == (26, 10)
+    green = int(np.argmax(np.asarray(tr.states)[:, bench.PG_DIST] < 0.08))
+    assert green > 0                                               # the planner reaches green
     actions, t_green, converged = bench.best_gt_actions(layout, np.asarray(tr.actions), [green])
     assert converged == 1 and t_green == green and actions.shape == (25, 2)
     assert np.all(np.abs(actions) <= nav.V_MAX + 1e-9)              # inside the action box
