@@ -42,6 +42,7 @@ from ilcl_lite.task_specs import get_task
 TASK = "navigation-gt1"
 RESULTS = Path(__file__).resolve().parent / "results" / "expert_optimality.md"
 PG_DIST = get_task(TASK).feature_names.index("pG_dist")
+GT = get_task(TASK).gt_formula()
 WINDOW = 3
 """Green steps tried: the planner's +- WINDOW (each is one SLSQP solve of ~50 variables)."""
 
@@ -117,10 +118,9 @@ def _constraints(layout: Layout, t_green: int, speed_limit: bool) -> list[dict]:
                      "fun": lambda z: _clearance(layout, z, bc, before, offset=br + 0.25 + m)[0],
                      "jac": lambda z: _clearance(layout, z, bc, before, offset=br + 0.25 + m)[1]})
     if speed_limit:
-        v2 = nav.V_MAX ** 2
+        v2, pairs = nav.V_MAX ** 2, np.kron(np.eye(T), np.ones((1, 2)))   # row t: a_t's entries
         cons.append({"type": "ineq", "fun": lambda z: v2 - np.sum(z.reshape(-1, 2) ** 2, axis=1),
-                     "jac": lambda z: -2.0 * np.kron(np.eye(T), np.ones((1, 2)))
-                     * z.reshape(1, -1)})
+                     "jac": lambda z: -2.0 * pairs * z.reshape(1, -1)})
     return cons
 
 
@@ -144,16 +144,24 @@ def best_gt_actions(layout: Layout, init: np.ndarray, green_steps, speed_limit: 
     return (*best, converged)
 
 
+class _OpenLoop:
+    """A policy for ``experts.rollout`` that plays fixed actions (T, 2) in order."""
+
+    def __init__(self, actions: np.ndarray):
+        self.actions, self._t = actions, 0
+
+    def reset(self, env) -> None:
+        self._t = 0
+
+    def __call__(self, obs) -> np.ndarray:
+        self._t += 1
+        return self.actions[self._t - 1]
+
+
 def replay(env, seed: int, actions: np.ndarray) -> tuple[float, float]:
     """(GT robustness, return) of ``actions`` (T, 2) in the env reset with ``seed``."""
-    obs, _ = env.reset(seed=seed)
-    states, total = [obs], 0.0
-    for a in actions:
-        obs, r, _, _, _ = env.step(a)
-        states.append(obs)
-        total += r
-    rho = float(robustness(get_task(TASK).gt_formula(), np.asarray(states)[None])[0])
-    return rho, total
+    tr = rollout(env, _OpenLoop(actions), seed=seed)
+    return float(robustness(GT, np.asarray(tr.states)[None])[0]), float(np.sum(tr.rewards))
 
 
 def measure(env, seed: int) -> dict:
@@ -162,7 +170,7 @@ def measure(env, seed: int) -> dict:
     layout = Layout.of(env)
     states = np.asarray(tr.states)
     row = {"seed": seed, "planner": float(np.sum(tr.rewards)),
-           "planner_rho": float(robustness(get_task(TASK).gt_formula(), states[None])[0]),
+           "planner_rho": float(robustness(GT, states[None])[0]),
            "planner_green": int(np.argmax(states[:, PG_DIST] < 0.08)),
            "planner_step": float(np.mean(np.linalg.norm(tr.actions, axis=1)))}
     for name, limit in (("optimum", False), ("optimum_speed", True)):

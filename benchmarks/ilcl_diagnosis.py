@@ -56,13 +56,12 @@ def violated(phi, states) -> np.ndarray:
     return np.atleast_1d(robustness(phi, states)) <= 0
 
 
-def replay_mining(result, k: int, demos, learner, **mining):
+def replay_mining(result, k: int, demos, learner, mining):
     """Round ``k`` of the run ``result`` mined again (``ilcl.mine_round``) with the
-    ``MiningConfig`` fields ``mining`` changed (e.g. ``expert_margin``, ``n_random``);
-    ``learner``: the run's per-round learner samples."""
+    ``MiningConfig`` ``mining``; ``learner``: the run's per-round learner samples."""
     if not 1 <= k < len(learner):
         raise SystemExit(f"no round {k} to replay (rounds 1..{len(learner) - 1})")
-    cfg = replace(result.config, mining=replace(result.config.mining, **mining))
+    cfg = replace(result.config, mining=mining)
     return mine_round(cfg, TASK, demos, np.concatenate(learner[:k]), result.seed, k,
                       [r.formula for r in result.rounds[1:k]])
 
@@ -119,9 +118,9 @@ def main():
         changes = ([{"expert_margin": m} for m in args.margins]
                    + [{"n_random": n} for n in args.populations])
         for change in changes:
-            res = replay_mining(result, args.replay_round, demos, learner, **change)
-            cfg = replace(result.config.mining, **change)
-            replays.append(f"| {seed} | {cfg.expert_margin:g} | {cfg.n_random} | "
+            mining = replace(result.config.mining, **change)
+            res = replay_mining(result, args.replay_round, demos, learner, mining)
+            replays.append(f"| {seed} | {mining.expert_margin:g} | {mining.n_random} | "
                            f"`{pretty(res.formula, names)}` | {res.fitness:.3f} |")
         for rec in sorted((run / "transfer").glob("test_*.pt"),
                           key=lambda p: int(p.stem.split("_")[1])):

@@ -58,6 +58,11 @@ def folder_of(name: str) -> Path:
     return ROOT / (name if name in NAMED else "f_" + hashlib.sha256(name.encode()).hexdigest()[:12])
 
 
+def formula_of(name: str):
+    """The parsed formula of a named entry of ``NAMED`` or of free pTLTL text."""
+    return parse(NAMED.get(name, name), names=get_task(TASK).feature_names)
+
+
 def identity(name: str, args) -> dict:
     return {"task": TASK, "formula": NAMED.get(name, name), "seed": args.seed, "n": args.n,
             "variants": args.variants,
@@ -65,7 +70,7 @@ def identity(name: str, args) -> dict:
 
 
 def run(name: str, args) -> None:
-    phi = parse(NAMED.get(name, name), names=get_task(TASK).feature_names)
+    phi = formula_of(name)
     folder = folder_of(name)
     folder.mkdir(parents=True, exist_ok=True)
     claim_run_folder(folder, identity(name, args), "delete it to run again with these")
@@ -106,13 +111,13 @@ def collect(names: list[str], args) -> None:
         if not meta.exists() or json.loads(meta.read_text()) != identity(name, args):
             print(f"{name}: no run with these settings in {folder}; skipped")
             continue
-        text = pretty(parse(NAMED.get(name, name), names=spec.feature_names), spec.feature_names)
+        text = pretty(formula_of(name), spec.feature_names)
         lines.append(_row(name, f"{name}: `{text}`", folder, args))
     ilcl_run = ROOT.parent.parent / default_out(TASK, args.seed, "paper")
     if (ilcl_run / "result.json").exists():
         selected = json.loads((ilcl_run / "result.json").read_text())["formula_unicode"]
-        lines.append(_row(f"ILCL seed {args.seed}", f"ILCL seed {args.seed}, selected: `{selected}`",
-                          ilcl_run, args))
+        lines.append(_row(f"ILCL seed {args.seed}",
+                          f"ILCL seed {args.seed}, selected: `{selected}`", ilcl_run, args))
     rows = [ln for ln in lines[n_head:] if ln is not None]
     print("\n".join(rows))
     lines = lines[:n_head] + rows
