@@ -76,7 +76,11 @@ def _cut_at_disc(path: np.ndarray, center: np.ndarray, radius: float) -> np.ndar
         p, q = path[i], path[i + 1]
         d = q - p
         w = p - center
-        a, b, c = d @ d, 2 * w @ d, w @ w - radius ** 2
+        # written out, not ``d @ d``: a BLAS dot's rounding depends on the CPU's kernel, and
+        # the shipped demonstrations must regenerate bit-for-bit on any machine
+        a = d[0] * d[0] + d[1] * d[1]
+        b = 2 * (w[0] * d[0] + w[1] * d[1])
+        c = w[0] * w[0] + w[1] * w[1] - radius ** 2
         if c <= 0:
             return path[: i + 1]
         disc = b * b - 4 * a * c
