@@ -5,18 +5,19 @@ reward among policies that satisfy the constraint" (section IV-A).  The shipped 
 (``envs.experts.NavigationExpert``) is a shortest-path planner walked at ``|a| = V_MAX``; the
 reward is ``1 - tanh(5 |x - x_goal|)`` per step and the action box is ``|a_i| <= V_MAX`` per
 axis.  For each of ``--layouts`` train layouts (reset seeds 0, 1, ...) this script compares the
-return of the noise-free planner with the best return of an action sequence that satisfies GT1
-with the planner's own margin (``experts.MARGIN`` on every threshold):
+return of the noise-free planner, and of the box-speed planner (``norm="chebyshev"``: fastest
+path, walked at the box's top speed), with the best return of an action sequence that satisfies
+GT1 with the planner's own margin (``experts.MARGIN`` on every threshold):
 
     max_a  sum_t r(p_t)   with  p_t = p_0 + a_1 + ... + a_t,  |a_t,i| <= V_MAX,  p_t in [0, L]^2,
            pR_dist(p_t) >= 0.2 + m (all t),  pB_dist(p_t) >= 0.25 + m (t < t_g),
            pG_dist(p_{t_g}) <= 0.08 - m,
 
-solved by SLSQP (analytic gradients) from the planner's actions for every green step ``t_g``
+solved by SLSQP (analytic gradients) from each planner's actions for every green step ``t_g``
 within ``WINDOW`` steps of the planner's, the best kept (a local optimum: the gap it finds is a
-lower bound).  A second optimum adds the planner's speed limit ``|a_t| <= V_MAX`` (so the gap
-splits into speed and route).  Every optimum is replayed in the env and kept only if the env's
-own states satisfy GT (robustness > 0); its return is the env's.
+lower bound).  A second optimum, from the planner alone, adds its speed limit ``|a_t| <= V_MAX``
+(so the gap splits into speed and route).  Every optimum is replayed in the env and kept only
+if the env's own states satisfy GT (robustness > 0); its return is the env's.
 
 Prints a line per layout and the means, and writes ``benchmarks/results/expert_optimality.md``.
 
@@ -165,18 +166,28 @@ def replay(env, seed: int, actions: np.ndarray) -> tuple[float, float]:
 
 
 def measure(env, seed: int) -> dict:
-    """Planner and optima of one layout: returns, robustness, green steps, mean step length."""
-    tr = rollout(env, NavigationExpert(), seed=seed)
+    """Planners and optima of one layout: returns, robustness, green steps, mean step length."""
+    row, inits = {"seed": seed}, {}
+    for name, norm in (("box", "chebyshev"), ("planner", "euclidean")):
+        tr = rollout(env, NavigationExpert(norm=norm), seed=seed)
+        states = np.asarray(tr.states)
+        inits[name] = np.asarray(tr.actions)
+        row |= {name: float(np.sum(tr.rewards)),
+                f"{name}_rho": float(robustness(GT, states[None])[0]),
+                f"{name}_green": int(np.argmax(states[:, PG_DIST] < 0.08)),
+                f"{name}_step": float(np.mean(np.linalg.norm(tr.actions, axis=1)))}
     layout = Layout.of(env)
-    states = np.asarray(tr.states)
-    row = {"seed": seed, "planner": float(np.sum(tr.rewards)),
-           "planner_rho": float(robustness(GT, states[None])[0]),
-           "planner_green": int(np.argmax(states[:, PG_DIST] < 0.08)),
-           "planner_step": float(np.mean(np.linalg.norm(tr.actions, axis=1)))}
-    for name, limit in (("optimum", False), ("optimum_speed", True)):
-        g = row["planner_green"]
-        steps = range(max(1, g - WINDOW), min(layout.horizon, g + WINDOW + 1))
-        actions, t_green, converged = best_gt_actions(layout, np.asarray(tr.actions), steps, limit)
+    for name, limit, starts in (("optimum", False, ("planner", "box")),
+                                ("optimum_speed", True, ("planner",))):
+        solves = []
+        for start in starts:                      # SLSQP from each planner (a local search)
+            g = row[f"{start}_green"]
+            steps = range(max(1, g - WINDOW), min(layout.horizon, g + WINDOW + 1))
+            solves.append(best_gt_actions(layout, inits[start], steps, limit))
+        converged = sum(c for _, _, c in solves)
+        found = [(a, t) for a, t, _ in solves if a is not None]
+        actions, t_green = max(found, key=lambda f: _return_and_grad(layout, f[0].ravel())[0],
+                               default=(None, None))
         rho, ret = replay(env, seed, actions) if actions is not None else (np.nan, np.nan)
         ok = actions is not None and rho > 0
         row |= {name: ret if ok else np.nan, f"{name}_rho": rho,
@@ -197,36 +208,49 @@ def main():
         tqdm.write(f"layout {seed:2d}: planner {r['planner']:.3f} (rho {r['planner_rho']:.3f}, "
                    f"green at {r['planner_green']}) | GT optimum {r['optimum']:.3f} "
                    f"({100 * (r['optimum'] / r['planner'] - 1):+.1f}%, green at "
-                   f"{r['optimum_green']}) | at |a| <= V_MAX {r['optimum_speed']:.3f} "
+                   f"{r['optimum_green']}) | box planner {r['box']:.3f} "
+                   f"({100 * (r['box'] / r['planner'] - 1):+.1f}%) | at |a| <= V_MAX "
+                   f"{r['optimum_speed']:.3f} "
                    f"({100 * (r['optimum_speed'] / r['planner'] - 1):+.1f}%); solves converged "
-                   f"{r['optimum_converged']} / {r['optimum_speed_converged']} of {2 * WINDOW + 1}")
+                   f"{r['optimum_converged']} of {4 * WINDOW + 2} / "
+                   f"{r['optimum_speed_converged']} of {2 * WINDOW + 1}")
     gain = np.array([r["optimum"] / r["planner"] - 1 for r in rows]) * 100
     gain_speed = np.array([r["optimum_speed"] / r["planner"] - 1 for r in rows]) * 100
+    gain_box = np.array([r["box"] / r["planner"] - 1 for r in rows]) * 100
+    box_gap = np.array([r["optimum"] / r["box"] - 1 for r in rows]) * 100
     failed = int(np.sum(np.isnan(gain)) + np.sum(np.isnan(gain_speed)))
     summary = (f"mean return gain of the best GT path over the planner: {np.nanmean(gain):+.1f}% "
-               f"(min {np.nanmin(gain):+.1f}%, max {np.nanmax(gain):+.1f}%); at the planner's "
+               f"(min {np.nanmin(gain):+.1f}%, max {np.nanmax(gain):+.1f}%); the box-speed "
+               f"planner gains {np.mean(gain_box):+.1f}% (max {np.max(gain_box):+.1f}%) and is "
+               f"{np.nanmean(box_gap):+.1f}% (max {np.nanmax(box_gap):+.1f}%) below the "
+               f"optimum; at the planner's "
                f"speed limit |a| <= V_MAX: {np.nanmean(gain_speed):+.1f}% over {len(rows)} "
                f"layouts ({failed} optimisations without a GT-satisfying replay; SLSQP solves "
-               f"converged: {sum(r['optimum_converged'] for r in rows)} and "
+               f"converged: {sum(r['optimum_converged'] for r in rows)} of "
+               f"{len(rows) * (4 * WINDOW + 2)} and "
                f"{sum(r['optimum_speed_converged'] for r in rows)} of "
                f"{len(rows) * (2 * WINDOW + 1)})")
     print(summary)
     lines = [f"# Is the {TASK} expert reward-optimal under GT?", "",
              f"Written by `python benchmarks/expert_optimality.py --layouts {args.layouts}`. "
-             "Returns of the noise-free planner expert and of the best GT1-satisfying action "
-             f"sequence SLSQP finds (margin {MARGIN} on every threshold, as the planner; "
-             "replayed in the env), per train layout (reset seed). Step: mean |a| per step "
+             "Returns of the noise-free planner expert, of the box-speed planner "
+             "(Chebyshev lengths, walked at the action box's top speed) and of the best "
+             f"GT1-satisfying action sequence SLSQP finds from either (margin {MARGIN} on every "
+             "threshold, as the planner; replayed in the env), per train layout (reset seed). "
+             "Step: mean |a| per step "
              f"(V_MAX = {nav.V_MAX}; the box allows {nav.V_MAX * 2 ** 0.5:.3f} diagonally), "
              "holding at the goal included; converged: SLSQP solves (of "
-             f"{2 * WINDOW + 1} green steps) that converged.",
+             f"{2 * WINDOW + 1} green steps per start) that converged.",
              "", summary, "",
              "| layout | planner return | green step | step | GT optimum | gain % | green step "
-             "| step | converged | optimum at V_MAX | gain % | converged |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for r, g, gs in zip(rows, gain, gain_speed):
+             "| step | converged | box planner | gain % | green step | optimum at V_MAX | gain % "
+             "| converged |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r, g, gs, gb in zip(rows, gain, gain_speed, gain_box):
         lines.append(f"| {r['seed']} | {r['planner']:.3f} | {r['planner_green']} | "
                      f"{r['planner_step']:.3f} | {r['optimum']:.3f} | {g:+.1f} | "
                      f"{r['optimum_green']} | {r['optimum_step']:.3f} | {r['optimum_converged']} | "
+                     f"{r['box']:.3f} | {gb:+.1f} | {r['box_green']} | "
                      f"{r['optimum_speed']:.3f} | {gs:+.1f} | {r['optimum_speed_converged']} |")
     RESULTS.write_text("\n".join(lines) + "\n")
     print(f"wrote {RESULTS}")

@@ -15,9 +15,14 @@ Navigation expert (``NavigationExpert``), a planner:
   colour) with the shortest straight tour start -> red -> green -> blue -> goal, each leg cut
   where it first comes within ``threshold - margin`` of the next disc's edge (thresholds 0.06,
   0.05, 0.04 of Table I).
-- The path is walked at the top speed ``V_MAX`` with a stop exactly at every leg end; the
-  policy tracks these positions in closed loop (``action = target - position``) and then holds
-  the goal. ``margin = 0.02`` is the GT robustness the plan keeps.
+- The path is walked at the top speed ``V_MAX`` (``|a| = V_MAX``) with a stop exactly at every
+  leg end; the policy tracks these positions in closed loop (``action = target - position``)
+  and then holds the goal. ``margin = 0.02`` is the GT robustness the plan keeps.
+- ``norm="chebyshev"`` instead plans with Chebyshev lengths ``max(|dx|, |dy|)`` and walks at
+  the top speed of the action box ``|a_i| <= V_MAX`` per axis: the fastest path over the
+  planner's graph. The shipped demonstrations use the Euclidean planner, which is up to 8.5%
+  below the best GT return (``benchmarks/expert_optimality.py``); Eq. (2) then asks the
+  constraint to reject the faster GT-satisfying policies a learner finds.
 - The demonstrating expert (``make_expert(task, rng)``, what ``data/`` holds) varies per
   episode: each colour's margin is drawn from ``U(0.005, 0.05)`` and every action gets
   Gaussian noise of std 0.01.  A noise-free planner would reach every waypoint at exactly the
@@ -58,7 +63,7 @@ import numpy as np
 
 from . import navigation as nav
 from . import wiping as wip
-from .planning import path_length, resample_path, shortest_path
+from .planning import NORMS, path_length, resample_path, shortest_path
 
 __all__ = ["NavigationExpert", "NavigationGreedy", "WipingExpert", "WipingGreedy",
            "make_expert", "make_unconstrained", "rollout", "Trajectory"]
@@ -98,12 +103,16 @@ class NavigationExpert:
     episode like a human demonstrator (the shipped demonstrations, see ``make_expert``): at
     every ``reset`` each colour's margin is drawn from ``U(margin_range)`` and every action gets
     Gaussian noise of std ``action_noise`` (then the ``V_MAX`` clip).  Without ``rng`` it plans
-    with ``margin`` for every colour and acts noise-free.
+    with ``margin`` for every colour and acts noise-free.  ``norm`` (``planning.NORMS``) is the
+    length the plan minimises and walks at ``V_MAX`` per step: ``"euclidean"`` (the shipped
+    demonstrations) moves at ``|a| = V_MAX``, ``"chebyshev"`` at the action box's top speed.
     """
 
     def __init__(self, margin: float = MARGIN, rng: np.random.Generator | int | None = None,
                  margin_range: tuple[float, float] = DEMO_MARGIN_RANGE,
-                 action_noise: float = DEMO_ACTION_NOISE):
+                 action_noise: float = DEMO_ACTION_NOISE, norm: str = "euclidean"):
+        if norm not in NORMS:
+            raise ValueError(f"norm must be one of {NORMS}, got {norm!r}")
         lo, hi = margin_range
         if not 0 < lo <= hi:
             raise ValueError(f"margin_range must satisfy 0 < low <= high, got {margin_range}")
@@ -113,6 +122,7 @@ class NavigationExpert:
         self.rng = None if rng is None else np.random.default_rng(rng)
         self.margin_range = (float(lo), float(hi))
         self.action_noise = float(action_noise)
+        self.norm = norm
         self.margins = {c: margin for c in (nav.RED, nav.GREEN, nav.BLUE)}
         self.plan: np.ndarray | None = None
         self.legs: list[np.ndarray] = []
@@ -137,16 +147,16 @@ class NavigationExpert:
             for c, r in zip(gc, gr):
                 # aim at the centre, or (centre inside a zone) at points of the reach disc
                 for tgt in np.concatenate([c[None], c + (r + 0.08 - mg - 1e-3) * ring]):
-                    p1 = shortest_path(start, tgt, zone1_c, zone1_r, lo=lo, hi=hi)
+                    p1 = shortest_path(start, tgt, zone1_c, zone1_r, lo=lo, hi=hi, norm=self.norm)
                     if p1 is not None:
                         break
                 if p1 is None:
                     continue
                 p1 = _cut_at_disc(p1, c, r + 0.08 - mg)
-                p2 = shortest_path(p1[-1], goal, rc, rr + 0.2 + mr, lo=lo, hi=hi)
+                p2 = shortest_path(p1[-1], goal, rc, rr + 0.2 + mr, lo=lo, hi=hi, norm=self.norm)
                 if p2 is None:
                     continue
-                total = path_length(p1) + path_length(p2)
+                total = path_length(p1, self.norm) + path_length(p2, self.norm)
                 if total < best:
                     best, legs = total, [p1, p2]
         else:
@@ -165,11 +175,11 @@ class NavigationExpert:
                             cand.append(leg)
                             pos = leg[-1]
                         cand.append(np.stack([pos, goal]))
-                        total = sum(path_length(leg) for leg in cand)
+                        total = sum(path_length(leg, self.norm) for leg in cand)
                         if total < best:
                             best, legs = total, cand
         self.legs = legs or []
-        self.plan = resample_path(self.legs, nav.V_MAX) if legs else None
+        self.plan = resample_path(self.legs, nav.V_MAX, self.norm) if legs else None
         self._t = 0
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:

@@ -7,6 +7,10 @@ outside the disc); an edge joins two nodes when the segment between them keeps a
 least ``R_i`` from every disc centre ``c_i``. Dijkstra (scipy) over that graph gives a
 near-shortest path (exact up to the polygonal approximation of the discs).
 
+Lengths are Euclidean or, with ``norm="chebyshev"``, ``max(|dx|, |dy|)``: the time an agent
+whose action box is ``|a_i| <= v`` per axis needs for a segment is its Chebyshev length over
+``v``, so the Chebyshev-shortest path over the same graph is a (near-)fastest one for it.
+
 All functions are pure, vectorised over the node pairs, and deterministic.
 """
 
@@ -16,7 +20,18 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-__all__ = ["segment_disc_clearance", "shortest_path", "resample_path"]
+__all__ = ["segment_disc_clearance", "shortest_path", "path_length", "resample_path", "NORMS"]
+
+NORMS = ("euclidean", "chebyshev")
+
+
+def _segment_lengths(d: np.ndarray, norm: str) -> np.ndarray:
+    """Lengths (M,) of the segment vectors d (M, 2) in ``norm``."""
+    if norm == "euclidean":
+        return np.linalg.norm(d, axis=1)
+    if norm == "chebyshev":
+        return np.abs(d).max(axis=1)
+    raise ValueError(f"norm must be one of {NORMS}, got {norm!r}")
 
 
 def segment_disc_clearance(p: np.ndarray, q: np.ndarray, centers: np.ndarray) -> np.ndarray:
@@ -34,14 +49,16 @@ def segment_disc_clearance(p: np.ndarray, q: np.ndarray, centers: np.ndarray) ->
 
 
 def shortest_path(start, target, centers, radii, *, lo: float = 0.0, hi: float = 1.0,
-                  n_per_disc: int = 40) -> np.ndarray | None:
+                  n_per_disc: int = 40, norm: str = "euclidean") -> np.ndarray | None:
     """A shortest polyline from ``start`` to ``target`` avoiding the open discs.
 
     start, target: (2,) float; centers: (K, 2); radii: (K,) clearance radii (the path keeps
-    ``|x - c_i| >= radii[i]`` everywhere); the path stays inside ``[lo, hi]^2``.
+    ``|x - c_i| >= radii[i]`` everywhere); the path stays inside ``[lo, hi]^2``; ``norm`` is
+    the length minimised (``NORMS``; the clearance is always Euclidean).
     Returns the waypoints (P, 2) including start and target, or None when no path exists
     (start or target inside a disc, or the target unreachable).
     """
+    _segment_lengths(np.zeros((0, 2)), norm)             # validates norm
     start = np.asarray(start, dtype=float)
     target = np.asarray(target, dtype=float)
     centers = np.asarray(centers, dtype=float).reshape(-1, 2)
@@ -66,7 +83,7 @@ def shortest_path(start, target, centers, radii, *, lo: float = 0.0, hi: float =
     clear = segment_disc_clearance(nodes[iu], nodes[ju], centers)
     ok = np.all(clear >= radii[None, :] * (1 - 1e-12), axis=1)
     iu, ju = iu[ok], ju[ok]
-    w = np.linalg.norm(nodes[iu] - nodes[ju], axis=1)
+    w = _segment_lengths(nodes[iu] - nodes[ju], norm)
     graph = csr_matrix((np.concatenate([w, w]), (np.concatenate([iu, ju]), np.concatenate([ju, iu]))),
                        shape=(m, m))
     dist, pred = dijkstra(graph, indices=0, return_predecessors=True)
@@ -78,22 +95,24 @@ def shortest_path(start, target, centers, radii, *, lo: float = 0.0, hi: float =
     return nodes[path[::-1]]
 
 
-def path_length(path: np.ndarray) -> float:
-    """Total Euclidean length of a polyline (P, 2)."""
-    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+def path_length(path: np.ndarray, norm: str = "euclidean") -> float:
+    """Total length of a polyline (P, 2) in ``norm`` (``NORMS``)."""
+    return float(np.sum(_segment_lengths(np.diff(path, axis=0), norm)))
 
 
-def resample_path(legs: list[np.ndarray], step: float) -> np.ndarray:
+def resample_path(legs: list[np.ndarray], step: float, norm: str = "euclidean") -> np.ndarray:
     """Positions visited by an agent moving at most ``step`` per time step along ``legs``.
 
-    Each leg is a polyline (P_i, 2); the agent walks along it at arc-length speed ``step`` and
-    stops exactly at the end of every leg (one possibly shorter step), so every leg's end point
-    is a visited position. Returns (n, 2): the visited positions after the start, in order.
+    Each leg is a polyline (P_i, 2); the agent walks along it covering ``step`` of ``norm``
+    length per time step (``"chebyshev"``: every step's displacement has ``|d_i| <= step`` per
+    axis, the top speed of a per-axis action box) and stops exactly at the end of every leg
+    (one possibly shorter step), so every leg's end point is a visited position.
+    Returns (n, 2): the visited positions after the start, in order.
     """
     out = []
     for leg in legs:
         seg = np.diff(leg, axis=0)
-        seg_len = np.linalg.norm(seg, axis=1)
+        seg_len = _segment_lengths(seg, norm)
         cum = np.concatenate([[0.0], np.cumsum(seg_len)])
         total = cum[-1]
         if total <= 0:
