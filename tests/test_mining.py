@@ -50,6 +50,8 @@ def test_regularized_fitness_eq7():
     expected = f - zeta * f.mean() * (sizes - 2.0) ** 2
     np.testing.assert_allclose(regularized_fitness(f, sizes, zeta), expected)
     assert regularized_fitness(f, sizes, zeta)[0] == 1.0       # a two-node tree is not penalised
+    np.testing.assert_allclose(regularized_fitness(f[1:], sizes[1:], zeta, mean=f.mean()),
+                               expected[1:])                  # some trees, the population's mean
     with pytest.raises(ValueError):
         regularized_fitness(f, sizes[:2], zeta)
 

@@ -26,14 +26,16 @@ def fitness(expert_rho, learner_rho):
     return np.where(accepts_experts, violated, 0.0)
 
 
-def regularized_fitness(fitnesses, sizes, zeta: float):
+def regularized_fitness(fitnesses, sizes, zeta: float, mean: float | None = None):
     """Eq. (7): F - zeta * mean(F over the population) * (|V(phi)| - 2)^2.
 
-    fitnesses: (P,) F_k of every tree of the population; sizes: (P,) node counts.
+    fitnesses: (P,) F_k of every tree of the population; sizes: (P,) node counts; ``mean``:
+    the population's mean F_k when ``fitnesses`` are only some of its trees (default: theirs).
     """
     fitnesses = np.asarray(fitnesses, dtype=float)
     sizes = np.asarray(sizes, dtype=float)
     if fitnesses.shape != sizes.shape or fitnesses.ndim != 1 or fitnesses.size == 0:
         raise ValueError(f"fitnesses and sizes must be equal-length 1-D arrays, got "
                          f"{fitnesses.shape} and {sizes.shape}")
-    return fitnesses - zeta * fitnesses.mean() * (sizes - 2.0) ** 2
+    mean = fitnesses.mean() if mean is None else float(mean)
+    return fitnesses - zeta * mean * (sizes - 2.0) ** 2

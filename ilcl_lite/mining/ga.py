@@ -18,12 +18,16 @@ offspring generations (the paper's cap: 5, 4 for wiping).
 
 Choices the paper leaves open, pinned here: population size N = N_B + N_R with N_R = 200;
 N_p = 64 parents; tournaments of 3; the ``n_elite`` = 8 best trees survive unchanged into
-the next generation (the other N - 8 are offspring); zeta = 0.01; trees of at most 15 nodes;
-the returned formula is the tree of highest *regularised* fitness (Eq. 7) in the last generation
-(ties: higher Eq. 5 fitness, then the smaller tree, then the earlier one), the same ranking that
-picks parents and elites.  Returning the highest Eq. (5) fitness instead undoes the paper's
-"penalizing large tree sizes, encouraging the discovery of simpler constraints": on
-Navigation-GT1 round 2 it returned the 6-node artefact
+the next generation (the other N - 8 are offspring); zeta = 0.01; trees of at most 15 nodes.
+``benchmarks/size_penalty.py`` measures what this zeta costs on Navigation-GT1: conjoining GT's
+``G pR_dist > 0.2`` to the mined formula raises Eq. (5) in half of the rounds 2-5, but by so
+little that it would win Eq. (7) only at zeta < 0.0004; at zeta 0.003 or 0.001 round 3 returns
+other band and timing formulas, not GT.  The returned formula is the tree of highest
+*regularised* fitness (Eq. 7) in the last generation (ties: higher Eq. 5 fitness, then the
+smaller tree, then the earlier one), the same ranking that picks parents and elites.
+Returning the highest Eq. (5) fitness instead undoes the paper's "penalizing large tree
+sizes, encouraging the discovery of simpler constraints": on Navigation-GT1 round 2 it
+returned the 6-node artefact
 ``(pG_dist > 0.0596 & X pR_dist > 0.258) U pB_dist > 0.749`` (fitness 1.0) over the 3-node
 ``pB_dist > 0.27 U pG_dist < 0.06`` (fitness 0.985, the GT constraint's own fitness there).
 A tree's thresholds are fitted with a generator seeded by (seed, its canonical shape), so

@@ -1,0 +1,64 @@
+"""benchmarks/size_penalty.py: its Eq. (7) scores and its zeta bounds agree with the ranking."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ilcl_lite.data import load_demos, load_unconstrained
+from ilcl_lite.mining.fitness import regularized_fitness
+from ilcl_lite.task_specs import get_task
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    sys.path.insert(0, str(BENCHMARKS))               # the script imports ilcl_diagnosis
+    try:
+        path = BENCHMARKS / "size_penalty.py"
+        spec = importlib.util.spec_from_file_location("size_penalty", path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    return module
+
+
+def eq7_prefers(f, size, f_mined, size_mined, zeta, mean):
+    a, b = regularized_fitness(np.array([f, f_mined]), np.array([size, size_mined]), zeta,
+                               mean=mean)
+    return a > b
+
+
+@pytest.mark.parametrize("f, size, f_mined, size_mined", [
+    (0.889, 8, 0.862, 5),          # a conjunct added: higher fitness, larger tree
+    (0.795, 3, 0.862, 6),          # a smaller tree of lower fitness
+])
+def test_zeta_bound_is_where_the_ranking_flips(bench, f, size, f_mined, size_mined):
+    mean = 0.57
+    relation, bound = bench.outranks(f, size, f_mined, size_mined, mean)
+    assert relation in ("below", "above") and bound > 0
+    below, above = bound * (1 - 1e-6), bound * (1 + 1e-6)
+    assert eq7_prefers(f, size, f_mined, size_mined, below, mean) == (relation == "below")
+    assert eq7_prefers(f, size, f_mined, size_mined, above, mean) == (relation == "above")
+    assert bench.describe(relation, bound).startswith("zeta " + "<>"[relation == "above"])
+
+
+def test_zeta_bound_edge_cases(bench):
+    assert bench.outranks(0.9, 6, 0.8, 6, 0.5)[0] == "always"        # same size, fitter
+    assert bench.outranks(0.8, 6, 0.9, 6, 0.5)[0] == "never"
+    assert bench.outranks(0.8, 8, 0.9, 5, 0.5)[0] == "never"         # larger and less fit
+    assert bench.outranks(0.9, 3, 0.8, 5, 0.5)[0] == "always"        # smaller and fitter
+
+
+def test_scores_are_eq5_and_eq7_of_gt(bench):
+    gt = get_task("navigation-gt1").gt_formula()
+    demos = load_demos("navigation-gt1").states
+    greedy = load_unconstrained("navigation-gt1").states              # every one violates GT
+    xi = np.concatenate([demos, greedy])
+    f5, f7 = bench.scores([gt], demos, xi, zeta=0.01, mean_fitness=0.4)
+    assert f5[0] == pytest.approx(len(greedy) / len(xi))
+    assert f7[0] == pytest.approx(f5[0] - 0.01 * 0.4 * (gt.size - 2) ** 2)
