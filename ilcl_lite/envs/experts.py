@@ -63,7 +63,7 @@ import numpy as np
 
 from . import navigation as nav
 from . import wiping as wip
-from .planning import NORMS, path_length, resample_path, shortest_path
+from .planning import check_norm, path_length, resample_path, shortest_path
 
 __all__ = ["NavigationExpert", "NavigationGreedy", "WipingExpert", "WipingGreedy",
            "make_expert", "make_unconstrained", "rollout", "Trajectory"]
@@ -111,8 +111,7 @@ class NavigationExpert:
     def __init__(self, margin: float = MARGIN, rng: np.random.Generator | int | None = None,
                  margin_range: tuple[float, float] = DEMO_MARGIN_RANGE,
                  action_noise: float = DEMO_ACTION_NOISE, norm: str = "euclidean"):
-        if norm not in NORMS:
-            raise ValueError(f"norm must be one of {NORMS}, got {norm!r}")
+        self.norm = check_norm(norm)
         lo, hi = margin_range
         if not 0 < lo <= hi:
             raise ValueError(f"margin_range must satisfy 0 < low <= high, got {margin_range}")
@@ -122,7 +121,6 @@ class NavigationExpert:
         self.rng = None if rng is None else np.random.default_rng(rng)
         self.margin_range = (float(lo), float(hi))
         self.action_noise = float(action_noise)
-        self.norm = norm
         self.margins = {c: margin for c in (nav.RED, nav.GREEN, nav.BLUE)}
         self.plan: np.ndarray | None = None
         self.legs: list[np.ndarray] = []

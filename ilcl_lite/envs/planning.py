@@ -20,18 +20,24 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-__all__ = ["segment_disc_clearance", "shortest_path", "path_length", "resample_path", "NORMS"]
+__all__ = ["segment_disc_clearance", "shortest_path", "path_length", "resample_path", "NORMS",
+           "check_norm"]
 
 NORMS = ("euclidean", "chebyshev")
 
 
+def check_norm(norm: str) -> str:
+    """``norm`` if it is one of ``NORMS``; a ValueError naming them otherwise."""
+    if norm not in NORMS:
+        raise ValueError(f"norm must be one of {NORMS}, got {norm!r}")
+    return norm
+
+
 def _segment_lengths(d: np.ndarray, norm: str) -> np.ndarray:
     """Lengths (M,) of the segment vectors d (M, 2) in ``norm``."""
-    if norm == "euclidean":
+    if check_norm(norm) == "euclidean":
         return np.linalg.norm(d, axis=1)
-    if norm == "chebyshev":
-        return np.abs(d).max(axis=1)
-    raise ValueError(f"norm must be one of {NORMS}, got {norm!r}")
+    return np.abs(d).max(axis=1)
 
 
 def segment_disc_clearance(p: np.ndarray, q: np.ndarray, centers: np.ndarray) -> np.ndarray:
@@ -58,7 +64,7 @@ def shortest_path(start, target, centers, radii, *, lo: float = 0.0, hi: float =
     Returns the waypoints (P, 2) including start and target, or None when no path exists
     (start or target inside a disc, or the target unreachable).
     """
-    _segment_lengths(np.zeros((0, 2)), norm)             # validates norm
+    check_norm(norm)
     start = np.asarray(start, dtype=float)
     target = np.asarray(target, dtype=float)
     centers = np.asarray(centers, dtype=float).reshape(-1, 2)
