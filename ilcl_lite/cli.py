@@ -1,7 +1,8 @@
 """``python -m ilcl_lite``: learn a constraint, transfer it, rescore a run.
 
     python -m ilcl_lite learn --task navigation-gt1 [--method ilcl] [--budget quick|paper]
-                              [--seed 0] [--out DIR] [--resume] [--no-transfer]
+                              [--seed 0] [--out DIR] [--resume] [--rounds N]
+                              [--no-transfer]
     python -m ilcl_lite evaluate DIR [--n 1000] [--split train|test] [--variant K]
 
 ``learn`` writes ``DIR/result.json`` (the learned formula as parseable text with the env's
@@ -10,7 +11,8 @@ feature names, its unicode form, VR / REW / TR per round and after transfer), fi
 (``trajectories.rrd``) of the selected policy with its DFA states.  ``DIR`` defaults to
 ``runs/<task>/<seed>/`` (``paper``) or ``runs/quick/<task>/<seed>/`` (``quick``); baselines get a
 ``<method>/`` level before the seed.  ILCL writes every round as it finishes: after Ctrl-C or a
-crash ``--resume`` continues from the last finished round.
+crash ``--resume`` continues from the last finished round; ``--resume --rounds N`` continues a
+finished run for more rounds.
 
 ``evaluate`` rebuilds an ILCL run from its rounds and rescores the selected policy under GT
 (train split by default), writing ``DIR/evaluation.json``.
@@ -86,6 +88,15 @@ def _learn(args) -> int:
         print(f"error: --resume: method {args.method!r} does not write rounds to resume from",
               file=sys.stderr)
         return 2
+    if args.rounds is not None:
+        if "rounds" not in accepts:
+            print(f"error: --rounds: method {args.method!r} plays no rounds of the game",
+                  file=sys.stderr)
+            return 2
+        if args.rounds < 1:
+            print(f"error: --rounds must be >= 1, got {args.rounds}", file=sys.stderr)
+            return 2
+        kwargs.update(rounds=args.rounds)
     try:
         result = learn(args.task, **kwargs)
     except KeyboardInterrupt:
@@ -143,6 +154,9 @@ def main(argv=None) -> int:
     lp.add_argument("--seed", type=int, default=0)
     lp.add_argument("--out", help="run folder (default runs/[quick/]<task>/[<method>/]<seed>)")
     lp.add_argument("--resume", action="store_true", help="continue the rounds in the run folder")
+    lp.add_argument("--rounds", type=int,
+                    help="N rounds of the game (ILCL; default: the budget's); with --resume a "
+                         "finished run continues for more")
     lp.add_argument("--no-transfer", action="store_true", help="skip the test-split transfer")
     lp.add_argument("--quiet", action="store_true", help="no progress bars")
     ep = sub.add_parser("evaluate", help="rescore the selected policy of an ILCL run")

@@ -35,7 +35,8 @@ Choices the paper leaves open, pinned here:
   there (0.986; GT scored 0.861).  The shipped demonstrations now vary (see
   ``envs.experts``); at 0.2% a paper-budget run of seed 0 did worse in round 2 (VR 26.7% vs
   15.7%), so the margin stays 1%.
-- Number of rounds N: 5 at the ``paper`` budget (the paper does not give it); 2 at ``quick``.
+- Number of rounds N: 5 at the ``paper`` budget (the paper does not give it); 2 at ``quick``;
+  ``learn(rounds=)`` / ``--rounds`` sets it, and ``resume`` continues a finished run for more.
 - Eq. (11) uses ``select_samples`` sampled actions per expert state (fixed torch seed); the
   observation of the expert state is its DFA state under the candidate's own formula and t/T.
 - Per-round scores (VR / REW / TR under GT) use ``n_eval`` deterministic episodes of the train
@@ -256,14 +257,17 @@ def _load_round(out: Path, k: int, names):
 
 def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
           config: ILCLConfig | None = None, progress: bool = True, out_dir=None,
-          resume: bool = False, method: str = "ilcl") -> ILCLResult:
+          resume: bool = False, method: str = "ilcl", rounds: int | None = None) -> ILCLResult:
     """Run ILCL on ``task``; returns the ``ILCLResult`` (selected constraint, policy, history).
 
-    ``config`` overrides the ``budget`` preset.  ``out_dir``: write every finished round there;
-    ``resume``: continue from the rounds already in ``out_dir`` (same settings required).
+    ``config`` overrides the ``budget`` preset, ``rounds`` (N) the config's.  ``out_dir``: write
+    every finished round there; ``resume``: continue from the rounds already in ``out_dir`` (same
+    settings required, except that a run may continue for more rounds than it was started with).
     """
     spec = get_task(task)
     cfg = config or ILCLConfig.preset(budget, delay=method == "ilcl-delay")
+    if rounds is not None:
+        cfg = replace(cfg, rounds=rounds)
     names = spec.feature_names
     demos = load_demos(task)
     out = Path(out_dir) if out_dir is not None else None
@@ -272,6 +276,7 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
         meta = {"method": method, "task": task, "budget": budget, "seed": seed,
                 "config": cfg.to_json(), "demos": demos.fingerprint()}
         if resume:
+            _allow_more_rounds(out, meta)
             claim_run_folder(out, meta, "use another out_dir or drop resume")
         else:
             stale = sorted(out.glob("round_*/round.json"))
@@ -337,12 +342,32 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
 
 def learn_delay(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
                 config: ILCLConfig | None = None, progress: bool = True, out_dir=None,
-                resume: bool = False) -> ILCLResult:
+                resume: bool = False, rounds: int | None = None) -> ILCLResult:
     """ILCL-Delay: ILCL with the trajectory cost charged at the last step only (ablation)."""
     if config is not None and not config.crl.delay:
         config = replace(config, crl=replace(config.crl, delay=True),
                          transfer_crl=replace(config.transfer_crl, delay=True))
-    return learn(task, budget, seed, config, progress, out_dir, resume, method="ilcl-delay")
+    return learn(task, budget, seed, config, progress, out_dir, resume, method="ilcl-delay",
+                 rounds=rounds)
+
+
+def _allow_more_rounds(out: Path, meta: dict) -> None:
+    """Let a resumed run continue for a different N if that is all that changed: round k
+    depends only on the rounds before it, so rounds 0..N_old of the longer game are the ones on
+    disk.  Fewer rounds than are finished raise (nothing on disk is dropped)."""
+    path = out / "run.json"
+    if not path.exists():
+        return
+    held = json.loads(path.read_text())
+    n = meta["config"]["rounds"]
+    if held.get("config", {}).get("rounds") == n or \
+            {**held, "config": {**held.get("config", {}), "rounds": n}} != meta:
+        return                                          # same N, or other changes: claim decides
+    finished = len(list(out.glob("round_*/round.json")))
+    if finished > n + 1:
+        raise ValueError(f"{out} holds {finished} finished rounds (0..{finished - 1}); "
+                         f"rounds={n} would leave some out, pass rounds >= {finished - 1}")
+    path.write_text(json.dumps(meta, indent=2) + "\n")
 
 
 @dataclass(frozen=True)

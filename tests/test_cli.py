@@ -49,6 +49,8 @@ def test_cli_errors_name_the_problem(tmp_path):
     assert p.returncode == 2 and "not an ILCL run folder" in p.stderr
     p = _cli("learn", "--task", "nowhere")
     assert p.returncode == 2 and "invalid choice" in p.stderr
+    p = _cli("learn", "--task", TASK, "--rounds", "0", "--out", str(tmp_path))
+    assert p.returncode == 2 and "--rounds must be >= 1" in p.stderr
 
 
 def test_learn_runs_a_baseline_through_the_same_harness(tmp_path):
@@ -60,3 +62,5 @@ def test_learn_runs_a_baseline_through_the_same_harness(tmp_path):
     assert (tmp_path / "trajectories.png").stat().st_size > 0
     p = _cli("learn", "--method", "icrl", "--task", TASK, "--resume", "--out", str(tmp_path))
     assert p.returncode == 2 and "does not write rounds" in p.stderr
+    p = _cli("learn", "--method", "icrl", "--task", TASK, "--rounds", "3", "--out", str(tmp_path))
+    assert p.returncode == 2 and "plays no rounds" in p.stderr

@@ -92,6 +92,29 @@ def test_resume_loads_the_finished_rounds(result):
     assert again.selected == result.selected
 
 
+def test_a_shorter_run_continues_into_the_longer_game(result, tmp_path):
+    """Rounds 0..1 of the quick game saved as a 1-round run, resumed with rounds=2: round 2 is
+    the quick game's round 2 (round k depends only on the rounds before it)."""
+    n = ILCLConfig.preset("quick").rounds
+    meta = json.loads((RUN / "run.json").read_text())
+    meta["config"]["rounds"] = n - 1
+    (tmp_path / "run.json").write_text(json.dumps(meta))
+    for k in range(n):
+        shutil.copytree(RUN / f"round_{k}", tmp_path / f"round_{k}")
+    assert load_result(tmp_path).selected <= n - 1
+    longer = learn(TASK, budget="quick", seed=0, out_dir=tmp_path, resume=True, progress=False,
+                   rounds=n)
+    assert [r.formula for r in longer.rounds] == [r.formula for r in result.rounds]
+    assert longer.rounds[n].action_error == pytest.approx(result.rounds[n].action_error)
+    assert json.loads((tmp_path / "run.json").read_text())["config"]["rounds"] == n
+    assert load_result(tmp_path).selected == result.selected
+    with pytest.raises(ValueError, match=f"pass rounds >= {n}"):     # nothing on disk dropped
+        learn(TASK, budget="quick", seed=0, out_dir=tmp_path, resume=True, progress=False,
+              rounds=n - 1)
+    with pytest.raises(ValueError, match="rounds"):
+        learn(TASK, budget="quick", seed=0, out_dir=tmp_path, progress=False, rounds=0)
+
+
 def test_run_folders_are_protected(result, tmp_path):
     shutil.copy(RUN / "run.json", tmp_path / "run.json")
     with pytest.raises(ValueError, match="different settings"):
