@@ -56,6 +56,28 @@ def violated(phi, states) -> np.ndarray:
     return np.atleast_1d(robustness(phi, states)) <= 0
 
 
+def game_rounds(run: Path, gt, parts, demos, names):
+    """One dict per finished round of the run folder ``run``: ``k``, ``formula``, ``shares``
+    (% of the round's learner samples violating GT, then each conjunct in ``parts``) and, for
+    k >= 1, ``fitness`` = Eq. (5) of (GT, the mined formula) on the round's Xi_{1:k}; and the
+    per-round learner samples (states (N_k, T+1, k))."""
+    expert_rho = robustness(gt, demos)
+    rows, learner = [], []                                        # learner: Xi_{1:k}
+    for d in sorted(run.glob("round_*"), key=lambda p: int(p.name.split("_")[1])):
+        info = json.loads((d / "round.json").read_text())
+        phi = parse(info["formula"], names)
+        fits = None
+        if learner:                                               # round k >= 1 mined on Xi_{1:k}
+            xi = np.concatenate(learner)
+            fits = (float(fitness(expert_rho, robustness(gt, xi))),
+                    float(fitness(robustness(phi, demos), robustness(phi, xi))))
+        samples = np.load(d / "samples.npz")["states"]
+        learner.append(samples)
+        rows.append({"k": info["k"], "formula": phi, "fitness": fits,
+                     "shares": [100 * violated(p, samples).mean() for p in [gt, *parts]]})
+    return rows, learner
+
+
 def replay_mining(result, k: int, demos, learner, mining):
     """Round ``k`` of the run ``result`` mined again (``ilcl.mine_round``) with the
     ``MiningConfig`` ``mining``; ``learner``: the run's per-round learner samples."""
@@ -86,7 +108,6 @@ def main():
     parts = conjuncts(gt)
     heads = [f"`{pretty(p, names)}`" for p in parts]
     demos = load_demos(TASK).states
-    expert_rho = robustness(gt, demos)
     rounds = ["| seed | round | formula | violate GT | " + " | ".join(f"violate {h}" for h in heads)
               + " | Eq. 5 fitness of GT / mined, on Xi_1:k |",
               "|---:|---:|---|---:|" + "---:|" * len(parts) + "---|"]
@@ -99,21 +120,11 @@ def main():
         run = default_out(TASK, seed, args.budget)
         if not (run / "result.json").exists():
             raise SystemExit(f"{run}: no finished run (run benchmarks/ilcl_navigation.py first)")
-        learner = []                                              # Xi_{1:k}
-        for d in sorted(run.glob("round_*"), key=lambda p: int(p.name.split("_")[1])):
-            info = json.loads((d / "round.json").read_text())
-            phi = parse(info["formula"], names)
-            fits = "--"
-            if learner:                                           # round k >= 1 mined on Xi_{1:k}
-                xi = np.concatenate(learner)
-                f_gt = float(fitness(expert_rho, robustness(gt, xi)))
-                f_phi = float(fitness(robustness(phi, demos), robustness(phi, xi)))
-                fits = f"{f_gt:.3f} / {f_phi:.3f}"
-            samples = np.load(d / "samples.npz")["states"]
-            learner.append(samples)
-            shares = [100 * violated(p, samples).mean() for p in [gt, *parts]]
-            rounds.append(f"| {seed} | {info['k']} | `{pretty(phi, names)}` | "
-                          + " | ".join(f"{s:.1f}" for s in shares) + f" | {fits} |")
+        game, learner = game_rounds(run, gt, parts, demos, names)
+        for r in game:
+            fits = "--" if r["fitness"] is None else "{:.3f} / {:.3f}".format(*r["fitness"])
+            rounds.append(f"| {seed} | {r['k']} | `{pretty(r['formula'], names)}` | "
+                          + " | ".join(f"{s:.1f}" for s in r["shares"]) + f" | {fits} |")
         result = load_result(run) if replaying else None
         changes = ([{"expert_margin": m} for m in args.margins]
                    + [{"n_random": n} for n in args.populations])
