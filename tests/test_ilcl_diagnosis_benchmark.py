@@ -1,7 +1,6 @@
 """benchmarks/ilcl_diagnosis.py on the quick ILCL run: its per-round table recomputes the game."""
 
 import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
