@@ -1,7 +1,6 @@
 """benchmarks/baselines.py keeps its runs apart: a run of other settings or demos is refused."""
 
 import dataclasses
-import importlib.util
 import json
 import types
 from pathlib import Path
@@ -14,12 +13,8 @@ TASK = "navigation-gt1"
 
 
 @pytest.fixture(scope="module")
-def bench():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "baselines.py"
-    spec = importlib.util.spec_from_file_location("baselines_benchmark", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def bench(load_benchmark):
+    return load_benchmark("baselines", "baselines_benchmark")
 
 
 def _identity(**kw):

@@ -1,9 +1,5 @@
 """benchmarks/expert_optimality.py: its gradients are right and its optimum is a real GT path."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -15,13 +11,8 @@ from ilcl_lite.task_specs import get_task
 
 
 @pytest.fixture(scope="module")
-def bench():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "expert_optimality.py"
-    spec = importlib.util.spec_from_file_location("expert_optimality", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module                    # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
+def bench(load_benchmark):
+    return load_benchmark("expert_optimality")
 
 
 @pytest.fixture(scope="module")

@@ -1,8 +1,9 @@
 """ILCL end to end at the quick budget on Navigation-GT1 (the two-player game, Eq. 11, resume).
 
-The run lives in ``runs/quick/navigation-gt1/0/`` (what ``python -m ilcl_lite learn --budget
-quick`` and notebooks 00/06/07 use): the first of them to run computes it, the others resume
-from its finished rounds.  Delete ``runs/`` after changing the pipeline's code.
+The run is the ``quick_ilcl`` fixture's (tests/conftest.py), in ``runs/quick/navigation-gt1/0/``
+(what ``python -m ilcl_lite learn --budget quick`` and notebooks 00/06/07 use): the first of them
+to run computes it, the others resume from its finished rounds.  Delete ``runs/`` after changing
+the pipeline's code.
 """
 
 import json
@@ -23,43 +24,38 @@ TASK = "navigation-gt1"
 RUN = Path(__file__).resolve().parent.parent / default_out(TASK, 0, "quick")
 
 
-@pytest.fixture(scope="module")
-def result():
-    return learn(TASK, budget="quick", seed=0, out_dir=RUN, resume=True, progress=False)
-
-
-def test_the_game_runs_its_rounds(result):
+def test_the_game_runs_its_rounds(quick_ilcl):
     cfg = ILCLConfig.preset("quick")
-    assert [h["round"] for h in result.history] == list(range(cfg.rounds + 1))
-    assert result.rounds[0].formula == TRUE                  # pi_1: reward only
-    for r in result.rounds[1:]:
+    assert [h["round"] for h in quick_ilcl.history] == list(range(cfg.rounds + 1))
+    assert quick_ilcl.rounds[0].formula == TRUE                  # pi_1: reward only
+    for r in quick_ilcl.rounds[1:]:
         assert r.fitness > 0                                  # rejects some learner trajectory
-    sizes = [r.n_learner_total for r in result.rounds]
+    sizes = [r.n_learner_total for r in quick_ilcl.rounds]
     assert sizes == sorted(sizes) and sizes[0] > 0            # Xi_{1:k} only grows
-    for r in result.rounds:
+    for r in quick_ilcl.rounds:
         assert np.isfinite([r.metrics.vr, r.metrics.rew, r.metrics.tr, r.action_error]).all()
 
 
-def test_every_round_formula_accepts_every_demonstration(result):
+def test_every_round_formula_accepts_every_demonstration(quick_ilcl):
     demos = load_demos(TASK)
-    for r in result.rounds:
+    for r in quick_ilcl.rounds:
         assert np.all(robustness(r.formula, demos.states) > 0), str(r.formula)
 
 
-def test_selected_policy_violates_gt_less_often_than_reward_only_policy(result):
-    assert result.metrics["train"].vr < result.rounds[0].metrics.vr
+def test_selected_policy_violates_gt_less_often_than_reward_only_policy(quick_ilcl):
+    assert quick_ilcl.metrics["train"].vr < quick_ilcl.rounds[0].metrics.vr
 
 
-def test_selection_is_the_eq11_argmin_and_json_has_the_formula(result):
-    errors = [r.action_error for r in result.rounds]
-    assert result.selected == int(np.argmin(errors))
-    d = json.loads(json.dumps(result.to_json(), default=float))
-    assert parse(d["formula"], names=result.names) == result.formula
-    assert d["formula_unicode"] and len(d["history"]) == len(result.rounds)
+def test_selection_is_the_eq11_argmin_and_json_has_the_formula(quick_ilcl):
+    errors = [r.action_error for r in quick_ilcl.rounds]
+    assert quick_ilcl.selected == int(np.argmin(errors))
+    d = json.loads(json.dumps(quick_ilcl.to_json(), default=float))
+    assert parse(d["formula"], names=quick_ilcl.names) == quick_ilcl.formula
+    assert d["formula_unicode"] and len(d["history"]) == len(quick_ilcl.rounds)
     assert {"VR", "REW", "TR"} <= set(d["history"][0])
 
 
-def test_expert_action_error_measures_the_distance_to_the_expert_actions(result):
+def test_expert_action_error_measures_the_distance_to_the_expert_actions(quick_ilcl):
     """A policy with (near-)zero noise: its error on demos whose actions are its own mean
     actions is ~0; shifting the demo actions by (0.03, 0.04) makes the error 0.05."""
     policy = load_result(RUN).rounds[1].policy
@@ -84,15 +80,15 @@ def test_expert_action_error_measures_the_distance_to_the_expert_actions(result)
     assert expert_action_error(policy, Demo, samples=3) == pytest.approx(0.05, abs=0.005)
 
 
-def test_resume_loads_the_finished_rounds(result):
+def test_resume_loads_the_finished_rounds(quick_ilcl):
     t0 = time.perf_counter()
     again = learn(TASK, budget="quick", seed=0, out_dir=RUN, resume=True, progress=False)
     assert time.perf_counter() - t0 < 30.0                    # nothing retrained
-    assert [r.formula for r in again.rounds] == [r.formula for r in result.rounds]
-    assert again.selected == result.selected
+    assert [r.formula for r in again.rounds] == [r.formula for r in quick_ilcl.rounds]
+    assert again.selected == quick_ilcl.selected
 
 
-def test_a_shorter_run_continues_into_the_longer_game(result, tmp_path):
+def test_a_shorter_run_continues_into_the_longer_game(quick_ilcl, tmp_path):
     """Rounds 0..1 of the quick game saved as a 1-round run, resumed with rounds=2: round 2 is
     the quick game's round 2 (round k depends only on the rounds before it)."""
     n = ILCLConfig.preset("quick").rounds
@@ -104,10 +100,10 @@ def test_a_shorter_run_continues_into_the_longer_game(result, tmp_path):
     assert load_result(tmp_path).selected <= n - 1
     longer = learn(TASK, budget="quick", seed=0, out_dir=tmp_path, resume=True, progress=False,
                    rounds=n)
-    assert [r.formula for r in longer.rounds] == [r.formula for r in result.rounds]
-    assert longer.rounds[n].action_error == pytest.approx(result.rounds[n].action_error)
+    assert [r.formula for r in longer.rounds] == [r.formula for r in quick_ilcl.rounds]
+    assert longer.rounds[n].action_error == pytest.approx(quick_ilcl.rounds[n].action_error)
     assert json.loads((tmp_path / "run.json").read_text())["config"]["rounds"] == n
-    assert load_result(tmp_path).selected == result.selected
+    assert load_result(tmp_path).selected == quick_ilcl.selected
     with pytest.raises(ValueError, match=f"pass rounds >= {n}"):     # nothing on disk dropped
         learn(TASK, budget="quick", seed=0, out_dir=tmp_path, resume=True, progress=False,
               rounds=n - 1)
@@ -115,7 +111,7 @@ def test_a_shorter_run_continues_into_the_longer_game(result, tmp_path):
         learn(TASK, budget="quick", seed=0, out_dir=tmp_path, progress=False, rounds=0)
 
 
-def test_run_folders_are_protected(result, tmp_path):
+def test_run_folders_are_protected(quick_ilcl, tmp_path):
     shutil.copy(RUN / "run.json", tmp_path / "run.json")
     with pytest.raises(ValueError, match="different settings"):
         learn(TASK, budget="quick", seed=1, out_dir=tmp_path, resume=True, progress=False)

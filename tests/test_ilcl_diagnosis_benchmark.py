@@ -1,6 +1,5 @@
 """benchmarks/ilcl_diagnosis.py on the quick ILCL run: its per-round table recomputes the game."""
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -8,30 +7,21 @@ import pytest
 
 from ilcl_lite.cli import default_out
 from ilcl_lite.data import load_demos
-from ilcl_lite.ilcl import learn
 from ilcl_lite.logic import robustness
 from ilcl_lite.task_specs import get_task
 
 REPO = Path(__file__).resolve().parents[1]
 TASK = "navigation-gt1"
-RUN = REPO / default_out(TASK, 0, "quick")            # shared with tests/test_ilcl.py
+RUN = REPO / default_out(TASK, 0, "quick")            # the quick_ilcl fixture's run
 
 
 @pytest.fixture(scope="module")
-def bench():
-    path = REPO / "benchmarks" / "ilcl_diagnosis.py"
-    spec = importlib.util.spec_from_file_location("ilcl_diagnosis", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def bench(load_benchmark):
+    return load_benchmark("ilcl_diagnosis")
 
 
-@pytest.fixture(scope="module")
-def result():
-    return learn(TASK, budget="quick", seed=0, out_dir=RUN, resume=True, progress=False)
-
-
-def test_game_rounds_recompute_the_runs_fitness_and_violations(bench, result):
+def test_game_rounds_recompute_the_runs_fitness_and_violations(bench, quick_ilcl):
+    result = quick_ilcl
     spec = get_task(TASK)
     gt, names = spec.gt_formula(), spec.feature_names
     parts = bench.conjuncts(gt)

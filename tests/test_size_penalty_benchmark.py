@@ -1,9 +1,5 @@
 """benchmarks/size_penalty.py: its Eq. (7) scores and its zeta bounds agree with the ranking."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -11,20 +7,9 @@ from ilcl_lite.data import load_demos, load_unconstrained
 from ilcl_lite.mining.fitness import regularized_fitness
 from ilcl_lite.task_specs import get_task
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
-
-
 @pytest.fixture(scope="module")
-def bench():
-    sys.path.insert(0, str(BENCHMARKS))               # the script imports ilcl_diagnosis
-    try:
-        path = BENCHMARKS / "size_penalty.py"
-        spec = importlib.util.spec_from_file_location("size_penalty", path)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(BENCHMARKS))
-    return module
+def bench(load_benchmark):
+    return load_benchmark("size_penalty")              # it imports ilcl_diagnosis
 
 
 def eq7_prefers(f, size, f_mined, size_mined, zeta, mean):

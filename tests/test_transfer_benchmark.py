@@ -1,19 +1,14 @@
 """benchmarks/transfer_navigation.py: its table comes from kept records of the same settings."""
 
-import importlib.util
 import json
 import types
-from pathlib import Path
 
 import pytest
 
 
 @pytest.fixture()
-def bench(tmp_path, monkeypatch):
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "transfer_navigation.py"
-    spec = importlib.util.spec_from_file_location("transfer_benchmark", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+def bench(load_benchmark, tmp_path, monkeypatch):
+    module = load_benchmark("transfer_navigation", "transfer_benchmark")
     monkeypatch.setattr(module, "ROOT", tmp_path / "runs")
     monkeypatch.setattr(module, "RESULTS", tmp_path / "table.md")
     return module

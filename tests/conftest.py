@@ -1,0 +1,44 @@
+"""Fixtures shared by the test files: the benchmark-script loader and the quick ILCL run."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+BENCHMARKS = REPO / "benchmarks"
+
+
+def _load_benchmark(stem: str, name: str | None = None):
+    """A fresh module of ``benchmarks/<stem>.py``, registered in ``sys.modules`` as ``name``
+    (dataclasses look their module up there); ``benchmarks/`` is importable while it runs,
+    for the scripts that import each other."""
+    spec = importlib.util.spec_from_file_location(name or stem, BENCHMARKS / f"{stem}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    return module
+
+
+@pytest.fixture(scope="session")
+def load_benchmark():
+    """``load_benchmark(stem, name=None)``: a fresh module of ``benchmarks/<stem>.py``."""
+    return _load_benchmark
+
+
+@pytest.fixture(scope="session")
+def quick_ilcl():
+    """The quick ILCL run on Navigation-GT1, seed 0, in ``runs/quick/navigation-gt1/0/`` (what
+    ``python -m ilcl_lite learn --budget quick`` and notebooks 00/06/07 use): the first user
+    computes it, the others resume from its finished rounds."""
+    from ilcl_lite.cli import default_out
+    from ilcl_lite.ilcl import learn
+
+    return learn("navigation-gt1", budget="quick", seed=0,
+                 out_dir=REPO / default_out("navigation-gt1", 0, "quick"), resume=True,
+                 progress=False)
