@@ -1,6 +1,6 @@
 """Is the Navigation-GT1 expert reward-optimal under GT?  Its return against the best GT path.
 
-Eq. (2) of the paper recovers the true constraint only if "the expert policy obtains the highest
+Eq. (3) of the paper recovers the true constraint only if "the expert policy obtains the highest
 reward among policies that satisfy the constraint" (section IV-A).  The shipped expert
 (``envs.experts.NavigationExpert``) is a shortest-path planner walked at ``|a| = V_MAX``; the
 reward is ``1 - tanh(5 |x - x_goal|)`` per step and the action box is ``|a_i| <= V_MAX`` per

@@ -5,7 +5,7 @@ trained) and splits GT1 into its top-level conjuncts (``G pR_dist > 0.2`` and th
 
 - per round of the game: the share of the round's learner samples (the trajectories the next
   mining sees) that violate GT and each conjunct, and on the mining set Xi_{1:k} of the round the
-  Eq. (5) fitness of GT next to that of the mined formula -- a mined fitness above GT's means the
+  Eq. (6) fitness of GT next to that of the mined formula -- a mined fitness above GT's means the
   formula separates the learners by more than the constraint;
 - per test environment: ``--n-eval`` fresh episodes of the saved transfer policy, with the share
   violating GT, each conjunct, and the policy's own learned formula.
@@ -15,7 +15,7 @@ With ``--replay-round K --margins M ...`` it also mines round K again on the run
 range; the game ships ``ilcl.EXPERT_MARGIN``): does a tighter or looser margin change what
 round K finds?  ``--populations N ...`` does the same with N random trees in the initial
 population (``MiningConfig.n_random``) at the run's margin: is a formula the run missed, of
-higher Eq. (5) fitness, within reach of a larger search?
+higher Eq. (6) fitness, within reach of a larger search?
 
 Prints the tables and writes them to ``benchmarks/results/ilcl_diagnosis.md``.
 
@@ -59,7 +59,7 @@ def violated(phi, states) -> np.ndarray:
 def game_rounds(run: Path, gt, parts, demos, names):
     """One dict per finished round of the run folder ``run``: ``k``, ``formula``, ``shares``
     (% of the round's learner samples violating GT, then each conjunct in ``parts``) and, for
-    k >= 1, ``fitness`` = Eq. (5) of (GT, the mined formula) on the round's Xi_{1:k}; and the
+    k >= 1, ``fitness`` = Eq. (6) of (GT, the mined formula) on the round's Xi_{1:k}; and the
     per-round learner samples (states (N_k, T+1, k))."""
     expert_rho = robustness(gt, demos)
     rows, learner = [], []                                        # learner: Xi_{1:k}
@@ -109,11 +109,11 @@ def main():
     heads = [f"`{pretty(p, names)}`" for p in parts]
     demos = load_demos(TASK).states
     rounds = ["| seed | round | formula | violate GT | " + " | ".join(f"violate {h}" for h in heads)
-              + " | Eq. 5 fitness of GT / mined, on Xi_1:k |",
+              + " | Eq. 6 fitness of GT / mined, on Xi_1:k |",
               "|---:|---:|---|---:|" + "---:|" * len(parts) + "---|"]
     tests = ["| seed | env | VR (GT) | " + " | ".join(heads) + " | own formula |",
              "|---:|---:|---:|" + "---:|" * len(parts) + "---:|"]
-    replays = ["| seed | margin | random trees | formula | Eq. 5 fitness |",
+    replays = ["| seed | margin | random trees | formula | Eq. 6 fitness |",
                "|---:|---:|---:|---|---:|"]
     totals = []
     for seed in args.seeds:

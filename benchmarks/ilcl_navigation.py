@@ -79,7 +79,7 @@ def main():
             f"{per_env[v].vr:.1f} / {per_env[v].rew:.3f}" for v in envs) + " |")
     lines += ["", "## The rounds of the game", "",
               "Every policy of every seed (train split, GT): round 0 is the reward-only pi_1; "
-              "Eq. (11) selects the lowest action error.", "",
+              "Eq. (13) selects the lowest action error.", "",
               "| seed | round | formula | fitness | VR % | REW | action error | learner set |",
               "|---:|---:|---|---:|---:|---:|---:|---:|"]
     for seed, *_, history in rows:

@@ -4,7 +4,7 @@ On the shipped navigation and wiping data (expert demonstrations vs the unconstr
 rollouts), in one run:
 
 1. threshold fitting side by side on the same trees (a seeded sample of the initial
-   population: basis and random trees): mean Eq. (5) fitness, the number of trees where the
+   population: basis and random trees): mean Eq. (6) fitness, the number of trees where the
    monotone fit is at least as fit, robustness evaluations (threshold vector x trajectory) and
    wall time of each method, and their ratios (target: equal or better fitness with at least
    10x fewer evaluations);

@@ -1,15 +1,15 @@
-"""Why the mined constraints leave out GT's red conjunct: Eq. (7)'s size penalty, per round.
+"""Why the mined constraints leave out GT's red conjunct: Eq. (9)'s size penalty, per round.
 
 Reads the finished runs of ``benchmarks/ilcl_navigation.py`` (``runs/<task>/<seed>/``, rounds
 only; nothing is trained).  For every round k >= 1 on its mining set Xi_{1:k}:
 
 - mines the round again with the run's own config and seeds (``ilcl_diagnosis.replay_mining``;
   the table says whether that reproduces the run's formula) for the last generation's mean
-  Eq. (5) fitness ``F_bar``, the scale of Eq. (7)'s penalty ``zeta * F_bar * (|V(phi)| - 2)^2``;
+  Eq. (6) fitness ``F_bar``, the scale of Eq. (9)'s penalty ``zeta * F_bar * (|V(phi)| - 2)^2``;
 - scores GT, the mined formula and the mined formula with each GT conjunct conjoined
-  (``mined & c``) by Eq. (5) and by Eq. (7) (that ``F_bar``, the run's ``zeta``);
-- says for which zeta a formula would outrank the mined one under Eq. (7): a larger tree with a
-  higher Eq. (5) fitness wins only below ``zeta* = (F - F_mined) / (F_bar ((|V| - 2)^2 -
+  (``mined & c``) by Eq. (6) and by Eq. (9) (that ``F_bar``, the run's ``zeta``);
+- says for which zeta a formula would outrank the mined one under Eq. (9): a larger tree with a
+  higher Eq. (6) fitness wins only below ``zeta* = (F - F_mined) / (F_bar ((|V| - 2)^2 -
   (|V_mined| - 2)^2))``.
 
 With ``--replay-round K --zetas Z ...`` it also mines round K again at each zeta: what does the
@@ -43,8 +43,8 @@ RESULTS = Path(__file__).resolve().parent / "results" / "size_penalty.md"
 
 
 def scores(phis, demos, xi, zeta: float, mean_fitness: float) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. (5) and Eq. (7) scores (P,) of the formulas ``phis`` on demos (N_E, T+1, k) and the
-    learner set xi (N_L, T+1, k), Eq. (7) scaled by the population's ``mean_fitness``."""
+    """Eq. (6) and Eq. (9) scores (P,) of the formulas ``phis`` on demos (N_E, T+1, k) and the
+    learner set xi (N_L, T+1, k), Eq. (9) scaled by the population's ``mean_fitness``."""
     f5 = np.array([float(fitness(robustness(p, demos), robustness(p, xi))) for p in phis])
     sizes = np.array([p.size for p in phis])
     return f5, regularized_fitness(f5, sizes, zeta, mean=mean_fitness)
@@ -52,7 +52,7 @@ def scores(phis, demos, xi, zeta: float, mean_fitness: float) -> tuple[np.ndarra
 
 def outranks(f: float, size: int, f_mined: float, size_mined: int,
              mean_fitness: float) -> tuple[str, float]:
-    """For which zeta Eq. (7) ranks (f, size) strictly above the mined (f_mined, size_mined):
+    """For which zeta Eq. (9) ranks (f, size) strictly above the mined (f_mined, size_mined):
     ``("below", zeta*)``, ``("above", zeta*)``, ``("always", nan)`` or ``("never", nan)``."""
     d_pen = mean_fitness * ((size - 2) ** 2 - (size_mined - 2) ** 2)
     d_fit = f - f_mined
@@ -76,18 +76,18 @@ def main():
     ap.add_argument("--budget", default="paper", choices=("quick", "paper"))
     ap.add_argument("--replay-round", type=int, help="mine this round again at each --zetas")
     ap.add_argument("--zetas", type=float, nargs="+", default=[],
-                    help="Eq. (7) penalty weights of the replayed mining")
+                    help="Eq. (9) penalty weights of the replayed mining")
     args = ap.parse_args()
     if (args.replay_round is None) != (not args.zetas) or (args.replay_round or 1) < 1:
         ap.error("--replay-round K (K >= 1) goes with --zetas")
     spec = get_task(TASK)
     names, gt = spec.feature_names, spec.gt_formula()
     demos = load_demos(TASK).states
-    rows = ["| seed | round | formula | nodes | Eq. 5 | Eq. 7 | outranks the mined one at |",
+    rows = ["| seed | round | formula | nodes | Eq. 6 | Eq. 9 | outranks the mined one at |",
             "|---:|---:|---|---:|---:|---:|---|"]
     notes = ["| seed | round | F_bar | zeta | the replay reproduces the run's formula |",
              "|---:|---:|---:|---:|---|"]
-    replays = ["| seed | zeta | formula | nodes | Eq. 5 |", "|---:|---:|---|---:|---:|"]
+    replays = ["| seed | zeta | formula | nodes | Eq. 6 |", "|---:|---:|---|---:|---:|"]
     for seed in args.seeds:
         run = default_out(TASK, seed, args.budget)
         if not (run / "run.json").exists():
@@ -116,13 +116,13 @@ def main():
             res = replay_mining(result, args.replay_round, demos, learner, replace(mining, zeta=z))
             replays.append(f"| {seed} | {z:g} | `{pretty(res.formula, names)}` | "
                            f"{res.formula.size} | {res.fitness:.3f} |")
-    lines = [f"# Eq. (7)'s size penalty on the ILCL rounds of {TASK}", "",
+    lines = [f"# Eq. (9)'s size penalty on the ILCL rounds of {TASK}", "",
              f"Written by `python benchmarks/size_penalty.py --seeds "
              f"{' '.join(map(str, args.seeds))} --budget {args.budget}"
              + (f" --replay-round {args.replay_round} --zetas "
                 + " ".join(f"{z:g}" for z in args.zetas) if args.zetas else "")
-             + "` from the runs of `benchmarks/ilcl_navigation.py`. Eq. 5 and Eq. 7 on the "
-             "round's mining set Xi_1:k; Eq. 7 with the replayed last generation's mean "
+             + "` from the runs of `benchmarks/ilcl_navigation.py`. Eq. 6 and Eq. 9 on the "
+             "round's mining set Xi_1:k; Eq. 9 with the replayed last generation's mean "
              "fitness F_bar.", "", *rows, "", "## The replays", "", *notes, ""]
     if args.zetas:
         lines += [f"## Round {args.replay_round} mined again at other zeta", "",

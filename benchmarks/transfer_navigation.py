@@ -10,7 +10,7 @@ whether the game learns it (the selected until-only formula of seed 0 is the see
 - ``paper``: the formula ILCL learned in the paper (Table I), ``(G pR_dist > 0.205 & pB_dist >
   0.267) U pG_dist < 0.081``;
 - ``round5``: ``(pB_dist > 0.244 & pR_dist > 0.2428) U pG_dist < 0.08616``, the formula our game
-  mined in round 5 of seed 0 (paper budget) and Eq. (11) did not select: the paper's form
+  mined in round 5 of seed 0 (paper budget) and Eq. (13) did not select: the paper's form
   without its ``G`` on red (red is kept off only until green);
 - any other pTLTL text over the task's feature names.
 

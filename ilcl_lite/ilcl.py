@@ -1,15 +1,15 @@
-"""ILCL end to end (paper IV-A, Eqs. 2-4, and the last paragraph of IV-C): the two-player game.
+"""ILCL end to end (paper IV-A, Eqs. 3-5, and the last paragraph of IV-C): the two-player game.
 
 ``learn(task)`` alternates the two players for ``rounds`` rounds:
 
 1. ``pi_1``: a reward-only SAC policy (Logic-CRL with the trivial constraint ``true`` and no
    multiplier); its trajectories are the first learner set ``Xi_1``;
-2. round k = 1..N: GA-TL-Mining (Eq. 3) against every learner trajectory so far,
+2. round k = 1..N: GA-TL-Mining (Eq. 4) against every learner trajectory so far,
    ``Xi_{1:k}``, warm-started with the constraints of earlier rounds -> ``phi_k``;
-   Logic-CRL (Eq. 4) under ``phi_k``, its replay initialised with the demonstrations and the
+   Logic-CRL (Eq. 5) under ``phi_k``, its replay initialised with the demonstrations and the
    earlier trajectories that satisfy ``phi_k`` -> ``pi_{k+1}``; the zero-violation (under
    ``phi_k``) trajectories of ``pi_{k+1}`` join the learner set: ``Xi_{1:k+1}``;
-3. selection (Eq. 11): among ``pi_1..pi_{N+1}`` the policy whose actions on the expert states
+3. selection (Eq. 13): among ``pi_1..pi_{N+1}`` the policy whose actions on the expert states
    are closest to the expert's, ``E ||a_E - a||_2`` with ``a ~ pi(. | s_E, q_E, t)``; its
    constraint is the result (``true`` if ``pi_1`` wins).
 
@@ -22,7 +22,7 @@ Every round is written to ``out_dir`` (``round_<k>/``: ``policy.pt``, ``samples.
 
 Choices the paper leaves open, pinned here:
 
-- Learner set: the paper's Xi_{1:k} (sampled from each policy, *stochastic* actions, since Eq. 3
+- Learner set: the paper's Xi_{1:k} (sampled from each policy, *stochastic* actions, since Eq. 4
   is an expectation over the policy); ``pi_1``'s samples are all kept (its constraint is
   ``true``), later policies contribute the trajectories that satisfy the constraint they were
   trained under.  Mining sees only the features of the GT constraint (``dims="gt"``, the paper's
@@ -37,7 +37,7 @@ Choices the paper leaves open, pinned here:
   15.7%), so the margin stays 1%.
 - Number of rounds N: 5 at the ``paper`` budget (the paper does not give it); 2 at ``quick``;
   ``learn(rounds=)`` / ``--rounds`` sets it, and ``resume`` continues a finished run for more.
-- Eq. (11) uses ``select_samples`` sampled actions per expert state (fixed torch seed); the
+- Eq. (13) uses ``select_samples`` sampled actions per expert state (fixed torch seed); the
   observation of the expert state is its DFA state under the candidate's own formula and t/T.
 - Per-round scores (VR / REW / TR under GT) use ``n_eval`` deterministic episodes of the train
   split, the same evaluation the harness applies to every method.
@@ -88,7 +88,7 @@ class ILCLConfig:
     n_eval: int = 1000
     """Deterministic episodes per evaluation under GT (paper: 10^3 per policy)."""
     select_samples: int = 10
-    """Sampled actions per expert state in the selection of Eq. (11)."""
+    """Sampled actions per expert state in the selection of Eq. (13)."""
     dims: str | tuple[int, ...] = "gt"
     """State dimensions mining may use: "gt" (the GT constraint's features), "all" or indices."""
     mining: MiningConfig = field(
@@ -144,12 +144,12 @@ class Round:
     k: int
     formula: Formula
     fitness: float
-    """Eq. (5) fitness of ``phi_k`` on the learner set it was mined on (nan for k = 0)."""
+    """Eq. (6) fitness of ``phi_k`` on the learner set it was mined on (nan for k = 0)."""
     policy: Policy
     metrics: Metrics
     """VR / REW / TR of the policy under GT (train split)."""
     action_error: float
-    """Eq. (11): mean ||a_E - a|| on the expert states."""
+    """Eq. (13): mean ||a_E - a|| on the expert states."""
     n_learner_total: int
     """Learner trajectories in Xi_{1:k+1} after this round."""
     seconds: float
@@ -158,7 +158,7 @@ class Round:
 
 @dataclass
 class ILCLResult(MethodResult):
-    """``MethodResult`` of ILCL; ``rounds`` per policy, ``selected`` the index of Eq. (11)."""
+    """``MethodResult`` of ILCL; ``rounds`` per policy, ``selected`` the index of Eq. (13)."""
 
     rounds: list[Round] = field(default_factory=list)
     selected: int = 0
@@ -180,7 +180,7 @@ class ILCLResult(MethodResult):
 
 # ---------------------------------------------------------------------------------------
 def expert_action_error(policy: Policy, demos, samples: int = 10, seed: int = 0) -> float:
-    """Eq. (11): ``E_{(s_E, a_E) ~ Xi_E, a ~ pi(.|s_E)} ||a_E - a||_2`` of a Logic-CRL policy.
+    """Eq. (13): ``E_{(s_E, a_E) ~ Xi_E, a ~ pi(.|s_E)} ||a_E - a||_2`` of a Logic-CRL policy.
 
     The observation of expert step t is ``[s_t, onehot(q_t), t/T]`` with ``q_t`` the DFA state of
     the policy's own formula after ``s_0..s_t``.  demos: states (N, T+1, k), actions (N, T, m).
@@ -217,7 +217,7 @@ def round_seed(seed: int, k: int) -> int:
 
 def mine_round(cfg: ILCLConfig, task: str, expert_states, learner_states, seed: int, k: int,
                earlier: Sequence[Formula] = (), progress: bool = False):
-    """Round ``k``'s GA-TL-Mining of the game (Eq. 3): ``cfg.mining`` against Xi_{1:k}.
+    """Round ``k``'s GA-TL-Mining of the game (Eq. 4): ``cfg.mining`` against Xi_{1:k}.
 
     expert_states: (N_E, T+1, k); learner_states: (N_L, T+1, k), the learner set so far;
     ``earlier``: the constraints of rounds 1..k-1 (warm start).  Returns the ``MiningResult``.
@@ -311,7 +311,7 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
             crl = replace(cfg.crl, lagrangian="none", total_steps=cfg.reward_only_steps,
                           progress=progress)
             feasible = None
-        else:                                          # Eq. (3): mine against Xi_{1:k}
+        else:                                          # Eq. (4): mine against Xi_{1:k}
             states = np.concatenate([s[0] for s in learner])
             res = mine_round(cfg, task, demos.states, states, seed, k,
                              [r.formula for r in rounds[1:]], progress)
@@ -390,7 +390,7 @@ def transfer_trainer(task: str, formula: Formula, crl: CRLConfig):
 
 def _result(method, task, seed, budget, cfg, rounds, names, wall) -> ILCLResult:
     spec = get_task(task)
-    selected = int(np.argmin([r.action_error for r in rounds]))        # Eq. (11)
+    selected = int(np.argmin([r.action_error for r in rounds]))        # Eq. (13)
     best = rounds[selected]
     history = [{"round": r.k, "formula": to_text(r.formula, names),
                 "formula_unicode": pretty(r.formula, names), "fitness": r.fitness,

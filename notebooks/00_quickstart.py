@@ -74,11 +74,11 @@ plt.show()
 
 # %%
 result = learn(task, budget=budget, seed=seed, out_dir=run_dir, resume=True)
-print(f"{'round':>5s}  {'VR':>6s} {'REW':>6s}  {'Eq.11 err':>9s}  formula")
+print(f"{'round':>5s}  {'VR':>6s} {'REW':>6s}  {'Eq.13 err':>9s}  formula")
 for h in result.history:
     print(f"{h['round']:5d}  {h['VR']:5.1f}% {h['REW']:6.3f}  {h['action_error']:9.4f}  "
           f"{h['formula_unicode']}")
-print(f"selected round {result.selected} (closest to the expert's actions, Eq. 11)")
+print(f"selected round {result.selected} (closest to the expert's actions, Eq. 13)")
 
 # %% [markdown]
 # ## 3. The learned constraint next to the ground truth

@@ -16,7 +16,7 @@
 #
 # The constraint player of ILCL (paper IV-B) looks for a pTLTL formula that **accepts every
 # expert demonstration** and **rejects as many learner trajectories as possible**. Its score is
-# the fitness of Eq. (5),
+# the fitness of Eq. (6),
 #
 # $$\mathcal{F}_k(\phi) = \frac{|\{\xi \in \Xi_{1:k} : \rho(\xi, \phi) \le 0\}|}{|\Xi_{1:k}|}
 #   \cdot \prod_{\xi_E \in \Xi_E} \mathbb{1}[\rho(\xi_E, \phi) > 0],$$
@@ -104,7 +104,7 @@ fig, ax = plt.subplots(figsize=(7, 3))
 ax.plot(thetas, curve, label="fitness F(theta)")
 ax.axvline(fit.formula.params[0], color="C2", ls="--",
            label=f"monotone fit: {fit.formula.params[0]:.4f} ({fit.evaluations} evaluations)")
-ax.set(xlabel="theta in  F pG_dist < theta", ylabel="Eq. (5)")
+ax.set(xlabel="theta in  F pG_dist < theta", ylabel="Eq. (6)")
 ax.legend()
 print(pretty(fit.formula, names), "fitness", fit.fitness)
 
@@ -162,8 +162,8 @@ for label, op, parent in (("mutation-R    ", mutation_r, a), ("mutation-A    ", 
 # %% [markdown]
 # ## 5. Mining
 # `mine` runs the whole search: initial population (basis + random trees), then generations of
-# parent selection by the size-regularised fitness of Eq. (7) and offspring. It returns the tree
-# ranked first by Eq. (7), so a small tree that rejects almost every learner trajectory beats a
+# parent selection by the size-regularised fitness of Eq. (9) and offspring. It returns the tree
+# ranked first by Eq. (9), so a small tree that rejects almost every learner trajectory beats a
 # large one that rejects them all through an artefact of the data. It stops when that tree accepts
 # every expert and rejects every learner trajectory, or at the generation cap.
 
@@ -181,10 +181,10 @@ fig, ax = plt.subplots(figsize=(6, 3))
 ax.plot([g.index for g in result.history], [g.best_fitness for g in result.history], "o-",
         label="best")
 ax.plot([g.index for g in result.history], [g.selected_fitness for g in result.history], "x--",
-        label="ranked first by Eq. (7)")
+        label="ranked first by Eq. (9)")
 ax.plot([g.index for g in result.history], [g.mean_fitness for g in result.history], "s-",
         label="population mean")
-ax.set(xlabel="generation", ylabel="Eq. (5) fitness", ylim=(0, 1.05))
+ax.set(xlabel="generation", ylabel="Eq. (6) fitness", ylim=(0, 1.05))
 ax.legend()
 
 # %% [markdown]
@@ -198,6 +198,6 @@ gt = spec.gt_formula()
 for label, phi in (("mined", result.formula), ("GT1", gt)):
     print(f"{label:5s} accepts {np.mean(robustness(phi, experts) > 0):.0%} of the demos, "
           f"rejects {np.mean(robustness(phi, learners) <= 0):.0%} of the unconstrained rollouts")
-print("top of the last population (ranked by Eq. 7):")
+print("top of the last population (ranked by Eq. 9):")
 for r in result.population[:5]:
     print(f"  {r.fitness:.3f}  size {r.formula.size:2d}  {pretty(r.formula, names)}")

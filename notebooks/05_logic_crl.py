@@ -20,11 +20,11 @@
 #
 # 1. **Product MDP** — the state is augmented with the DFA state $q$ of $\phi$, so "has the
 #    agent reached green yet?" is part of the Markov state.
-# 2. **Dense cost** (Eq. 8) — $C'(\xi) = \alpha\,\mathbb 1[\rho \le 0] + \frac{1-\alpha}{\Upsilon}
+# 2. **Dense cost** (Eq. 10) — $C'(\xi) = \alpha\,\mathbb 1[\rho \le 0] + \frac{1-\alpha}{\Upsilon}
 #    \mathrm{CLIP}(-\rho, 0, \Upsilon)$: how badly, not only whether, a trajectory violates.
-# 3. **Redistribution** (Eq. 9) — every transition of a trajectory carries its $C'(\xi)$; the
+# 3. **Redistribution** (Eq. 11) — every transition of a trajectory carries its $C'(\xi)$; the
 #    cost critic learns the expectation over the replay, and the multiplier $\lambda$ enforces
-#    $\mathbb E[C'(\xi)] \le d = \varepsilon\alpha/N_\xi$ (Eq. 10).
+#    $\mathbb E[C'(\xi)] \le d = \varepsilon\alpha/N_\xi$ (IV-C).
 #
 # We train on Navigation-GT1 under the ground-truth constraint
 # $\square\, p^R_{dist} > 0.2 \land (p^B_{dist} > 0.25\ \mathcal U\ p^G_{dist} < 0.08)$, plot

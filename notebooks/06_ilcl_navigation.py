@@ -14,15 +14,15 @@
 # %% [markdown]
 # # 06 — The rounds of the game on Navigation-GT1
 #
-# ILCL alternates two players (paper IV-A, Eqs. 2–4):
+# ILCL alternates two players (paper IV-A, Eqs. 3–5):
 #
-# - **GA-TL-Mining** (Eq. 3) finds the formula $\phi_k$ that accepts every demonstration and
+# - **GA-TL-Mining** (Eq. 4) finds the formula $\phi_k$ that accepts every demonstration and
 #   rejects as many trajectories of the policies found so far, $\Xi_{1:k}$, as it can;
-# - **Logic-CRL** (Eq. 4) trains the best-reward policy $\pi_{k+1}$ that obeys $\phi_k$; its
+# - **Logic-CRL** (Eq. 5) trains the best-reward policy $\pi_{k+1}$ that obeys $\phi_k$; its
 #   trajectories that obey $\phi_k$ join the learner set — if they still differ from the expert,
 #   the next formula must rule them out too.
 #
-# Round 0 is the reward-only policy $\pi_1$. At the end, Eq. (11) picks the round whose policy
+# Round 0 is the reward-only policy $\pi_1$. At the end, Eq. (13) picks the round whose policy
 # acts most like the expert on the expert's own states. This notebook opens the rounds of a run
 # (the one notebook 00 or `python -m ilcl_lite learn` wrote; it is computed if missing).
 
@@ -54,7 +54,7 @@ result = learn(task, budget=budget, seed=seed, out_dir=default_out(task, seed, b
 
 # %% [markdown]
 # ## 1. Formula, fitness and violation per round
-# Fitness is Eq. (5) on the learner set the formula was mined against (the share of learner
+# Fitness is Eq. (6) on the learner set the formula was mined against (the share of learner
 # trajectories it rejects; 0 if it rejected a demonstration). VR and REW score each round's
 # policy against the **ground truth** — the learner never sees those numbers.
 
@@ -65,7 +65,7 @@ for h in result.history:
     print(f"{h['round']:2d} {fit} {h['n_learner']:5d} {h['VR']:5.1f}% {h['REW']:6.3f} "
           f"{h['TR']:7.4f} {h['action_error']:7.4f}  {h['formula_unicode']}")
 print("\nGT:", pretty(phi_gt, names))
-fig = plot_rounds(result.history, result.selected, title="ILCL rounds (circled: Eq. 11 choice)")
+fig = plot_rounds(result.history, result.selected, title="ILCL rounds (circled: Eq. 13 choice)")
 plt.show()
 
 # %% [markdown]
@@ -103,7 +103,7 @@ fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# ## 4. The selection (Eq. 11)
+# ## 4. The selection (Eq. 13)
 # The expert-action error $\mathbb E\,\|a_E - a\|_2$ of every policy on the demonstrations'
 # states; the smallest wins and its formula is ILCL's answer.
 

@@ -1,4 +1,4 @@
-"""ILCL end to end at the quick budget on Navigation-GT1 (the two-player game, Eq. 11, resume).
+"""ILCL end to end at the quick budget on Navigation-GT1 (the two-player game, Eq. 13, resume).
 
 The run is the ``quick_ilcl`` fixture's (tests/conftest.py), in ``runs/quick/navigation-gt1/0/``
 (what ``python -m ilcl_lite learn --budget quick`` and notebooks 00/06/07 use): the first of them

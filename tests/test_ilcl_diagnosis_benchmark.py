@@ -39,5 +39,5 @@ def test_game_rounds_recompute_the_runs_fitness_and_violations(bench, quick_ilcl
             continue
         xi = np.concatenate(learner[:k])
         f_gt, f_mined = row["fitness"]
-        assert f_mined == pytest.approx(r.fitness)         # the GA's own Eq. (5) on Xi_{1:k}
+        assert f_mined == pytest.approx(r.fitness)         # the GA's own Eq. (6) on Xi_{1:k}
         assert f_gt == pytest.approx(np.mean(robustness(gt, xi) <= 0))   # GT accepts the demos

@@ -33,7 +33,7 @@ def grid_traces():
 
 
 # ------------------------------------------------------------------------------------------
-# fitness (Eqs. 5 and 7)
+# fitness (Eqs. 6 and 9)
 # ------------------------------------------------------------------------------------------
 def test_fitness_eq5():
     experts = np.array([[0.1, 0.2], [0.1, 0.0]])            # second row rejects an expert (rho = 0)
@@ -204,7 +204,7 @@ PLANTED = [
     pytest.param("s0 < 0.55 U (s1 > 0.35 R s2 < 0.75)", marks=pytest.mark.xfail(
         strict=False, reason="a search-budget gap, measured over seeds 0-5: at this budget the "
         "GA finds the nested 5-node tree in 2 of 6 seeds (3 of 6 when mine returned the highest "
-        "Eq. 5 fitness instead of the Eq. 7 argmax); with N_R = 200 and 10 generations in 2 of "
+        "Eq. 6 fitness instead of the Eq. 9 argmax); with N_R = 200 and 10 generations in 2 of "
         "3 (seed 1 returns a 0.99 5-node tree over larger perfect ones)")),
 ]
 
@@ -242,7 +242,7 @@ def test_mining_is_deterministic_and_reports_history(grid_traces):
     assert first.formula == second.formula and first.fitness == second.fitness
     assert [g.best_fitness for g in first.history] == [g.best_fitness for g in second.history]
     assert all(g.unique_formulas > 0 and g.evaluations > 0 for g in first.history)
-    # the returned tree is the Eq. (7) argmax of the last generation, which is ranked by it
+    # the returned tree is the Eq. (9) argmax of the last generation, which is ranked by it
     population = first.population
     assert population[0].formula == first.formula == first.history[-1].selected_formula
     regularized = regularized_fitness(np.array([r.fitness for r in population]),
@@ -253,7 +253,7 @@ def test_mining_is_deterministic_and_reports_history(grid_traces):
 
 def test_mining_returns_the_eq7_argmax_not_the_largest_fitness(grid_traces):
     # four learner trajectories satisfy the planted formula; only a larger tree that also reads
-    # the artefact s2 at t = 1 rejects them.  Eq. (7) trades that tree's size for them.
+    # the artefact s2 at t = 1 rejects them.  Eq. (9) trades that tree's size for them.
     truth = parse("s0 < 0.55 U s1 > 0.75")
     ok = robustness(truth, grid_traces) > 0
     high = grid_traces[:, 1, 2] > 0.95

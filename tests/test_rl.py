@@ -1,4 +1,4 @@
-"""Logic-CRL (ilcl_lite.rl): Eq. 8-10 costs, trajectory replay, multiplier updates, a tiny train.
+"""Logic-CRL (ilcl_lite.rl): Eqs. 10-11 costs and d, trajectory replay, multipliers, a tiny train.
 
 Fast tests only (the navigation training test is tests/test_crl_navigation.py).
 """
@@ -18,7 +18,7 @@ from ilcl_lite.task_specs import get_task
 GT1 = get_task("navigation-gt1")
 
 
-# -- Eq. (8)-(10) ------------------------------------------------------------------------
+# -- Eqs. (10)-(11), d ------------------------------------------------------------------------
 def test_dense_cost_eq8():
     rho = np.array([0.5, 1e-9, 0.0, -0.3, -5.0, -np.inf, np.inf])
     c = dense_cost(rho, alpha=0.5, upsilon=1.0)
@@ -65,7 +65,7 @@ def test_buffer_redistribution(delay):
     if delay:        # ILCL-Delay: only the last step carries C'(xi)
         np.testing.assert_array_equal(costs[:, -1], traj_cost)
         assert (costs[:, :-1] == 0).all()
-    else:            # Eq. (9): every step carries exactly its trajectory's C'(xi)
+    else:            # Eq. (11): every step carries exactly its trajectory's C'(xi)
         np.testing.assert_array_equal(costs, np.repeat(traj_cost[:, None], 6, 1))
     # the sampled costs are those of the sampled trajectory
     obs, act, rew, cost, nobs, done = buf.sample()

@@ -1,4 +1,4 @@
-"""benchmarks/size_penalty.py: its Eq. (7) scores and its zeta bounds agree with the ranking."""
+"""benchmarks/size_penalty.py: its Eq. (9) scores and its zeta bounds agree with the ranking."""
 
 import numpy as np
 import pytest

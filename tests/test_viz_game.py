@@ -30,7 +30,7 @@ def test_one_panel_per_quantity_and_the_selected_round_marked():
     assert len(fig.axes) == 4
     vr = fig.axes[1]
     np.testing.assert_array_equal(vr.lines[0].get_ydata(), [100.0, 90.0, 15.0])
-    np.testing.assert_array_equal(vr.lines[1].get_xdata(), [2])       # the ring on Eq. (11)'s pick
+    np.testing.assert_array_equal(vr.lines[1].get_xdata(), [2])       # the ring on Eq. (13)'s pick
     assert np.isnan(fig.axes[0].lines[0].get_ydata()[0])              # pi_1 has no fitness
     plt.close(fig)
     with pytest.raises(ValueError, match="history is empty"):

@@ -64,7 +64,7 @@ class Formula:
 
     @property
     def size(self) -> int:
-        """Number of nodes |V(phi)| (the GA's tree-size penalty, Eq. 7)."""
+        """Number of nodes |V(phi)| (the GA's tree-size penalty, Eq. 9)."""
         return sum(1 for _ in self.preorder())
 
     @property

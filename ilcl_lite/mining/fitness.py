@@ -1,6 +1,6 @@
-"""Fitness of a candidate constraint (paper Eq. 5) and its tree-size regularisation (Eq. 7).
+"""Fitness of a candidate constraint (paper Eq. 6) and its tree-size regularisation (Eq. 9).
 
-Choice the paper leaves open: Eq. 5 counts a learner trajectory as violating when
+Choice the paper leaves open: Eq. 6 counts a learner trajectory as violating when
 ``rho < 0``; we use the pinned semantics of the whole package, *violated iff rho <= 0*, so
 fitness, DFA acceptance and the VR metric agree on every trajectory (ties included).
 """
@@ -13,7 +13,7 @@ __all__ = ["fitness", "regularized_fitness"]
 
 
 def fitness(expert_rho, learner_rho):
-    """Eq. (5): fraction of learner trajectories violated, times prod_E 1[rho_E > 0].
+    """Eq. (6): fraction of learner trajectories violated, times prod_E 1[rho_E > 0].
 
     expert_rho: (..., N_E) robustness of the expert trajectories; learner_rho: (..., N_L).
     Leading axes (e.g. M parameter vectors) broadcast. Returns (...) float in [0, 1].
@@ -27,7 +27,7 @@ def fitness(expert_rho, learner_rho):
 
 
 def regularized_fitness(fitnesses, sizes, zeta: float, mean: float | None = None):
-    """Eq. (7): F - zeta * mean(F over the population) * (|V(phi)| - 2)^2.
+    """Eq. (9): F - zeta * mean(F over the population) * (|V(phi)| - 2)^2.
 
     fitnesses: (P,) F_k of every tree of the population; sizes: (P,) node counts; ``mean``:
     the population's mean F_k when ``fitnesses`` are only some of its trees (default: theirs).

@@ -5,14 +5,14 @@
 1. initial population: the 6k + 8k^2 basis trees over the state dimensions (optionally a
    random subset of ``basis_dims`` of them), plus ``n_random`` random trees grown from basis
    trees (d_R, p_R); formulas found in earlier rounds (``seed_formulas``) replace random trees;
-2. parent selection: the ``n_parents`` trees of highest regularised fitness (Eq. 7);
+2. parent selection: the ``n_parents`` trees of highest regularised fitness (Eq. 9);
 3. offspring: tournament selection of two parents, then one of CROSSOVER, MUTATION-R,
    MUTATION-A chosen uniformly; offspring are simplified, must be temporally consistent, and
    duplicates (by canonical shape, thresholds ignored) are never evaluated twice.
 
 Every tree's thresholds are fitted to the data (``thresholds.py``) before it is scored by
-Eq. (5); atoms that end up constant on the data are then replaced by true/false and the tree
-simplified (same fitness, smaller tree). Mining stops when the tree ranked first by Eq. (7)
+Eq. (6); atoms that end up constant on the data are then replaced by true/false and the tree
+simplified (same fitness, smaller tree). Mining stops when the tree ranked first by Eq. (9)
 accepts every expert and rejects every learner trajectory, or after ``max_generations``
 offspring generations (the paper's cap: 5, 4 for wiping).
 
@@ -20,12 +20,12 @@ Choices the paper leaves open, pinned here: population size N = N_B + N_R with N
 N_p = 64 parents; tournaments of 3; the ``n_elite`` = 8 best trees survive unchanged into
 the next generation (the other N - 8 are offspring); zeta = 0.01; trees of at most 15 nodes.
 ``benchmarks/size_penalty.py`` measures what this zeta costs on Navigation-GT1: conjoining GT's
-``G pR_dist > 0.2`` to the mined formula raises Eq. (5) in half of the rounds 2-5, but by so
-little that it would win Eq. (7) only at zeta < 0.0004; at zeta 0.003 or 0.001 round 3 returns
+``G pR_dist > 0.2`` to the mined formula raises Eq. (6) in half of the rounds 2-5, but by so
+little that it would win Eq. (9) only at zeta < 0.0004; at zeta 0.003 or 0.001 round 3 returns
 other band and timing formulas, not GT.  The returned formula is the tree of highest
-*regularised* fitness (Eq. 7) in the last generation (ties: higher Eq. 5 fitness, then the
+*regularised* fitness (Eq. 9) in the last generation (ties: higher Eq. 6 fitness, then the
 smaller tree, then the earlier one), the same ranking that picks parents and elites.
-Returning the highest Eq. (5) fitness instead undoes the paper's "penalizing large tree
+Returning the highest Eq. (6) fitness instead undoes the paper's "penalizing large tree
 sizes, encouraging the discovery of simpler constraints": on Navigation-GT1 round 2 it
 returned the 6-node artefact
 ``(pG_dist > 0.0596 & X pR_dist > 0.258) U pB_dist > 0.749`` (fitness 1.0) over the 3-node
@@ -78,7 +78,7 @@ class MiningConfig:
     n_elite: int = 8
     """Best trees copied unchanged into the next generation."""
     zeta: float = 0.01
-    """Tree-size penalty weight of Eq. (7)."""
+    """Tree-size penalty weight of Eq. (9)."""
     max_size: int = 15
     """Largest tree (node count) offspring may have."""
     expert_margin: float = 1e-6
@@ -121,10 +121,10 @@ class Generation:
 
     index: int
     best_fitness: float
-    """Highest Eq. (5) fitness in the generation."""
+    """Highest Eq. (6) fitness in the generation."""
     mean_fitness: float
     selected_fitness: float
-    """Eq. (5) fitness of the tree ranked first by Eq. (7) (what ``mine`` would return)."""
+    """Eq. (6) fitness of the tree ranked first by Eq. (9) (what ``mine`` would return)."""
     selected_size: int
     mean_size: float
     unique_formulas: int
@@ -137,7 +137,7 @@ class Generation:
 
 @dataclass
 class MiningResult:
-    """The outcome of ``mine``: the formula ranked first by Eq. (7), its Eq. (5) fitness, and the
+    """The outcome of ``mine``: the formula ranked first by Eq. (9), its Eq. (6) fitness, and the
     per-generation history."""
 
     formula: Formula
@@ -145,7 +145,7 @@ class MiningResult:
     history: list[Generation]
     names: Sequence[str] | None = None
     population: list[FitResult] = field(default_factory=list)
-    """The last generation, ranked by Eq. (7) (the returned formula first)."""
+    """The last generation, ranked by Eq. (9) (the returned formula first)."""
 
     @property
     def text(self) -> str:
@@ -337,7 +337,7 @@ def mine(expert_states, learner_states, *, names: Sequence[str] | None = None,
         for generation in range(config.max_generations + 1):
             fitnesses = np.array([r.fitness for r in results])
             sizes = np.array([r.formula.size for r in results])
-            regularized = regularized_fitness(fitnesses, sizes, config.zeta)       # Eq. (7)
+            regularized = regularized_fitness(fitnesses, sizes, config.zeta)       # Eq. (9)
             order = sorted(range(len(results)),
                            key=lambda i: (-regularized[i], -fitnesses[i], sizes[i], i))
             selected = results[order[0]]

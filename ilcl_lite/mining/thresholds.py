@@ -1,6 +1,6 @@
 """Fitting the thresholds of a pTLTL tree to the data (paper IV-B, step 2).
 
-Given the tree's shape, choose its thresholds theta to maximise the fitness of Eq. (5): reject
+Given the tree's shape, choose its thresholds theta to maximise the fitness of Eq. (6): reject
 as many learner trajectories as possible while accepting every expert one. Two methods:
 
 ``dual_annealing`` -- as in the paper: scipy's dual annealing over the box of data ranges, on
@@ -27,7 +27,7 @@ as many learner trajectories as possible while accepting every expert one. Two m
 Pinned choices: thresholds range over the data range of their feature (experts and learners)
 padded by 1% on each side; ``delta`` = ``margin`` (default 1e-6) of that range is the expert
 margin kept at the boundary -- every expert keeps robustness >= delta at the fitted
-thresholds, and the fitness of Eq. (5) is that of those thresholds; searches stop when the
+thresholds, and the fitness of Eq. (6) is that of those thresholds; searches stop when the
 bracket is narrower than delta (one parameter) or 1e-3 of the smallest range (several), or
 after ``MAX_PROBES`` probes (the point kept is always feasible, so a capped search is still
 valid, only possibly looser). A tree that rejects some expert even at its loosest thresholds
@@ -90,7 +90,7 @@ class MiningData:
 
 @dataclass(frozen=True)
 class FitResult:
-    """A tree with fitted thresholds, its Eq. (5) fitness and the work it took."""
+    """A tree with fitted thresholds, its Eq. (6) fitness and the work it took."""
 
     formula: Formula
     fitness: float

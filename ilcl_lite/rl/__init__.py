@@ -1,6 +1,6 @@
 """Logic-CRL (paper IV-C): SAC-Lagrangian on the product MDP with constraint redistribution.
 
-- ``costs``: Eq. (8) dense trajectory cost, Eq. (9) redistribution, Eq. (10) threshold;
+- ``costs``: Eq. (10) dense trajectory cost, Eq. (11) redistribution, the threshold d of IV-C;
 - ``buffer``: replay of whole trajectories in the product space, relabelled per formula;
 - ``lagrange``: multiplier updates (dual gradient ascent, PID Lagrangian);
 - ``sac_lagrangian``: the agent, ``train``, ``Policy`` (sample, save, load);

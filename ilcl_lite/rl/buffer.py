@@ -2,7 +2,7 @@
 
 Whole fixed-horizon trajectories are stored (the trajectory cost is only known once a trajectory
 ends): the raw states ``s_0..s_T`` (kept float64 for relabelling), the DFA states, the actions,
-the rewards, the trajectory cost ``C'(xi)`` (Eq. 8) and its step costs (Eq. 9: uniform, or the
+the rewards, the trajectory cost ``C'(xi)`` (Eq. 10) and its step costs (Eq. 11: uniform, or the
 last step only with ``delay=True``).  Network inputs are stored once, float32, flattened
 time-major per trajectory: ``obs[i*(T+1) + t] = [s_t, onehot(q_t), t/T]`` (time feature
 optional, see ``sac_lagrangian``).
@@ -33,7 +33,7 @@ class TrajectoryBuffer:
     """Replay of whole trajectories of horizon T; see the module docstring.
 
     Arguments: ``capacity`` (trajectories), ``horizon`` T, ``state_dim`` k, ``act_dim`` m,
-    ``phi`` (the constraint), ``alpha``/``upsilon`` (Eq. 8), ``delay`` (ILCL-Delay),
+    ``phi`` (the constraint), ``alpha``/``upsilon`` (Eq. 10), ``delay`` (ILCL-Delay),
     ``time_feature`` (append t/T to the inputs), ``batch_size`` (of ``sample``), ``seed``,
     ``persistent_ratio`` (share of each batch drawn from the persistent slots).
     """
@@ -106,9 +106,9 @@ class TrajectoryBuffer:
         self.q[rows] = q
         rho = np.atleast_1d(robustness(self.phi, states))
         self.rho[rows] = rho
-        c = dense_cost(rho, self.alpha, self.upsilon)       # Eq. (8)
+        c = dense_cost(rho, self.alpha, self.upsilon)       # Eq. (10)
         self.traj_cost[rows] = c
-        self._costs_np[rows] = step_costs(c, self.T, self.delay)   # Eq. (9) (or Delay)
+        self._costs_np[rows] = step_costs(c, self.T, self.delay)   # Eq. (11) (or Delay)
         o = self._obs_np
         o[rows, :, : self.k] = states
         o[rows, :, self.k: self.k + self.n_q] = 0.0

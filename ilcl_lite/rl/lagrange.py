@@ -1,4 +1,4 @@
-"""Lagrange multiplier updates for the constraint ``E[C'(xi)] <= d`` (paper Eq. 10).
+"""Lagrange multiplier updates for the constraint ``E[C'(xi)] <= d`` (paper Eq. 12).
 
 Both updates are called once per batch of finished trajectories with the measured constraint
 value ``J_C`` (the mean ``C'(xi)`` of the policy's latest trajectories, see ``costs``) and keep

@@ -7,17 +7,17 @@ runner over a batch of envs, the update step, and ``train``.
 
 SAC (Haarnoja et al. 2018): twin critics with target networks, tanh-squashed Gaussian actor,
 automatic entropy temperature.  SAC-Lag (Ha et al. 2021): a cost critic ``Q_C`` and a multiplier
-``lambda >= 0``; the actor maximises ``min(Q1, Q2) - lambda Q_C - ent * log pi`` (Eq. 10 with the
-step costs of Eq. 9), lambda is moved by the measured violation ``mean C'(xi) - d``
+``lambda >= 0``; the actor maximises ``min(Q1, Q2) - lambda Q_C - ent * log pi`` (Eq. 12 with the
+step costs of Eq. 11), lambda is moved by the measured violation ``mean C'(xi) - d``
 (``lagrange``).
 
 Choices the paper leaves open, pinned here:
 
-- **Constants.**  ``alpha = 0.5`` (Eq. 8 mix), ``Upsilon = 1`` (robustness cap, about the scale of
-  the navigation features), ``eps = 0.5`` and ``N_xi = 10`` (Eq. 10: ``d = 0.025``, i.e. at most
+- **Constants.**  ``alpha = 0.5`` (Eq. 10 mix), ``Upsilon = 1`` (robustness cap, about the scale of
+  the navigation features), ``eps = 0.5`` and ``N_xi = 10`` (IV-C: ``d = 0.025``, i.e. at most
   ``eps / N_xi = 5%`` violating trajectories are tolerated by the dual).
-- **What lambda compares with d.**  Every step of a trajectory carries ``C'(xi)`` (Eq. 9), so the
-  per-step constraint of Eq. (10) is ``E[C'(xi)] <= d``.  The multiplier update uses the mean
+- **What lambda compares with d.**  Every step of a trajectory carries ``C'(xi)`` (Eq. 11), so the
+  per-step constraint of Eq. (12) is ``E[C'(xi)] <= d``.  The multiplier update uses the mean
   ``C'(xi)`` of the trajectories the current policy just finished (a batch of ``num_envs``), not
   a critic estimate: it is unbiased and on the same scale as d for any discount.  ILCL-Delay
   (``delay=True``) changes only the step costs the critic learns from; its lambda sees the same
@@ -114,13 +114,13 @@ class CRLConfig:
     demo_ratio: float = 0.25
     """Share of every batch from the expert/feasible slots (0: uniform); 0.25 by measurement (0.1, 0.5 worse)."""
     alpha: float = 0.5
-    """Eq. (8): weight of the binary violation in the dense cost C' (paper: in [0, 1])."""
+    """Eq. (10): weight of the binary violation in the dense cost C' (paper: in [0, 1])."""
     upsilon: float = 1.0
-    """Eq. (8): cap Upsilon of the negative robustness."""
+    """Eq. (10): cap Upsilon of the negative robustness."""
     eps: float = 0.5
-    """Eq. (10): d = eps * alpha / N_xi, eps < 1."""
+    """IV-C: d = eps * alpha / N_xi, eps < 1."""
     n_xi: int = 10
-    """Eq. (10): N_xi, trajectories per evaluation of the policy."""
+    """IV-C: N_xi, trajectories per evaluation of the policy."""
     lagrangian: str = "pid"
     """Multiplier update: "pid" (Stooke et al. 2020), "gradient" (dual ascent) or "none"."""
     lambda_init: float = 0.0
@@ -134,7 +134,7 @@ class CRLConfig:
     pid_kd: float = 0.0
     """PID derivative gain."""
     delay: bool = False
-    """ILCL-Delay ablation: charge C'(xi) at the last step only instead of Eq. (9)."""
+    """ILCL-Delay ablation: charge C'(xi) at the last step only instead of Eq. (11)."""
     time_feature: bool = True
     """Append t/T to the network input (finite-horizon PCMDP)."""
     torch_threads: int | None = 1
@@ -500,7 +500,7 @@ def _train(env_id, phi, cfg: CRLConfig, demos, feasible, seed, env_kwargs, callb
     log_ent = torch.tensor([math.log(cfg.ent_init)], requires_grad=True)
     ent_opt = torch.optim.Adam([log_ent], lr=cfg.ent_lr, fused=True)
     target_entropy = -float(m) if cfg.target_entropy is None else float(cfg.target_entropy)
-    d = cost_threshold(cfg.eps, cfg.alpha, cfg.n_xi)                     # Eq. (10)
+    d = cost_threshold(cfg.eps, cfg.alpha, cfg.n_xi)                     # d of IV-C
     lagrange = make_lagrange(cfg.lagrangian, d, lr=cfg.lambda_lr, init=cfg.lambda_init,
                              kp=cfg.pid_kp, ki=cfg.pid_ki, kd=cfg.pid_kd) if constrained else None
     x_in = torch.zeros(cfg.batch_size, D + m)
@@ -520,7 +520,7 @@ def _train(env_id, phi, cfg: CRLConfig, demos, feasible, seed, env_kwargs, callb
             qt = target(xn_in)
             y = rew + cfg.gamma * notdone * (torch.minimum(qt[0], qt[1]) - ent * nlogp)
             if constrained:
-                yc = cost + cfg.cost_gamma * notdone * qt[2]     # Eq. (9) step costs
+                yc = cost + cfg.cost_gamma * notdone * qt[2]     # Eq. (11) step costs
                 targets = torch.stack([y, y, yc])
             else:
                 targets = torch.stack([y, y])
@@ -531,7 +531,7 @@ def _train(env_id, phi, cfg: CRLConfig, demos, feasible, seed, env_kwargs, callb
         critic_opt.zero_grad(set_to_none=True)
         q_loss.backward()
         critic_opt.step()
-        # actor: max  min(Q1, Q2) - lambda Q_C - ent log pi   (Eq. 10); critic weights detached
+        # actor: max  min(Q1, Q2) - lambda Q_C - ent log pi   (Eq. 12); critic weights detached
         a, logp = actor.sample(obs)
         qa = critics(torch.cat([obs, a], 1), [p.detach() for p in critic_params])
         actor_loss = ent * logp - torch.minimum(qa[0], qa[1])
@@ -579,7 +579,7 @@ def _train(env_id, phi, cfg: CRLConfig, demos, feasible, seed, env_kwargs, callb
             break
         s, a, r, _ = runner.run(act, seed=seed if first else None, per_step=per_step)
         first = False
-        traj_cost = buf.add(s, to_unit(a), r)                 # Eq. (8) + (9), relabelled q
+        traj_cost = buf.add(s, to_unit(a), r)                 # Eq. (10) + (11), relabelled q
         jc = float(traj_cost.mean())
         vr = float(100.0 * np.mean(buf.rho[buf.last_rows] <= 0.0))
         if constrained:

@@ -1,4 +1,4 @@
-"""Figures of the two-player game: fitness, violation, reward and Eq. (11) error per round."""
+"""Figures of the two-player game: fitness, violation, reward and Eq. (13) error per round."""
 
 from __future__ import annotations
 
@@ -13,12 +13,12 @@ FORMULA_FONTS = ["DejaVu Sans", "STIXGeneral"]
 
 def plot_rounds(history: list[dict], selected: int | None = None, title: str | None = None):
     """One panel per quantity of ``ILCLResult.history`` (round 0 is the reward-only policy);
-    the selected round (Eq. 11) is marked.  Returns the figure."""
+    the selected round (Eq. 13) is marked.  Returns the figure."""
     if not history:
         raise ValueError("history is empty")
     k = np.array([h["round"] for h in history])
-    panels = (("fitness", "Eq. (5) fitness of phi_k"), ("VR", "VR under GT [%]"),
-              ("REW", "REW (expert = 1)"), ("action_error", "Eq. (11) action error"))
+    panels = (("fitness", "Eq. (6) fitness of phi_k"), ("VR", "VR under GT [%]"),
+              ("REW", "REW (expert = 1)"), ("action_error", "Eq. (13) action error"))
     fig, axes = plt.subplots(1, len(panels), figsize=(3.3 * len(panels), 2.8))
     for ax, (key, label) in zip(axes, panels):
         y = np.array([np.nan if h[key] is None else h[key] for h in history], dtype=float)
