@@ -52,7 +52,7 @@ if quick:
 
 # %% [markdown]
 # ## 1. Formulas from text
-# The parser reads the syntax pinned in `DESIGN.md`: `G F X` are always / eventually / next,
+# The parser reads the syntax pinned in `docs/semantics.md`: `G F X` are always / eventually / next,
 # `U R` until / release, `& | !` and, or, not (on atoms only). Precedence: unary, then `U R`,
 # then `&`, then `|`. Feature names come from the task; here the 10-D navigation state
 # `(x_agt, y_agt, x_goal, y_goal, pR_dist, pR_ang, pG_dist, pG_ang, pB_dist, pB_ang)`.

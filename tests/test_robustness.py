@@ -19,7 +19,7 @@ INF = math.inf
 
 
 # ---------------------------------------------------------------------------------------------
-# brute force, written straight from the definitions in DESIGN.md (O(T^2), one trace at a time)
+# brute force, written straight from docs/semantics.md (O(T^2), one trace at a time)
 # ---------------------------------------------------------------------------------------------
 def brute(phi, s, t=0):
     """rho(phi, s, t) for one trace s (T, k)."""

@@ -28,7 +28,7 @@ Residuals (states)
     Progression of a formula ``psi`` at the current position by letter ``sigma`` yields a
     positive boolean combination of *obligations* on the next position: ``strong(psi')`` (the
     next position must exist and satisfy ``psi'``) or ``weak(psi')`` (if a next position exists
-    it satisfies ``psi'``).  With ``s``/``w`` for strong/weak (pinned semantics of DESIGN.md):
+    it satisfies ``psi'``).  With ``s``/``w`` for strong/weak (pinned in docs/semantics.md):
 
         prog(p)     = [p in sigma]           prog(true) = true, prog(false) = false
         prog(f & g) = prog f & prog g        prog(f | g) = prog f | prog g

@@ -1,6 +1,6 @@
 """Quantitative semantics of pTLTL: the robustness function, vectorised (paper III-B).
 
-Semantics pinned in DESIGN.md, on a finite trace ``s_0 .. s_{T-1}`` (every position inclusive):
+Semantics pinned in docs/semantics.md, on a finite trace ``s_0 .. s_{T-1}`` (every position inclusive):
 
     rho(x < c, t) = c - x_t          rho(x > c, t) = x_t - c          rho(!mu, t) = -rho(mu, t)
     rho(f & g) = min                 rho(f | g) = max                 true = +inf, false = -inf

@@ -1,6 +1,6 @@
 """Text syntax of pTLTL: the parser and the printers (ASCII, unicode, LaTeX).
 
-Grammar (DESIGN.md, "Pinned semantics"), loosest binding first::
+Grammar (docs/semantics.md), loosest binding first::
 
     or      := and ('|' and)*
     and     := ur ('&' ur)*
