@@ -1,7 +1,7 @@
 """Gymnasium tasks of the paper (section V-A): navigation and wiping (pymunk), peg-in-shallow-hole
 (MuJoCo), scripted experts.
 
-Importing this package registers the ids (idempotent)::
+``import ilcl_lite`` registers the ids (:mod:`ilcl_lite.registration`)::
 
     ilcl_lite/Navigation-GT1-v0, ilcl_lite/Navigation-GT2-v0, ilcl_lite/Wiping-v0,
     ilcl_lite/PegInShallowHole-v0
@@ -14,10 +14,9 @@ from .wiping import WipingEnv
 from .peg import PegInShallowHoleEnv
 from . import peg_expert
 from .experts import make_expert, make_unconstrained, rollout, Trajectory
-from .registration import register_envs, make_task_env
+from ..registration import register_envs, make_task_env
 from .product import ProductEnv, ProductVectorEnv
 
-register_envs()
-
-__all__ = ["NavigationEnv", "WipingEnv", "PegInShallowHoleEnv", "make_expert", "make_unconstrained", "rollout",
-           "Trajectory", "register_envs", "make_task_env", "ProductEnv", "ProductVectorEnv"]
+__all__ = ["NavigationEnv", "WipingEnv", "PegInShallowHoleEnv", "make_expert", "make_unconstrained",
+           "rollout", "Trajectory", "register_envs", "make_task_env", "ProductEnv",
+           "ProductVectorEnv"]
