@@ -1,6 +1,8 @@
 """Shipped demonstrations: loading, validation and the deterministic ``.npz`` writer.
 
-Files live in ``data/<task>/`` at the repository root (override with ``$ILCL_LITE_DATA``):
+Files live in ``data/<task>/`` at the repository root; a wheel ships a copy of them as
+``ilcl_lite/data/shipped/<task>/`` (setup.py), used when no checkout is around; ``$ILCL_LITE_DATA``
+overrides both (see :func:`data_dir`):
 
 - ``demos.npz`` -- the scripted expert's rollouts that satisfy the task's GT constraint
   (``n_demos`` of them, the paper's counts);
@@ -22,6 +24,7 @@ import io
 import json
 import os
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,12 +35,20 @@ from ..task_specs import get_task
 __all__ = ["Demos", "load_demos", "load_unconstrained", "data_dir", "demo_path", "save_npz"]
 
 _KINDS = {"expert": "demos.npz", "unconstrained": "unconstrained.npz"}
+_REPO = Path(__file__).resolve().parents[2]
+_SHIPPED = Path(__file__).resolve().parent / "shipped"
 
 
 def data_dir() -> Path:
-    """The folder holding ``<task>/demos.npz`` (``$ILCL_LITE_DATA`` or ``<repo>/data``)."""
+    """The folder holding ``<task>/demos.npz``: ``$ILCL_LITE_DATA`` if set, else the repository's
+    ``data/`` when the package runs from a checkout (or an editable install of one), else the copy
+    an installed wheel carries in ``ilcl_lite/data/shipped/``."""
     env = os.environ.get("ILCL_LITE_DATA")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "data"
+    if env:
+        return Path(env)
+    if (_REPO / "pyproject.toml").is_file() and (_REPO / "data").is_dir():
+        return _REPO / "data"
+    return _SHIPPED
 
 
 def demo_path(task: str, kind: str = "expert") -> Path:
@@ -93,8 +104,10 @@ class Demos:
             "states": self.states, "actions": self.actions, "rewards": self.rewards,
             "seeds": self.seeds, "robustness": self.robustness,
             "task": np.array(self.task), "kind": np.array(self.kind),
-            "env_id": np.array(spec.env_id), "env_config": np.array(json.dumps(self.env_config, sort_keys=True)),
-            "feature_names": np.array(spec.feature_names), "gt_constraint": np.array(spec.gt_constraint),
+            "env_id": np.array(spec.env_id),
+            "env_config": np.array(json.dumps(self.env_config, sort_keys=True)),
+            "feature_names": np.array(spec.feature_names),
+            "gt_constraint": np.array(spec.gt_constraint),
             "base_seed": np.array(self.base_seed, dtype=np.int64),
             "n_attempts": np.array(self.n_attempts, dtype=np.int64),
             "acceptance_rate": np.array(self.acceptance_rate, dtype=np.float64),
@@ -124,8 +137,14 @@ def _load(task: str, kind: str, path) -> Demos:
     if not path.exists():
         raise ValueError(f"no {kind} rollouts for task {task!r} at {path}; "
                          f"run `python -m ilcl_lite.data.make_demos --task {task}`")
-    with np.load(path, allow_pickle=False) as z:
-        d = {k: z[k] for k in z.files}
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            d = {k: z[k] for k in z.files}
+    except (zipfile.BadZipFile, zlib.error, EOFError, ValueError, OSError) as e:
+        raise ValueError(f"cannot read {kind} rollouts of task {task!r} from {path} "
+                         f"({type(e).__name__}: {e}): the file is damaged or truncated; "
+                         f"regenerate it with `python -m ilcl_lite.data.make_demos --task {task}`"
+                         ) from e
     missing = {"states", "actions", "rewards", "seeds", "robustness", "task", "env_config"} - set(d)
     if missing:
         raise ValueError(f"{path} is not an ilcl_lite demo file: missing {sorted(missing)}")
@@ -136,8 +155,9 @@ def _load(task: str, kind: str, path) -> Demos:
                          f"task {task!r} {spec.feature_names}")
     config = json.loads(str(d["env_config"]))
     from ..envs import make_task_env     # the env fixes the expected shapes
+    variant = config.get("variant")
     env = make_task_env(task, split=config.get("split", "train"),
-                        **({"variant": config["variant"]} if config.get("variant") is not None else {}))
+                        **({"variant": variant} if variant is not None else {}))
     T = env.unwrapped.horizon
     k = env.observation_space.shape[0]
     m = env.action_space.shape[0]
@@ -150,8 +170,9 @@ def _load(task: str, kind: str, path) -> Demos:
         if d[name].shape != shape:
             raise ValueError(f"{path}: {name} has shape {d[name].shape} but the {task!r} env "
                              f"(T={T}, state dim {k}, action dim {m}) needs {shape}")
-    return Demos(task=task, kind=kind, states=states.astype(np.float64), actions=actions.astype(np.float64),
-                 rewards=rewards.astype(np.float64), seeds=d["seeds"].astype(np.int64),
+    return Demos(task=task, kind=kind, states=states.astype(np.float64),
+                 actions=actions.astype(np.float64), rewards=rewards.astype(np.float64),
+                 seeds=d["seeds"].astype(np.int64),
                  robustness=d["robustness"].astype(np.float64), env_config=config,
                  acceptance_rate=float(d.get("acceptance_rate", np.nan)),
                  n_attempts=int(d.get("n_attempts", 0)), base_seed=int(d.get("base_seed", 0)))
