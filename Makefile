@@ -31,14 +31,15 @@ NB     ?= 00_quickstart
 NB_ARGS ?=
 RUNS   := runs
 
-.PHONY: help venv .venv test demo notebook lab bench lock clean
+.PHONY: help venv .venv test test-diagnostics demo notebook lab bench lock clean
 
 help:
 	@echo "make demo               run notebooks/00_quickstart.py (quick budget) into $(RUNS)/notebooks/"
 	@echo "make test               run the test suite (notebooks included, quick parameters)"
+	@echo "make test-diagnostics   run the tests of benchmarks/diagnostics/ (not in make test)"
 	@echo "make notebook NB=NAME   run notebooks/NAME.py at its default parameters (NB_ARGS='-p quick True')"
 	@echo "make lab                JupyterLab on notebooks/ (.py files open as notebooks)"
-	@echo "make bench              run every benchmarks/*.py in order"
+	@echo "make bench              run the benchmarks/*.py in dependency order (benchmarks/ORDER)"
 	@echo "make lock               regenerate $(LOCK) from pyproject.toml"
 	@echo "make venv               build $(VENV) from $(LOCK)"
 	@echo "make clean              remove $(VENV) and $(RUNS)/"
@@ -63,6 +64,11 @@ test: $(STAMP)
 	@MPLBACKEND=Agg $(VPY) -m pytest -q tests || { rc=$$?; \
 	    if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; fi; exit $$rc; }
 
+# The tests marked `diagnostics` (of benchmarks/diagnostics/), which `make test` deselects.
+test-diagnostics: $(STAMP)
+	@MPLBACKEND=Agg $(VPY) -m pytest -q -m diagnostics tests || { rc=$$?; \
+	    if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; fi; exit $$rc; }
+
 # The quickstart at the quick budget: ILCL on Navigation-GT1 in a few minutes on 2 cores.
 demo: NB = 00_quickstart
 demo: NB_ARGS = -p quick True
@@ -84,11 +90,12 @@ lab: $(STAMP)
 	$(VENV)/bin/jupyter lab --ServerApp.root_dir="$(CURDIR)" --LabApp.default_url=/lab/tree/notebooks \
 	    $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
-# Helper modules (benchmarks/_*.py) are imported by the scripts, not run.
+# benchmarks/ORDER: the lasting benchmarks, each after the scripts whose output it reads
+# (tests/test_bench_order.py checks it).  Helper modules (benchmarks/_*.py) are imported by the
+# scripts, not run; the one-off benchmarks/diagnostics/ are run by hand.
+BENCHES := $(addprefix benchmarks/,$(shell sed 's/\#.*//' benchmarks/ORDER))
 bench: $(STAMP)
-	@benches="$(sort $(filter-out benchmarks/_%,$(wildcard benchmarks/*.py)))"; \
-	if [ -z "$$benches" ]; then echo "no benchmarks/*.py yet"; exit 0; fi; \
-	for b in $$benches; do echo "== $$b"; MPLBACKEND=Agg $(VPY) $$b; done
+	@for b in $(BENCHES); do echo "== $$b"; MPLBACKEND=Agg $(VPY) $$b; done
 
 # A clean temporary venv, pip's own resolver: torch first (so the pinned CPU build is what gets
 # resolved), then the package with its [test,bench] extras; freeze everything but ilcl_lite itself.

@@ -49,6 +49,11 @@ from ilcl_lite.methods import METHODS, get_learn
 TASK = "navigation-gt1"
 DEFAULT_OUT = Path(__file__).parent / "results" / "baselines_navigation.md"
 DEFAULT_RUNS = Path("runs") / "baselines"
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = []
+WRITES: list[str] = ["benchmarks/results/baselines_navigation.md",
+                     "benchmarks/results/baselines_navigation_quick.md",
+                     "runs/baselines/"]
 
 
 def finished_row(folder: Path, meta: dict, args) -> dict | None:

@@ -28,6 +28,9 @@ from ilcl_lite.task_specs import get_task
 
 TASK = "navigation-gt1"
 RESULTS = Path(__file__).resolve().parent / "results" / "crl_navigation.md"
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = []
+WRITES: list[str] = ["benchmarks/results/crl_navigation.md"]
 
 
 def curve(seed: int, steps: int, every: int, n_eval: int) -> list[dict]:

@@ -42,6 +42,9 @@ from ilcl_lite.logic.syntax import (Always, And, Atom, Eventually, Next,  # noqa
 from ilcl_lite.task_specs import TASKS  # noqa: E402
 
 N, T = 1000, 50
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = []
+WRITES: list[str] = []
 
 
 def random_formula(rng: np.random.Generator, n_atoms: int, k: int = 10):

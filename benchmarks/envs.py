@@ -7,7 +7,7 @@ peg-in-shallow-hole, 10 MuJoCo substeps per step), and the ratio to ``Pendulum-v
 numpy classic-control env, the named peer) measured the same way in the same process, plus
 the expert policy's rollout rate (what ``make_demos`` pays, planner included).
 
-Run: ``.venv/bin/python benchmarks/envs.py`` (``make bench`` runs every benchmark).
+Run: ``.venv/bin/python benchmarks/envs.py`` (``make bench`` runs it, benchmarks/ORDER).
 """
 
 from __future__ import annotations
@@ -28,6 +28,9 @@ N_STEPS = 5000
 TASKS = ("navigation-gt1", "navigation-gt2", "wiping", "peg")
 TARGETS = {"peg": 2000}
 """Steps/s targets other than 5000 (the MuJoCo task: Logic-CRL needs tens of thousands of steps)."""
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = []
+WRITES: list[str] = []
 
 
 def steps_per_second(env, horizon: int) -> float:

@@ -25,6 +25,9 @@ from ilcl_lite.task_specs import get_task
 
 TASK = "navigation-gt1"
 RESULTS = Path(__file__).resolve().parent / "results" / "ilcl_navigation.md"
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = []
+WRITES: list[str] = ["benchmarks/results/ilcl_navigation.md", "runs/[quick/]navigation-gt1/<seed>/"]
 
 
 def main():
@@ -61,8 +64,8 @@ def main():
              f"Written by `benchmarks/ilcl_navigation.py --budget {args.budget}`; GT: "
              f"`{get_task(TASK).gt_constraint}`. Train: {rows[0][3].n} deterministic episodes of "
              f"the selected policy; test: a fresh Logic-CRL policy per novel environment, "
-             f"{len(rows[0][5])} environments, mean over them. Wall time: rounds + transfer trainings "
-             f"(2 shared CPU cores).", "",
+             f"{len(rows[0][5])} environments, mean over them. Wall time: rounds + transfer "
+             f"trainings (2 shared CPU cores).", "",
              "| seed | learned constraint | round | train VR % | train REW | train TR | "
              "test VR % | test REW | test TR | wall min |",
              "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]

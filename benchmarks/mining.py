@@ -13,7 +13,7 @@ rollouts), in one run:
 3. the first generation of a full-size population (wiping, all 9 dimensions: 702 basis
    trees + 200 random) fitted in 1 and in 2 worker processes: where parallel fitting pays.
 
-Run: ``.venv/bin/python benchmarks/mining.py`` (``make bench`` runs every benchmark).
+Run: ``.venv/bin/python benchmarks/mining.py`` (``make bench`` runs it, benchmarks/ORDER).
 """
 
 from __future__ import annotations
@@ -35,6 +35,9 @@ TASKS = {  # task -> state dimensions the trees may use (the constraint-related 
 }
 N_TREES = 40
 FULL = MiningConfig(n_random=40, basis_dims=3, max_generations=3, progress=False)
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = []
+WRITES: list[str] = []
 
 
 def side_by_side(task: str, dims: list[int]) -> None:

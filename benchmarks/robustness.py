@@ -15,7 +15,7 @@ then the batched-parameter form (M = 256 threshold vectors at once, N = 1000 and
 trajectories: mining evaluates few demonstrations against many thresholds) against the floor
 at that size and against a Python loop of ``with_params`` calls.
 
-Run: ``.venv/bin/python benchmarks/robustness.py`` (``make bench`` runs every benchmark).
+Run: ``.venv/bin/python benchmarks/robustness.py`` (``make bench`` runs it, benchmarks/ORDER).
 """
 
 from __future__ import annotations
@@ -34,6 +34,9 @@ from ilcl_lite.task_specs import TASKS  # noqa: E402
 
 N, T, M = 1000, 50, 256
 N_RTAMT = 20
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = []
+WRITES: list[str] = []
 
 
 def rtamt_monitor(phi, k: int):

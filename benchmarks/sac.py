@@ -37,6 +37,9 @@ from ilcl_lite.task_specs import get_task
 
 TASK = "navigation-gt1"
 HIDDEN, BATCH, STARTS = 256, 256, 256
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = []
+WRITES: list[str] = []
 
 
 def ours(phi, steps: int, lagrangian: str) -> float:
@@ -201,7 +204,8 @@ def speed(phi, obs_dim: int, act_dim: int, args) -> None:
     print(f"ours/SB3   = {best['ours (SAC)'] / best['SB3 SAC']:.2f}x   (target >= 1.2x)")
     print(f"ours/floor = {100 * best['ours (SAC)'] / best['floor']:.0f}%   (target >= 75%)")
     print(f"SB3/floor  = {100 * best['SB3 SAC'] / best['floor']:.0f}%")
-    print(f"SAC-Lag/SB3 SAC = {best['ours (SAC-Lag)'] / best['SB3 SAC']:.2f}x (one more critic head)")
+    print(f"SAC-Lag/SB3 SAC = {best['ours (SAC-Lag)'] / best['SB3 SAC']:.2f}x "
+          "(one more critic head)")
 
 
 if __name__ == "__main__":

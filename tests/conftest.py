@@ -11,17 +11,19 @@ BENCHMARKS = REPO / "benchmarks"
 
 
 def _load_benchmark(stem: str, name: str | None = None):
-    """A fresh module of ``benchmarks/<stem>.py``, registered in ``sys.modules`` as ``name``
-    (dataclasses look their module up there); ``benchmarks/`` is importable while it runs,
-    for the scripts that import each other."""
-    spec = importlib.util.spec_from_file_location(name or stem, BENCHMARKS / f"{stem}.py")
+    """A fresh module of ``benchmarks/<stem>.py`` (``stem`` e.g. ``"baselines"`` or
+    ``"diagnostics/size_penalty"``), registered in ``sys.modules`` as ``name`` (default: the
+    file's stem; dataclasses look their module up there); the script's folder is importable
+    while it runs, for the scripts that import each other."""
+    path = BENCHMARKS / f"{stem}.py"
+    spec = importlib.util.spec_from_file_location(name or path.stem, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module
-    sys.path.insert(0, str(BENCHMARKS))
+    sys.path.insert(0, str(path.parent))
     try:
         spec.loader.exec_module(module)
     finally:
-        sys.path.remove(str(BENCHMARKS))
+        sys.path.remove(str(path.parent))
     return module
 
 

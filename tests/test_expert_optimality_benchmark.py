@@ -1,4 +1,5 @@
-"""benchmarks/expert_optimality.py: its gradients are right and its optimum is a real GT path."""
+"""benchmarks/diagnostics/expert_optimality.py: its gradients are right and its optimum is a
+real GT path."""
 
 import gymnasium as gym
 import numpy as np
@@ -9,10 +10,12 @@ from ilcl_lite.envs import navigation as nav
 from ilcl_lite.envs.experts import NavigationExpert, rollout
 from ilcl_lite.task_specs import get_task
 
+pytestmark = pytest.mark.diagnostics  # benchmarks/diagnostics/: make test-diagnostics
+
 
 @pytest.fixture(scope="module")
 def bench(load_benchmark):
-    return load_benchmark("expert_optimality")
+    return load_benchmark("diagnostics/expert_optimality")
 
 
 @pytest.fixture(scope="module")

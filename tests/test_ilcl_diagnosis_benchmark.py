@@ -1,4 +1,5 @@
-"""benchmarks/ilcl_diagnosis.py on the quick ILCL run: its per-round table recomputes the game."""
+"""benchmarks/diagnostics/ilcl_diagnosis.py on the quick ILCL run: its per-round table
+recomputes the game."""
 
 from pathlib import Path
 
@@ -10,6 +11,8 @@ from ilcl_lite.data import load_demos
 from ilcl_lite.logic import robustness
 from ilcl_lite.task_specs import get_task
 
+pytestmark = pytest.mark.diagnostics  # benchmarks/diagnostics/: make test-diagnostics
+
 REPO = Path(__file__).resolve().parents[1]
 TASK = "navigation-gt1"
 RUN = REPO / default_out(TASK, 0, "quick")            # the quick_ilcl fixture's run
@@ -17,7 +20,7 @@ RUN = REPO / default_out(TASK, 0, "quick")            # the quick_ilcl fixture's
 
 @pytest.fixture(scope="module")
 def bench(load_benchmark):
-    return load_benchmark("ilcl_diagnosis")
+    return load_benchmark("diagnostics/ilcl_diagnosis")
 
 
 def test_game_rounds_recompute_the_runs_fitness_and_violations(bench, quick_ilcl):
@@ -41,3 +44,15 @@ def test_game_rounds_recompute_the_runs_fitness_and_violations(bench, quick_ilcl
         f_gt, f_mined = row["fitness"]
         assert f_mined == pytest.approx(r.fitness)         # the GA's own Eq. (6) on Xi_{1:k}
         assert f_gt == pytest.approx(np.mean(robustness(gt, xi) <= 0))   # GT accepts the demos
+
+
+def test_without_the_run_it_names_the_run_to_make_and_exits_2(bench, tmp_path, monkeypatch,
+                                                              capsys):
+    monkeypatch.chdir(tmp_path)                                   # no runs/ here
+    monkeypatch.setattr("sys.argv", ["ilcl_diagnosis.py", "--seeds", "7", "--budget", "quick"])
+    with pytest.raises(SystemExit) as exit_:
+        bench.main()
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "runs/quick/navigation-gt1/7/result.json" in err
+    assert "python benchmarks/ilcl_navigation.py --budget quick --seeds 7" in err

@@ -1,4 +1,5 @@
-"""benchmarks/size_penalty.py: its Eq. (9) scores and its zeta bounds agree with the ranking."""
+"""benchmarks/diagnostics/size_penalty.py: its Eq. (9) scores and its zeta bounds agree with
+the ranking."""
 
 import numpy as np
 import pytest
@@ -7,9 +8,12 @@ from ilcl_lite.data import load_demos, load_unconstrained
 from ilcl_lite.mining.fitness import regularized_fitness
 from ilcl_lite.task_specs import get_task
 
+pytestmark = pytest.mark.diagnostics  # benchmarks/diagnostics/: make test-diagnostics
+
+
 @pytest.fixture(scope="module")
 def bench(load_benchmark):
-    return load_benchmark("size_penalty")              # it imports ilcl_diagnosis
+    return load_benchmark("diagnostics/size_penalty")  # it imports ilcl_diagnosis
 
 
 def eq7_prefers(f, size, f_mined, size_mined, zeta, mean):
@@ -47,3 +51,15 @@ def test_scores_are_eq5_and_eq7_of_gt(bench):
     f5, f7 = bench.scores([gt], demos, xi, zeta=0.01, mean_fitness=0.4)
     assert f5[0] == pytest.approx(len(greedy) / len(xi))
     assert f7[0] == pytest.approx(f5[0] - 0.01 * 0.4 * (gt.size - 2) ** 2)
+
+
+def test_without_the_run_it_names_the_run_to_make_and_exits_2(bench, tmp_path, monkeypatch,
+                                                              capsys):
+    monkeypatch.chdir(tmp_path)                                   # no runs/ here
+    monkeypatch.setattr("sys.argv", ["size_penalty.py", "--seeds", "0", "5"])
+    with pytest.raises(SystemExit) as exit_:
+        bench.main()
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "runs/navigation-gt1/0/run.json" in err
+    assert "python benchmarks/ilcl_navigation.py --budget paper --seeds 0" in err

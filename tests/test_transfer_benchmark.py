@@ -1,14 +1,17 @@
-"""benchmarks/transfer_navigation.py: its table comes from kept records of the same settings."""
+"""benchmarks/diagnostics/transfer_navigation.py: its table comes from kept records of the
+same settings."""
 
 import json
 import types
 
 import pytest
 
+pytestmark = pytest.mark.diagnostics  # benchmarks/diagnostics/: make test-diagnostics
+
 
 @pytest.fixture()
 def bench(load_benchmark, tmp_path, monkeypatch):
-    module = load_benchmark("transfer_navigation", "transfer_benchmark")
+    module = load_benchmark("diagnostics/transfer_navigation", "transfer_benchmark")
     monkeypatch.setattr(module, "ROOT", tmp_path / "runs")
     monkeypatch.setattr(module, "RESULTS", tmp_path / "table.md")
     return module

@@ -21,8 +21,8 @@ Navigation expert (``NavigationExpert``), a planner:
 - ``norm="chebyshev"`` instead plans with Chebyshev lengths ``max(|dx|, |dy|)`` and walks at
   the top speed of the action box ``|a_i| <= V_MAX`` per axis: the fastest path over the
   planner's graph. The shipped demonstrations use the Euclidean planner, which is up to 8.5%
-  below the best GT return (``benchmarks/expert_optimality.py``); Eq. (3) then asks the
-  constraint to reject the faster GT-satisfying policies a learner finds.
+  below the best GT return (``benchmarks/diagnostics/expert_optimality.py``); Eq. (3) then asks
+  the constraint to reject the faster GT-satisfying policies a learner finds.
 - The demonstrating expert (``make_expert(task, rng)``, what ``data/`` holds) varies per
   episode: each colour's margin is drawn from ``U(0.005, 0.05)`` and every action gets
   Gaussian noise of std 0.01.  A noise-free planner would reach every waypoint at exactly the

@@ -19,10 +19,10 @@ offspring generations (the paper's cap: 5, 4 for wiping).
 Choices the paper leaves open, pinned here: population size N = N_B + N_R with N_R = 200;
 N_p = 64 parents; tournaments of 3; the ``n_elite`` = 8 best trees survive unchanged into
 the next generation (the other N - 8 are offspring); zeta = 0.01; trees of at most 15 nodes.
-``benchmarks/size_penalty.py`` measures what this zeta costs on Navigation-GT1: conjoining GT's
-``G pR_dist > 0.2`` to the mined formula raises Eq. (6) in half of the rounds 2-5, but by so
-little that it would win Eq. (9) only at zeta < 0.0004; at zeta 0.003 or 0.001 round 3 returns
-other band and timing formulas, not GT.  The returned formula is the tree of highest
+``benchmarks/diagnostics/size_penalty.py`` measures what this zeta costs on Navigation-GT1:
+conjoining GT's ``G pR_dist > 0.2`` to the mined formula raises Eq. (6) in half of the rounds
+2-5, but by so little that it would win Eq. (9) only at zeta < 0.0004; at zeta 0.003 or 0.001
+round 3 returns other band and timing formulas, not GT.  The returned formula is the tree of highest
 *regularised* fitness (Eq. 9) in the last generation (ties: higher Eq. 6 fitness, then the
 smaller tree, then the earlier one), the same ranking that picks parents and elites.
 Returning the highest Eq. (6) fitness instead undoes the paper's "penalizing large tree

@@ -19,9 +19,10 @@ lower bound).  A second optimum, from the planner alone, adds its speed limit ``
 (so the gap splits into speed and route).  Every optimum is replayed in the env and kept only
 if the env's own states satisfy GT (robustness > 0); its return is the env's.
 
-Prints a line per layout and the means, and writes ``benchmarks/results/expert_optimality.md``.
+Prints a line per layout and the means, and writes
+``benchmarks/diagnostics/results/expert_optimality.md``.
 
-    python benchmarks/expert_optimality.py [--layouts 20]
+    python benchmarks/diagnostics/expert_optimality.py [--layouts 20]
 """
 
 from __future__ import annotations
@@ -46,6 +47,9 @@ PG_DIST = get_task(TASK).feature_names.index("pG_dist")
 GT = get_task(TASK).gt_formula()
 WINDOW = 3
 """Green steps tried: the planner's +- WINDOW (each is one SLSQP solve of ~50 variables)."""
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = []
+WRITES: list[str] = ["benchmarks/diagnostics/results/expert_optimality.md"]
 
 
 @dataclass
@@ -232,7 +236,8 @@ def main():
                f"{len(rows) * (2 * WINDOW + 1)})")
     print(summary)
     lines = [f"# Is the {TASK} expert reward-optimal under GT?", "",
-             f"Written by `python benchmarks/expert_optimality.py --layouts {args.layouts}`. "
+             "Written by `python benchmarks/diagnostics/expert_optimality.py "
+             f"--layouts {args.layouts}`. "
              "Returns of the noise-free planner expert, of the box-speed planner "
              "(Chebyshev lengths, walked at the action box's top speed) and of the best "
              f"GT1-satisfying action sequence SLSQP finds from either (margin {MARGIN} on every "

@@ -17,9 +17,9 @@ round K finds?  ``--populations N ...`` does the same with N random trees in the
 population (``MiningConfig.n_random``) at the run's margin: is a formula the run missed, of
 higher Eq. (6) fitness, within reach of a larger search?
 
-Prints the tables and writes them to ``benchmarks/results/ilcl_diagnosis.md``.
+Prints the tables and writes them to ``benchmarks/diagnostics/results/ilcl_diagnosis.md``.
 
-    python benchmarks/ilcl_diagnosis.py [--seeds 0 1 2] [--budget paper] [--n-eval 200]
+    python benchmarks/diagnostics/ilcl_diagnosis.py [--seeds 0 1 2] [--budget paper] [--n-eval 200]
         [--replay-round 3 --margins 0.01 0.001 1e-6 --populations 800]
 """
 
@@ -44,6 +44,9 @@ from ilcl_lite.task_specs import get_task
 
 TASK = "navigation-gt1"
 RESULTS = Path(__file__).resolve().parent / "results" / "ilcl_diagnosis.md"
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = ["runs/[quick/]navigation-gt1/<seed>/"]
+WRITES: list[str] = ["benchmarks/diagnostics/results/ilcl_diagnosis.md"]
 
 
 def conjuncts(phi):
@@ -78,6 +81,17 @@ def game_rounds(run: Path, gt, parts, demos, names):
     return rows, learner
 
 
+def require_runs(ap, seeds: list[int], budget: str, record: str) -> list[Path]:
+    """The run folders ``runs/[quick/]<task>/<seed>`` of ``seeds``; if one lacks ``record``
+    (``run.json``: rounds; ``result.json``: finished), exit 2 naming the ILCL run to make."""
+    runs = [default_out(TASK, seed, budget) for seed in seeds]
+    for seed, run in zip(seeds, runs):
+        if not (run / record).exists():
+            ap.exit(2, f"error: no {run / record}: make the ILCL run first with `python "
+                       f"benchmarks/ilcl_navigation.py --budget {budget} --seeds {seed}`\n")
+    return runs
+
+
 def replay_mining(result, k: int, demos, learner, mining):
     """Round ``k`` of the run ``result`` mined again (``ilcl.mine_round``) with the
     ``MiningConfig`` ``mining``; ``learner``: the run's per-round learner samples."""
@@ -103,6 +117,7 @@ def main():
     replaying = bool(args.margins or args.populations)
     if (args.replay_round is None) == replaying or (args.replay_round or 1) < 1:
         ap.error("--replay-round K (K >= 1) goes with --margins and/or --populations")
+    runs = require_runs(ap, args.seeds, args.budget, "result.json")
     spec = get_task(TASK)
     names, gt = spec.feature_names, spec.gt_formula()
     parts = conjuncts(gt)
@@ -116,10 +131,7 @@ def main():
     replays = ["| seed | margin | random trees | formula | Eq. 6 fitness |",
                "|---:|---:|---:|---|---:|"]
     totals = []
-    for seed in args.seeds:
-        run = default_out(TASK, seed, args.budget)
-        if not (run / "result.json").exists():
-            raise SystemExit(f"{run}: no finished run (run benchmarks/ilcl_navigation.py first)")
+    for seed, run in zip(args.seeds, runs):
         game, learner = game_rounds(run, gt, parts, demos, names)
         for r in game:
             fits = "--" if r["fitness"] is None else "{:.3f} / {:.3f}".format(*r["fitness"])
@@ -144,7 +156,7 @@ def main():
     mean = np.mean(totals, axis=0)
     tests.append("| mean | | " + " | ".join(f"**{s:.1f}**" for s in mean) + " |")
     lines = [f"# Which part of GT the ILCL runs on {TASK} violate", "",
-             f"Written by `python benchmarks/ilcl_diagnosis.py --seeds "
+             f"Written by `python benchmarks/diagnostics/ilcl_diagnosis.py --seeds "
              f"{' '.join(map(str, args.seeds))} --budget {args.budget} --n-eval {args.n_eval}"
              + (f" --replay-round {args.replay_round}" if replaying else "")
              + "".join(f" --{flag} " + " ".join(f"{v:g}" for v in values)

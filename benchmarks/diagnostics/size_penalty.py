@@ -15,9 +15,9 @@ only; nothing is trained).  For every round k >= 1 on its mining set Xi_{1:k}:
 With ``--replay-round K --zetas Z ...`` it also mines round K again at each zeta: what does the
 GA return when the penalty is lighter?
 
-Prints the tables and writes ``benchmarks/results/size_penalty.md``.
+Prints the tables and writes ``benchmarks/diagnostics/results/size_penalty.md``.
 
-    python benchmarks/size_penalty.py [--seeds 0 1 2] [--budget paper]
+    python benchmarks/diagnostics/size_penalty.py [--seeds 0 1 2] [--budget paper]
         [--replay-round 3 --zetas 0.005 0.003 0.001 0]
 """
 
@@ -29,8 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ilcl_diagnosis import TASK, conjuncts, replay_mining
-from ilcl_lite.cli import default_out
+from ilcl_diagnosis import TASK, conjuncts, replay_mining, require_runs
 from ilcl_lite.data import load_demos
 from ilcl_lite.ilcl import load_result
 from ilcl_lite.logic import robustness
@@ -40,6 +39,9 @@ from ilcl_lite.mining.fitness import fitness, regularized_fitness
 from ilcl_lite.task_specs import get_task
 
 RESULTS = Path(__file__).resolve().parent / "results" / "size_penalty.md"
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = ["runs/[quick/]navigation-gt1/<seed>/"]
+WRITES: list[str] = ["benchmarks/diagnostics/results/size_penalty.md"]
 
 
 def scores(phis, demos, xi, zeta: float, mean_fitness: float) -> tuple[np.ndarray, np.ndarray]:
@@ -80,6 +82,7 @@ def main():
     args = ap.parse_args()
     if (args.replay_round is None) != (not args.zetas) or (args.replay_round or 1) < 1:
         ap.error("--replay-round K (K >= 1) goes with --zetas")
+    runs = require_runs(ap, args.seeds, args.budget, "run.json")
     spec = get_task(TASK)
     names, gt = spec.feature_names, spec.gt_formula()
     demos = load_demos(TASK).states
@@ -88,10 +91,7 @@ def main():
     notes = ["| seed | round | F_bar | zeta | the replay reproduces the run's formula |",
              "|---:|---:|---:|---:|---|"]
     replays = ["| seed | zeta | formula | nodes | Eq. 6 |", "|---:|---:|---|---:|---:|"]
-    for seed in args.seeds:
-        run = default_out(TASK, seed, args.budget)
-        if not (run / "run.json").exists():
-            raise SystemExit(f"{run}: no run (run benchmarks/ilcl_navigation.py first)")
+    for seed, run in zip(args.seeds, runs):
         result = load_result(run)
         mining = result.config.mining
         learner = [np.load(run / f"round_{r.k}" / "samples.npz")["states"]
@@ -117,7 +117,7 @@ def main():
             replays.append(f"| {seed} | {z:g} | `{pretty(res.formula, names)}` | "
                            f"{res.formula.size} | {res.fitness:.3f} |")
     lines = [f"# Eq. (9)'s size penalty on the ILCL rounds of {TASK}", "",
-             f"Written by `python benchmarks/size_penalty.py --seeds "
+             f"Written by `python benchmarks/diagnostics/size_penalty.py --seeds "
              f"{' '.join(map(str, args.seeds))} --budget {args.budget}"
              + (f" --replay-round {args.replay_round} --zetas "
                 + " ".join(f"{z:g}" for z in args.zetas) if args.zetas else "")

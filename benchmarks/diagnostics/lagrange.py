@@ -7,7 +7,7 @@ and the behaviour of lambda over the rollout batches -- its peak, its final valu
 direction of change flips (oscillation) and the share of batches whose violation rate exceeds
 the d the multiplier enforces.  The means decide ``CRLConfig.lagrangian``'s default.
 
-    python benchmarks/lagrange.py [--steps 40000] [--seeds 0 1 2] [--kinds pid gradient]
+    python benchmarks/diagnostics/lagrange.py [--steps 40000] [--seeds 0 1 2] [--kinds pid gradient]
 """
 
 from __future__ import annotations
@@ -23,6 +23,9 @@ from ilcl_lite.rl import CRLConfig, train
 from ilcl_lite.task_specs import get_task
 
 TASK = "navigation-gt1"
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = []
+WRITES: list[str] = []
 
 
 def lambda_stats(lam: np.ndarray) -> dict:

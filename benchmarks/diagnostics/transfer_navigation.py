@@ -20,11 +20,12 @@ Settings are ILCL's own transfer (``ilcl.transfer_trainer`` with the paper prese
 ``--seed 0`` every environment trains from the same seed as ILCL seed 0's transfer did.  Each
 finished environment is kept in ``runs/transfer-navigation/<name>/`` (resumable; a folder holding
 other settings is refused).  One process per formula, then ``--collect`` writes the table to
-``benchmarks/results/transfer_navigation.md``.
+``benchmarks/diagnostics/results/transfer_navigation.md``.
 
-    python benchmarks/transfer_navigation.py --formula gt [--variants 5] [--n 1000] [--seed 0]
-    python benchmarks/transfer_navigation.py --collect gt paper round5
-    python benchmarks/transfer_navigation.py            # every named formula, then the table
+    python benchmarks/diagnostics/transfer_navigation.py --formula gt [--variants 5] [--n 1000]
+        [--seed 0]
+    python benchmarks/diagnostics/transfer_navigation.py --collect gt paper round5
+    python benchmarks/diagnostics/transfer_navigation.py   # every named formula, then the table
 """
 
 from __future__ import annotations
@@ -48,9 +49,13 @@ NAMED = {"gt": get_task(TASK).gt_constraint,
          "paper": "(G pR_dist > 0.205 & pB_dist > 0.267) U pG_dist < 0.081",
          "round5": ("(pB_dist > 0.2439993632130208 & pR_dist > 0.2428335070849048) "
                     "U pG_dist < 0.08616116573907906")}
-ROOT = Path(__file__).resolve().parent.parent / "runs" / "transfer-navigation"
+ROOT = Path(__file__).resolve().parents[2] / "runs" / "transfer-navigation"
 RESULTS = Path(__file__).resolve().parent / "results" / "transfer_navigation.md"
 TRANSFER_CRL = ILCLConfig.preset("paper").transfer_crl
+# Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
+NEEDS: list[str] = []
+WRITES: list[str] = ["benchmarks/diagnostics/results/transfer_navigation.md",
+                     "runs/transfer-navigation/"]
 
 
 def folder_of(name: str) -> Path:
@@ -96,7 +101,8 @@ def collect(names: list[str], args) -> None:
     spec = get_task(TASK)
     head = " | ".join(f"env {v}" for v in range(args.variants))
     lines = [f"# Transfer of fixed formulas on {TASK}", "",
-             f"Written by `python benchmarks/transfer_navigation.py --collect {' '.join(names)}`. "
+             "Written by `python benchmarks/diagnostics/transfer_navigation.py "
+             f"--collect {' '.join(names)}`. "
              f"A fresh Logic-CRL policy under the formula in each of the first {args.variants} "
              f"test environments (ILCL's paper-budget transfer settings, seed {args.seed}: the "
              f"training seeds of ILCL seed {args.seed}'s transfer), {args.n} deterministic "
