@@ -55,3 +55,15 @@ def test_no_citation_past_the_papers_last_equation():
                 if any(g and int(g) > 13 for g in m.groups()):
                     bad.append(f"{name}: {line.strip()}")
     assert not bad, "\n".join(bad)
+
+
+def test_ci_lints_before_it_tests():
+    import tomllib
+
+    ruff = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["ruff"]
+    assert ruff["line-length"] == 100
+    steps = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()
+             if line.strip().startswith("make ")]
+    assert steps == ["make lint", "make test"]
+    lock = (ROOT / "environment.lock").read_text().splitlines()
+    assert any(line.startswith("ruff==") for line in lock)
