@@ -3,6 +3,7 @@ same settings."""
 
 import json
 import types
+from pathlib import Path
 
 import pytest
 
@@ -61,3 +62,9 @@ def test_free_text_formulas_get_their_own_folder(bench):
     a, b = bench.folder_of("pR_dist > 0.3"), bench.folder_of("pR_dist < 0.3")
     assert a != b and a.parent == b.parent == bench.ROOT
     assert bench.folder_of("gt").name == "gt"
+
+
+def test_its_runs_are_kept_in_the_repositorys_runs_folder(load_benchmark):
+    module = load_benchmark("diagnostics/transfer_navigation", "transfer_benchmark")
+    repo = Path(__file__).resolve().parents[1]
+    assert module.ROOT == repo / "runs" / "transfer-navigation"
