@@ -45,7 +45,8 @@ def episode_returns(rewards) -> np.ndarray:
     if r.ndim == 2:
         r = r.sum(axis=1)
     if r.ndim != 1 or r.size == 0:
-        raise ValueError(f"rewards must be (N, T) step rewards or (N,) episode rewards, got shape {np.shape(rewards)}")
+        raise ValueError("rewards must be (N, T) step rewards or (N,) episode rewards, "
+                         f"got shape {np.shape(rewards)}")
     if np.isnan(r).any():
         raise ValueError("rewards contain NaN")
     return r
@@ -55,7 +56,8 @@ def normalized_reward(rewards, expert_rewards) -> float:
     """REW: mean episode reward over the expert demonstrations' mean episode reward."""
     ref = float(np.mean(episode_returns(expert_rewards)))
     if not ref > 0:
-        raise ValueError(f"the expert's mean episode reward must be positive to normalise by it, got {ref}")
+        raise ValueError(
+            f"the expert's mean episode reward must be positive to normalise by it, got {ref}")
     return float(np.mean(episode_returns(rewards)) / ref)
 
 

@@ -105,8 +105,8 @@ fig.tight_layout()
 # ## 3. A navigation scene and four hand-drawn trajectories
 # Red, green and blue discs; the agent starts bottom-left and wants the goal top-right.
 # GT1 says *always stay 0.2 away from red, and stay 0.25 away from blue until you come within
-# 0.08 of green*; GT2 says *touch red, then green, then blue*. The features are computed by the navigation task's own feature function
-# (`p_dist` is the distance to the disc's edge).
+# 0.08 of green*; GT2 says *touch red, then green, then blue*. The features are computed by the
+# navigation task's own feature function (`p_dist` is the distance to the disc's edge).
 
 # %%
 regions = Regions(centers=np.array([[0.55, 0.5], [0.2, 0.85], [0.45, 0.2]]),

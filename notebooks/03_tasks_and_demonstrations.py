@@ -19,9 +19,9 @@
 #
 # | task | GT constraint (Table I) |
 # |---|---|
-# | `navigation-gt1` | $\square\, p^R_{dist} > 0.2 \land (p^B_{dist} > 0.25\ \mathcal{U}\ p^G_{dist} < 0.08)$ |
-# | `navigation-gt2` | $\lozenge(p^R_{dist} < 0.06 \land \lozenge(p^G_{dist} < 0.05 \land \lozenge\, p^B_{dist} < 0.04))$ |
-# | `wiping` | $f_c < 0.05\ \mathcal{U}\ (\square f_c > 1.6\ \mathcal{R}\ (^Ax > -0.1 \land {}^Ax < 0.1))$ |
+# | `navigation-gt1` | $\square\, p^R_{dist} > 0.2 \land (p^B_{dist} > 0.25\ \mathcal{U}\ p^G_{dist} < 0.08)$ <!-- # noqa: E501 --> |
+# | `navigation-gt2` | $\lozenge(p^R_{dist} < 0.06 \land \lozenge(p^G_{dist} < 0.05 \land \lozenge\, p^B_{dist} < 0.04))$ <!-- # noqa: E501 --> |
+# | `wiping` | $f_c < 0.05\ \mathcal{U}\ (\square f_c > 1.6\ \mathcal{R}\ (^Ax > -0.1 \land {}^Ax < 0.1))$ <!-- # noqa: E501 --> |
 #
 # For each: the scene, the shipped expert demonstrations drawn over it, and the GT robustness
 # over time of a demonstration and of an *unconstrained* rollout (the expert's greedy
@@ -227,7 +227,8 @@ for t in TASKS:
     me = evaluate(phi, demos[t].states, demos[t].rewards, demos[t].rewards)
     mu = evaluate(phi, uncon[t].states, uncon[t].rewards, demos[t].rewards)
     print(f"{t:15s} expert:        VR {me.vr:5.1f}%  REW {me.rew:.2f}  TR {me.tr:.3f}   (n={me.n})")
-    print(f"{'':15s} unconstrained: VR {mu.vr:5.1f}%  REW {mu.rew:.2f}  TR {mu.tr:.3f}   (n={mu.n})")
+    print(f"{'':15s} unconstrained: VR {mu.vr:5.1f}%  REW {mu.rew:.2f}  TR {mu.tr:.3f}   "
+          f"(n={mu.n})")
 
 # %% [markdown]
 # ## 5. The test split: novel environments
@@ -256,7 +257,8 @@ for v in range(n_test_envs):
     env = gym.make("ilcl_lite/Wiping-v0", split="test", variant=v)
     env.reset(seed=0)
     poly = env.unwrapped.ground_polyline()
-    ax.plot(poly[:, 0], poly[:, 1] + 0.1 * v, lw=1.5, label=f"test {v}: f={env.unwrapped.frequency} /m")
+    ax.plot(poly[:, 0], poly[:, 1] + 0.1 * v, lw=1.5,
+            label=f"test {v}: f={env.unwrapped.frequency} /m")
 ax.set_title("wiping test grounds (offset)", fontsize=8)
 ax.legend(fontsize=6)
 fig.tight_layout()

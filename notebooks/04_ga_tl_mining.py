@@ -174,7 +174,8 @@ print("mined:", result)
 print("text: ", result.text)
 for g in result.history:
     print(f"  generation {g.index}: selected {g.selected_fitness:.3f} (size {g.selected_size})  "
-          f"best {g.best_fitness:.3f}  mean {g.mean_fitness:.3f}  {g.unique_formulas} trees  {g.evaluations:.3g} evaluations  {g.seconds:.1f}s")
+          f"best {g.best_fitness:.3f}  mean {g.mean_fitness:.3f}  {g.unique_formulas} trees  "
+          f"{g.evaluations:.3g} evaluations  {g.seconds:.1f}s")
 
 # %%
 fig, ax = plt.subplots(figsize=(6, 3))

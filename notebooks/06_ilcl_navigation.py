@@ -59,7 +59,8 @@ result = learn(task, budget=budget, seed=seed, out_dir=default_out(task, seed, b
 # policy against the **ground truth** — the learner never sees those numbers.
 
 # %%
-print(f"{'k':>2s} {'fitness':>7s} {'|Xi|':>5s} {'VR':>6s} {'REW':>6s} {'TR':>7s} {'err':>7s}  phi_k")
+print(f"{'k':>2s} {'fitness':>7s} {'|Xi|':>5s} {'VR':>6s} {'REW':>6s} {'TR':>7s} "
+      f"{'err':>7s}  phi_k")
 for h in result.history:
     fit = "   -   " if h["round"] == 0 else f"{h['fitness']:7.3f}"
     print(f"{h['round']:2d} {fit} {h['n_learner']:5d} {h['VR']:5.1f}% {h['REW']:6.3f} "
@@ -81,7 +82,8 @@ print("        " + " ".join(f"pi_{j + 1:<4d}" for j in range(len(result.rounds))
 for r in result.rounds[1:]:
     rej = [np.mean(robustness(r.formula, ro.states) <= 0) for ro in learner]
     ok = np.all(robustness(r.formula, demos.states) > 0)
-    print(f"phi_{r.k:<3d} " + " ".join(f"{x:7.2f}" for x in rej) + f"  {'all ok' if ok else 'VIOLATED'}")
+    print(f"phi_{r.k:<3d} " + " ".join(f"{x:7.2f}" for x in rej)
+          + f"  {'all ok' if ok else 'VIOLATED'}")
 
 # %% [markdown]
 # ## 3. Trajectories per round

@@ -19,7 +19,9 @@
 # $\theta^h$. The reward pays for bringing the peg's tip down to the slot's bottom; the
 # ground-truth constraint of Table I asks for a particular *way* of inserting:
 #
-# $$\lozenge\big({}^{\Sigma_h}\theta^{peg} > 34.88^\circ \land ({}^{\Sigma_h}\theta^{peg} < 4.217^\circ\ \mathcal{R}\ d^{peg}_{jaw} < 0.0053) \land \square\, d^{peg}_{hole} < 0.0072\big)$$
+# $$\lozenge\big({}^{\Sigma_h}\theta^{peg} > 34.88^\circ
+#   \land ({}^{\Sigma_h}\theta^{peg} < 4.217^\circ\ \mathcal{R}\ d^{peg}_{jaw} < 0.0053)
+#   \land \square\, d^{peg}_{hole} < 0.0072\big)$$
 #
 # Read on a finite trace: at some step $t$ the peg is tilted past 34.88°, and from $t$ on
 # (i) the peg stays within 7.2 mm of the hole to the end of the episode and (ii) it stays within
@@ -40,7 +42,7 @@ rrd_path = "runs/08_peg_in_shallow_hole.rrd"
 # %%
 import os
 
-os.environ.setdefault("MUJOCO_GL", "egl")     # headless offscreen rendering, if the GPU/driver allows
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering, if the GPU/driver allows
 
 from pathlib import Path  # noqa: E402
 
@@ -148,7 +150,8 @@ fig, axes = plt.subplots(1, n_frames, figsize=(2.8 * n_frames, 3.0))
 k = 0
 for t in range(demos.horizon + 1):
     if t in times:
-        show(env, axes[k], f"t={t}  pth={obs[IDX['pth']]:.0f}  d_hole={1e3 * obs[IDX['d_hole_peg']]:.1f} mm")
+        show(env, axes[k], f"t={t}  pth={obs[IDX['pth']]:.0f}  "
+                           f"d_hole={1e3 * obs[IDX['d_hole_peg']]:.1f} mm")
         k += 1
     if t < demos.horizon:
         obs, *_ = env.step(demos.actions[i, t])
@@ -186,7 +189,8 @@ def feature_curves(states_list, labels, title):
     return fig
 
 
-feature_curves([demos.states[i]], [f"demo {i}"], "expert demonstration: tilt, corner on the hole, pivot, insert")
+feature_curves([demos.states[i]], [f"demo {i}"],
+               "expert demonstration: tilt, corner on the hole, pivot, insert")
 plt.show()
 
 # %% [markdown]
@@ -241,7 +245,8 @@ print(f"unconstrained: VR {mu.vr:5.1f}%  REW {mu.rew:.2f}  TR {mu.tr:.3f}  (n={m
 fig, axes = plt.subplots(1, P.N_TEST_VARIANTS, figsize=(3.4 * P.N_TEST_VARIANTS, 3.2))
 for v in range(P.N_TEST_VARIANTS):
     env = make_env("test", v)
-    rhos = [robustness(phi, rollout(env, make_expert("peg"), s).states) for s in range(n_test_seeds)]
+    rhos = [robustness(phi, rollout(env, make_expert("peg"), s).states)
+            for s in range(n_test_seeds)]
     show(env, axes[v], f"test tilt {P.TEST_TILTS[v]:+.0f}: expert rho min {min(rhos):+.4f}")
     env.close()
 fig.tight_layout()
@@ -266,7 +271,8 @@ for name, actions in (("demo", demos.actions[i]), ("straight_insertion", neg.act
         if RENDER:
             rec.log(f"{name}/camera", rr.Image(env.render()))
         else:
-            rec.log(f"{name}/outline", rr.LineStrips2D([1e3 * np.vstack([p, p[:1]]) for _, p in env.unwrapped.geometry()]))
+            rec.log(f"{name}/outline", rr.LineStrips2D(
+                [1e3 * np.vstack([p, p[:1]]) for _, p in env.unwrapped.geometry()]))
         rec.log(f"{name}/pth_deg", rr.Scalars(obs[IDX["pth"]]))
         rec.log(f"{name}/d_hole_peg_mm", rr.Scalars(1e3 * obs[IDX["d_hole_peg"]]))
         rec.log(f"{name}/d_jaw_peg_mm", rr.Scalars(1e3 * obs[IDX["d_jaw_peg"]]))

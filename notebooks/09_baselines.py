@@ -148,7 +148,8 @@ for name, res in results.items():
     m = res.metrics["train"]
     print(f"{name:8s} {m.vr:6.1f} {m.rew:6.2f} {m.tr:7.3f}")
 m = score(ilcl_policy, TASK, n=n_eval)
-print(f"{'ilcl':8s} {m.vr:6.1f} {m.rew:6.2f} {m.tr:7.3f}   {pretty(ilcl_formula, spec.feature_names)}")
+print(f"{'ilcl':8s} {m.vr:6.1f} {m.rew:6.2f} {m.tr:7.3f}   "
+      f"{pretty(ilcl_formula, spec.feature_names)}")
 
 # %% [markdown]
 # ## 5. Hierarchical IRL baselines: Option-GAIL and Hier-AIRL

@@ -1,4 +1,5 @@
-"""The gymnasium tasks: API, spaces, determinism, splits, physics calibration, info/reward agreement."""
+"""The gymnasium tasks: API, spaces, determinism, splits, physics calibration, info/reward
+agreement."""
 
 import math
 import warnings
@@ -145,7 +146,8 @@ def test_wiping_test_split_differs():
         poly = u.ground_polyline()
         assert np.ptp(poly[:, 1]) > 0.03
         # the polyline is a sinusoid of the variant's frequency
-        np.testing.assert_allclose(poly[:, 1], wip.AMPLITUDE * np.sin(2 * np.pi * u.frequency * poly[:, 0]))
+        np.testing.assert_allclose(poly[:, 1],
+                                   wip.AMPLITUDE * np.sin(2 * np.pi * u.frequency * poly[:, 0]))
         freqs.add(u.frequency)
     assert freqs == set(wip.TEST_FREQUENCIES)
 
@@ -215,7 +217,8 @@ def test_navigation_info_and_reward_agree_with_state(task, split, data):
         np.testing.assert_array_equal(np.array(list(info["features"].values())), obs)
         np.testing.assert_allclose(obs[:2], info["agent"])
         np.testing.assert_allclose(obs[2:4], u.goal)
-        np.testing.assert_allclose(obs[4:], nav.navigation_features(info["agent"], u.regions), atol=1e-12)
+        np.testing.assert_allclose(obs[4:], nav.navigation_features(info["agent"], u.regions),
+                                   atol=1e-12)
 
 
 @pytest.mark.parametrize("split", ["train", "test"])
@@ -232,7 +235,8 @@ def test_wiping_info_and_reward_agree_with_state(split, data):
         np.testing.assert_array_equal(np.array(list(info["features"].values())), obs)
         (x, y), (ax, ay), (bx, by) = info["position"], info["A"], info["B"]
         np.testing.assert_allclose(obs[:4], [x - ax, y - ay, x - bx, y - by], atol=1e-12)
-        np.testing.assert_allclose(obs[4:7], [*info["velocity"], info["angular_velocity"]], atol=1e-12)
+        np.testing.assert_allclose(obs[4:7], [*info["velocity"], info["angular_velocity"]],
+                                   atol=1e-12)
         assert obs[8] == pytest.approx(math.hypot(*info["contact_impulse"]) / wip.DT, abs=1e-12)
         assert ay == pytest.approx(float(env.unwrapped.ground_height(ax)), abs=1e-12)
 

@@ -51,8 +51,10 @@ def test_spec_attributes_and_arguments():
     for split, T in (("train", SPEC.horizon_train), ("test", SPEC.horizon_test)):
         u = make(split).unwrapped
         assert u.feature_names == SPEC.feature_names and u.gt_constraint == SPEC.gt_constraint
-        assert u.horizon == T and u.observation_space.shape == (22,) and u.action_space.shape == (4,)
-    assert SPEC.gt_constraint == "F (pth > 34.88 & (pth < 4.217 R d_jaw_peg < 0.0053) & G d_hole_peg < 0.0072)"
+        assert u.horizon == T and u.observation_space.shape == (22,)
+        assert u.action_space.shape == (4,)
+    assert SPEC.gt_constraint == ("F (pth > 34.88 & (pth < 4.217 R d_jaw_peg < 0.0053) "
+                                  "& G d_hole_peg < 0.0072)")
     with pytest.raises(ValueError, match="split"):
         make("validation")
     with pytest.raises(ValueError, match="variant"):
@@ -164,14 +166,15 @@ def _contact_dist(u, geoms):
     c = d.contact
     peg = u.model.geom("peg").id
     sel = [i for i in range(d.ncon)
-           if (c.geom1[i] == peg and c.geom2[i] in geoms) or (c.geom2[i] == peg and c.geom1[i] in geoms)]
+           if (c.geom1[i] == peg and c.geom2[i] in geoms)
+           or (c.geom2[i] == peg and c.geom1[i] in geoms)]
     return min(c.dist[i] for i in sel) if sel else None
 
 
 def test_contact_distances_vanish_exactly_with_mujoco_contacts():
     seen = {"hole": [0, 0], "jaw": [0, 0]}
-    for policy, split in ((envs.make_expert("peg"), "train"), (envs.make_unconstrained("peg"), "test"),
-                          (None, "train")):
+    for policy, split in ((envs.make_expert("peg"), "train"),
+                          (envs.make_unconstrained("peg"), "test"), (None, "train")):
         env = make(split)
         u = env.unwrapped
         rng = np.random.default_rng(2)
@@ -204,7 +207,8 @@ def _depth_in_hole(c) -> float:
 
 def _corners(obs):
     lo = [envs.peg_expert.PegExpert.point(obs, (sx * P.PEG_WIDTH / 2, 0.0)) for sx in (-1, 1)]
-    hi = [envs.peg_expert.PegExpert.point(obs, (sx * P.PEG_WIDTH / 2, P.PEG_LENGTH)) for sx in (-1, 1)]
+    hi = [envs.peg_expert.PegExpert.point(obs, (sx * P.PEG_WIDTH / 2, P.PEG_LENGTH))
+          for sx in (-1, 1)]
     return lo + hi
 
 
@@ -232,7 +236,8 @@ def test_peg_does_not_pass_through_the_hole():
             assert obs[18] > -2e-3
 
 
-@pytest.mark.parametrize("split,variant", [("train", None), ("test", 0), ("test", 1), ("test", 2), ("test", 3)])
+@pytest.mark.parametrize("split,variant",
+                         [("train", None), ("test", 0), ("test", 1), ("test", 2), ("test", 3)])
 def test_expert_satisfies_and_straight_insertion_violates(split, variant):
     env = make(split, **({} if variant is None else {"variant": variant}))
     for seed in range(2):
@@ -298,8 +303,10 @@ def test_matplotlib_drawing():
 
 def test_offscreen_rendering_if_available():
     code = ("import numpy as np, ilcl_lite.envs, gymnasium as gym\n"
-            "e = gym.make('ilcl_lite/PegInShallowHole-v0', render_mode='rgb_array', width=64, height=48)\n"
-            "e.reset(seed=0); img = e.render(); assert img.shape == (48, 64, 3) and img.std() > 5; print('ok')\n")
+            "e = gym.make('ilcl_lite/PegInShallowHole-v0', render_mode='rgb_array', "
+            "width=64, height=48)\n"
+            "e.reset(seed=0); img = e.render(); "
+            "assert img.shape == (48, 64, 3) and img.std() > 5; print('ok')\n")
     for backend in ("egl", "osmesa"):
         r = subprocess.run([sys.executable, "-c", code], env={**os.environ, "MUJOCO_GL": backend},
                            capture_output=True, text=True, timeout=120)

@@ -3,8 +3,6 @@
 Fast tests only (the navigation training test is tests/test_crl_navigation.py).
 """
 
-import math
-
 import numpy as np
 import pytest
 import torch

@@ -42,7 +42,8 @@ def generate(task: str, kind: str = "expert", n: int | None = None, base_seed: i
     from ..logic import robustness
 
     if task not in TASKS_WITH_DEMOS:
-        raise ValueError(f"no demonstration generator for task {task!r} (known: {', '.join(TASKS_WITH_DEMOS)})")
+        raise ValueError(f"no demonstration generator for task {task!r} "
+                         f"(known: {', '.join(TASKS_WITH_DEMOS)})")
     if kind not in ("expert", "unconstrained"):
         raise ValueError(f"kind must be 'expert' or 'unconstrained', got {kind!r}")
     spec = get_task(task)
@@ -68,11 +69,14 @@ def generate(task: str, kind: str = "expert", n: int | None = None, base_seed: i
             bar.update(1)
     bar.close()
     if len(kept) < n:
-        raise RuntimeError(f"{task}: only {len(kept)} of {attempts} expert rollouts satisfy GT; wanted {n}")
+        raise RuntimeError(
+            f"{task}: only {len(kept)} of {attempts} expert rollouts satisfy GT; wanted {n}")
     demos = Demos(
         task=task, kind=kind,
-        states=np.stack([t.states for t, _ in kept]), actions=np.stack([t.actions for t, _ in kept]),
-        rewards=np.stack([t.rewards for t, _ in kept]), seeds=np.array([t.seed for t, _ in kept], dtype=np.int64),
+        states=np.stack([t.states for t, _ in kept]),
+        actions=np.stack([t.actions for t, _ in kept]),
+        rewards=np.stack([t.rewards for t, _ in kept]),
+        seeds=np.array([t.seed for t, _ in kept], dtype=np.int64),
         robustness=np.array([r for _, r in kept]), env_config=env.unwrapped.config(),
         acceptance_rate=len(kept) / attempts, n_attempts=attempts, base_seed=base_seed,
     )
@@ -96,11 +100,14 @@ def _write(demos: Demos, out: Path, check: bool) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m ilcl_lite.data.make_demos", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m ilcl_lite.data.make_demos",
+                                 description=__doc__.split("\n")[0])
     ap.add_argument("--task", action="append", choices=TASKS_WITH_DEMOS,
                     help="task to regenerate (repeatable); default: all")
-    ap.add_argument("--out", type=Path, default=None, help="data folder (default: the repository's data/)")
-    ap.add_argument("--check", action="store_true", help="regenerate in memory and compare with the files")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="data folder (default: the repository's data/)")
+    ap.add_argument("--check", action="store_true",
+                    help="regenerate in memory and compare with the files")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     out = args.out or data_dir()
@@ -109,8 +116,9 @@ def main(argv: list[str] | None = None) -> int:
         for kind in ("expert", "unconstrained"):
             d = generate(task, kind, progress=True)
             viol = float(np.mean(d.robustness <= 0))
-            logger.info("%s %s: %d rollouts, acceptance %.3f (%d attempts), GT-violating %.2f, mean return %.3f",
-                        task, kind, len(d), d.acceptance_rate, d.n_attempts, viol, d.returns.mean())
+            logger.info("%s %s: %d rollouts, acceptance %.3f (%d attempts), GT-violating %.2f, "
+                        "mean return %.3f", task, kind, len(d), d.acceptance_rate, d.n_attempts,
+                        viol, d.returns.mean())
             ok &= _write(d, out, args.check)
     return 0 if ok else 1
 

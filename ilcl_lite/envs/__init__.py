@@ -17,6 +17,6 @@ from .experts import make_expert, make_unconstrained, rollout, Trajectory
 from ..registration import register_envs, make_task_env
 from .product import ProductEnv, ProductVectorEnv
 
-__all__ = ["NavigationEnv", "WipingEnv", "PegInShallowHoleEnv", "make_expert", "make_unconstrained",
-           "rollout", "Trajectory", "register_envs", "make_task_env", "ProductEnv",
-           "ProductVectorEnv"]
+__all__ = ["NavigationEnv", "WipingEnv", "PegInShallowHoleEnv", "peg_expert", "make_expert",
+           "make_unconstrained", "rollout", "Trajectory", "register_envs", "make_task_env",
+           "ProductEnv", "ProductVectorEnv"]

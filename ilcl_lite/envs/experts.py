@@ -141,7 +141,8 @@ class NavigationExpert:
             zone1_c = np.concatenate([rc, bc])
             zone1_r = np.concatenate([rr + 0.2 + mr, br + 0.25 + mb])
             best = np.inf
-            ring = np.stack([np.cos(np.arange(16) * np.pi / 8), np.sin(np.arange(16) * np.pi / 8)], 1)
+            ring = np.stack([np.cos(np.arange(16) * np.pi / 8),
+                             np.sin(np.arange(16) * np.pi / 8)], 1)
             for c, r in zip(gc, gr):
                 # aim at the centre, or (centre inside a zone) at points of the reach disc
                 for tgt in np.concatenate([c[None], c + (r + 0.08 - mg - 1e-3) * ring]):
@@ -169,7 +170,8 @@ class NavigationExpert:
                         pos, cand = start, []
                         for c, r, col in ((rc[i], rr[i], nav.RED), (gc[j], gr[j], nav.GREEN),
                                           (bc[k], br[k], nav.BLUE)):
-                            leg = _cut_at_disc(np.stack([pos, c]), c, r + thr[col] - self.margins[col])
+                            leg = _cut_at_disc(np.stack([pos, c]), c,
+                                               r + thr[col] - self.margins[col])
                             cand.append(leg)
                             pos = leg[-1]
                         cand.append(np.stack([pos, goal]))
@@ -228,7 +230,8 @@ class WipingExpert:
         # below 0.3 N: kappa_max = A (2 pi f)^2 for y = A sin(2 pi f x)
         f = getattr(env.unwrapped, "frequency", 0.0) or 0.0
         kappa = wip.AMPLITUDE * (2 * np.pi * f) ** 2
-        self.v_max_wipe = min(self.v_wipe, float(np.sqrt(0.3 / kappa))) if kappa > 0 else self.v_wipe
+        self.v_max_wipe = (min(self.v_wipe, float(np.sqrt(0.3 / kappa))) if kappa > 0
+                           else self.v_wipe)
         # more force margin on a curved ground (polyline vertices make the force ripple)
         self.f_ref = self.f_target + (0.2 if kappa > 0 else 0.0)
         self.phase = "descend" if self.skip_to_contact else "fly"
@@ -239,7 +242,8 @@ class WipingExpert:
         self._xa, self._ya = e.A
         self._h_max = wip.AMPLITUDE if f > 0 else 0.0
         w = 2 * np.pi * f
-        self._slope = lambda x: (wip.AMPLITUDE * w * np.cos(w * x), -wip.AMPLITUDE * w * w * np.sin(w * x))
+        self._slope = lambda x: (wip.AMPLITUDE * w * np.cos(w * x),
+                                 -wip.AMPLITUDE * w * w * np.sin(w * x))
 
     @staticmethod
     def _track(v_ref, v, gain=8.0):
@@ -313,7 +317,8 @@ def make_expert(task: str, rng: np.random.Generator | int | None = None):
     if task == "peg":
         from .peg_expert import PegExpert
         return PegExpert()
-    raise ValueError(f"no scripted expert for task {task!r} (known: navigation-gt1, navigation-gt2, wiping, peg)")
+    raise ValueError(f"no scripted expert for task {task!r} "
+                     "(known: navigation-gt1, navigation-gt2, wiping, peg)")
 
 
 def make_unconstrained(task: str):
@@ -325,7 +330,8 @@ def make_unconstrained(task: str):
     if task == "peg":
         from .peg_expert import PegStraightInsertion
         return PegStraightInsertion()
-    raise ValueError(f"no unconstrained policy for task {task!r} (known: navigation-gt1, navigation-gt2, wiping, peg)")
+    raise ValueError(f"no unconstrained policy for task {task!r} "
+                     "(known: navigation-gt1, navigation-gt2, wiping, peg)")
 
 
 @dataclass(frozen=True)

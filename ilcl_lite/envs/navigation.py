@@ -28,9 +28,9 @@ Choices the paper leaves open, pinned here (and tested in ``tests/test_envs.py``
 - Test layouts (``split="test"``): ``L = 1.5``, ``T = 50``, 1-3 regions per colour (GT1: 1-3
   red, 1-2 green, 1-2 blue), radii uniform in ``[0.03, 0.12]``, centres uniform with pairwise
   gaps; GT1 layouts and starts/goals are drawn so that a GT1-satisfying path exists (a grid
-  connectivity check, ``_GT1Feasibility``). ``variant=k`` (k in ``range(N_TEST_VARIANTS)``) fixes the layout to the k-th novel
-  environment (starts and goals still vary per reset, as in the paper's evaluation);
-  ``variant=None`` draws a new layout every reset.
+  connectivity check, ``_GT1Feasibility``). ``variant=k`` (k in ``range(N_TEST_VARIANTS)``)
+  fixes the layout to the k-th novel environment (starts and goals still vary per reset, as in
+  the paper's evaluation); ``variant=None`` draws a new layout every reset.
 """
 
 from __future__ import annotations
@@ -213,8 +213,8 @@ def _sample_gt2_train(rng):
         ds = _norm(pts - start[:, None]).min(axis=1)
         dg = _norm(pts - goal[:, None]).min(axis=1)
         off = _seg_dist(pts, start[:, None], goal[:, None]).min(axis=1)
-        tour = (_norm(pts[:, 0] - start) + _norm(pts[:, 1] - pts[:, 0]) + _norm(pts[:, 2] - pts[:, 1])
-                + _norm(goal - pts[:, 2]))
+        tour = (_norm(pts[:, 0] - start) + _norm(pts[:, 1] - pts[:, 0])
+                + _norm(pts[:, 2] - pts[:, 1]) + _norm(goal - pts[:, 2]))
         return (pair >= 0.3) & (ds >= 0.2) & (dg >= 0.2) & (off >= 0.15) & (tour <= 2.7)
 
     start, goal, pts = _first_valid(rng, draw, valid)
@@ -399,9 +399,11 @@ class NavigationEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, task: str = "navigation-gt1", split: str = "train", variant: int | None = None):
+    def __init__(self, task: str = "navigation-gt1", split: str = "train",
+                 variant: int | None = None):
         if task not in ("navigation-gt1", "navigation-gt2"):
-            raise ValueError(f"NavigationEnv task must be 'navigation-gt1' or 'navigation-gt2', got {task!r}")
+            raise ValueError("NavigationEnv task must be 'navigation-gt1' or 'navigation-gt2', "
+                             f"got {task!r}")
         check_split(split, variant, N_TEST_VARIANTS)
         self.spec_ = get_task(task)
         self.task = task
@@ -426,7 +428,8 @@ class NavigationEnv(gym.Env):
         self._fixed_regions: Regions | None = None
         self._fixed_feas = None
         if self.variant is not None:
-            self._fixed_regions, self._fixed_feas = _fixed_test_layout(self.constraint, self.variant)
+            self._fixed_regions, self._fixed_feas = _fixed_test_layout(self.constraint,
+                                                                       self.variant)
         self.regions: Regions | None = None
         self.start = self.goal = None
         self._t = 0

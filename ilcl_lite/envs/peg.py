@@ -1,4 +1,5 @@
-"""Peg-in-shallow-hole (paper section V-A 3): a planar gripper inserts a thin peg into a tilted hole.
+"""Peg-in-shallow-hole (paper section V-A 3): a planar gripper inserts a thin peg into a
+tilted hole.
 
 MuJoCo model: ``ilcl_lite/envs/assets/peg_in_shallow_hole.xml`` (shipped as package data).
 Choices the paper leaves open, pinned here (and tested in ``tests/test_peg.py``):
@@ -85,7 +86,8 @@ Y_STAR = -HOLE_DEPTH
 """Desired height ``py*`` of the peg's tip: upright on the slot's bottom."""
 INSERT_TOL = 0.0005
 GRASP_OFFSET = 0.052
-"""Distance from the gripper's origin to the peg's tip at the grasp (50 mm peg, 2 mm below the palm)."""
+"""Distance from the gripper's origin to the peg's tip at the grasp
+(50 mm peg, 2 mm below the palm)."""
 JAW_MAX = 0.02
 DT = 0.05
 N_SUBSTEPS = 10
@@ -325,7 +327,8 @@ class PegInShallowHoleEnv(gym.Env):
             x = des[i] + min(max(a[i], -1.0), 1.0) * _SCALE[i]
             x = min(max(x, pose[i] - _LEASH[i]), pose[i] + _LEASH[i])
             des[i] = min(max(x, _LOW[i]), _HIGH[i])
-        self._jaw_des = min(max(self._jaw_des + min(max(a[3], -1.0), 1.0) * _SCALE[3], 0.0), JAW_MAX)
+        self._jaw_des = min(max(self._jaw_des + min(max(a[3], -1.0), 1.0) * _SCALE[3], 0.0),
+                            JAW_MAX)
         self._apply_ctrl()
         mujoco.mj_step(self.model, self.data, nstep=N_SUBSTEPS)
         mujoco.mj_kinematics(self.model, self.data)       # geom poses of the new state
@@ -335,9 +338,11 @@ class PegInShallowHoleEnv(gym.Env):
 
     # -- rendering -------------------------------------------------------------------------------
     def render(self):
-        """An RGB image (H, W, 3) uint8 of the scene in the world frame (``render_mode="rgb_array"``)."""
+        """An RGB image (H, W, 3) uint8 of the scene in the world frame
+        (``render_mode="rgb_array"``)."""
         if self.render_mode != "rgb_array":
-            raise ValueError("render() needs render_mode='rgb_array' (or use draw(ax) with matplotlib)")
+            raise ValueError(
+                "render() needs render_mode='rgb_array' (or use draw(ax) with matplotlib)")
         if self._renderer is None:
             self._renderer = mujoco.Renderer(self.model, height=self._size[1], width=self._size[0])
         half = -0.5 * math.radians(self.theta_h)            # roll the camera so world-up is up

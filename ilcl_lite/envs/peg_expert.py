@@ -70,7 +70,8 @@ class _PegPolicy:
         return obs[6:8] + _rot(math.radians(obs[8])) @ np.asarray(offset, float)
 
     def _gripper_for(self, obs, phi_deg: float, target, offset) -> np.ndarray:
-        """Gripper pose (x, y, theta_deg) putting peg point ``offset`` at ``target`` at angle phi."""
+        """Gripper pose (x, y, theta_deg) putting peg point ``offset`` at ``target`` at
+        angle phi."""
         r, beta = self._grasp(obs)
         gth = phi_deg - beta
         g = np.asarray(target, float) - _rot(math.radians(phi_deg)) @ np.asarray(offset, float) \

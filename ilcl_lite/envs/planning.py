@@ -90,8 +90,8 @@ def shortest_path(start, target, centers, radii, *, lo: float = 0.0, hi: float =
     ok = np.all(clear >= radii[None, :] * (1 - 1e-12), axis=1)
     iu, ju = iu[ok], ju[ok]
     w = _segment_lengths(nodes[iu] - nodes[ju], norm)
-    graph = csr_matrix((np.concatenate([w, w]), (np.concatenate([iu, ju]), np.concatenate([ju, iu]))),
-                       shape=(m, m))
+    graph = csr_matrix((np.concatenate([w, w]),
+                        (np.concatenate([iu, ju]), np.concatenate([ju, iu]))), shape=(m, m))
     dist, pred = dijkstra(graph, indices=0, return_predecessors=True)
     if not np.isfinite(dist[1]):
         return None

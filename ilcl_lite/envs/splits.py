@@ -20,4 +20,5 @@ def check_split(split: str, variant: int | None, n_variants: int) -> None:
         if split != "test":
             raise ValueError("variant selects a novel test environment; use it with split='test'")
         if not (isinstance(variant, (int, np.integer)) and 0 <= variant < n_variants):
-            raise ValueError(f"variant must be None or an int in [0, {n_variants}), got {variant!r}")
+            raise ValueError(
+                f"variant must be None or an int in [0, {n_variants}), got {variant!r}")

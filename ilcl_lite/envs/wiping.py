@@ -15,9 +15,9 @@ Choices the paper leaves open, pinned here (and tested in ``tests/test_envs.py``
   command is held during the env step (applied as extra uniform acceleration ``f / m``,
   exactly a force at the centre of mass). The roller body is created anew at every reset, so no
   chipmunk solver state leaks between episodes. Collision slop 1 mm (the allowed overlap;
-  keeps the contact alive over the polyline's vertices), 20 solver iterations. Linear speed is limited to 2 m/s per axis and angular
-  speed to 60 rad/s (a speed governor applied at the end of every env step, so the
-  observation bounds are true bounds).
+  keeps the contact alive over the polyline's vertices), 20 solver iterations. Linear speed is
+  limited to 2 m/s per axis and angular speed to 60 rad/s (a speed governor applied at the end
+  of every env step, so the observation bounds are true bounds).
 - Contact force ``f_c``: the magnitude of the mean contact force between roller and ground
   over the env step, ``|sum of arbiter.total_impulse over the pymunk steps| / DT``, collected in
   a ``post_solve`` collision handler (``space.on_collision``) for the roller-ground pair only
@@ -206,7 +206,8 @@ class WipingEnv(gym.Env):
         space.gravity = (0.0, -GRAVITY)
         space.collision_slop = COLLISION_SLOP
         space.iterations = 20
-        walls = [((0, -0.5), (0, Y_MAX)), ((X_MAX, -0.5), (X_MAX, Y_MAX)), ((0, Y_MAX), (X_MAX, Y_MAX))]
+        walls = [((0, -0.5), (0, Y_MAX)), ((X_MAX, -0.5), (X_MAX, Y_MAX)),
+                 ((0, Y_MAX), (X_MAX, Y_MAX))]
         for a, b in walls:
             w = pymunk.Segment(space.static_body, a, b, 0.0)
             w.friction, w.elasticity, w.collision_type = 0.0, 0.0, _WALL

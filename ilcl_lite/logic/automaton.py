@@ -243,8 +243,9 @@ def _row(diagram, width: int) -> list[int]:
     if type(diagram) is not tuple:
         return [diagram] * width
     slot, lo, hi = diagram
-    return [h if b else l for l, h, b in zip(_row(lo, width), _row(hi, width),
-                                              _bit_pattern(slot, width))]
+    return [hi_leaf if bit else lo_leaf
+            for lo_leaf, hi_leaf, bit in zip(_row(lo, width), _row(hi, width),
+                                             _bit_pattern(slot, width))]
 
 
 def _evaluate_all(diagram, letters: np.ndarray) -> np.ndarray:

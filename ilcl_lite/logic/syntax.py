@@ -95,8 +95,8 @@ class Formula:
         """A new formula whose atom thresholds are ``theta`` (pre-order), shape (n_params,)."""
         theta = np.asarray(theta, dtype=np.float64)
         if theta.shape != (self.n_params,):
-            raise ValueError(
-                f"with_params: expected {self.n_params} thresholds for {self}, got shape {theta.shape}")
+            raise ValueError(f"with_params: expected {self.n_params} thresholds for {self}, "
+                             f"got shape {theta.shape}")
         values = iter(theta.tolist())
 
         def rebuild(node: Formula) -> Formula:
@@ -179,7 +179,8 @@ class Atom(Formula):
         try:
             threshold = float(self.threshold)
         except (TypeError, ValueError):
-            raise TypeError(f"Atom threshold must be a real number, got {self.threshold!r}") from None
+            raise TypeError(
+                f"Atom threshold must be a real number, got {self.threshold!r}") from None
         if not math.isfinite(threshold):
             raise ValueError(f"Atom threshold must be finite, got {self.threshold!r}")
         object.__setattr__(self, "index", int(self.index))
@@ -199,8 +200,8 @@ class Not(Formula):
 
     def __post_init__(self):
         if not isinstance(self.child, Atom):
-            raise TypeError(
-                f"Not applies to atoms only (positive normal form), got {type(self.child).__name__}")
+            raise TypeError("Not applies to atoms only (positive normal form), "
+                            f"got {type(self.child).__name__}")
 
     @property
     def children(self):

@@ -13,8 +13,8 @@ a feature name (``names``) or ``s<i>`` by default; ``!`` applies to atoms only.
 ``&``, ``|``, ``U`` and ``R`` chains associate to the left: ``a & b & c`` is
 ``And(And(a, b), c)``.  The printers put parentheses where that reading needs them, and also
 around every until/release operand of a binary node (``a & (b U c)``, ``(a U b) U c``) so a
-reader never has to recall the precedence; ``parse(to_text(phi)) == phi`` for every formula.  Thresholds print with ``repr`` (the
-shortest string that reads back to the same float).
+reader never has to recall the precedence; ``parse(to_text(phi)) == phi`` for every formula.
+Thresholds print with ``repr`` (the shortest string that reads back to the same float).
 """
 
 from __future__ import annotations

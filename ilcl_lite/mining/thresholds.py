@@ -10,10 +10,10 @@ as many learner trajectories as possible while accepting every expert one. Two m
 
 ``monotone`` (default) -- exact where it can be. In positive normal form robustness is
     non-decreasing in every ``<`` threshold and non-increasing in every ``>`` threshold
-    (docs/semantics.md); call moving a threshold so that its atom gets harder to satisfy *tightening*.
-    The thresholds that accept every expert are closed under loosening, and the number of
-    rejected learners only grows with tightening, so the optimum lies on the boundary of the
-    feasible set. Robustness is also 1-Lipschitz in the thresholds (every atom moves by the
+    (docs/semantics.md); call moving a threshold so that its atom gets harder to satisfy
+    *tightening*. The thresholds that accept every expert are closed under loosening, and the
+    number of rejected learners only grows with tightening, so the optimum lies on the boundary
+    of the feasible set. Robustness is also 1-Lipschitz in the thresholds (every atom moves by the
     threshold's change, and min / max / time shifts do not amplify), so the smallest expert
     robustness ``g`` drops by at most ``t`` when thresholds tighten by ``t``: tightening by
     ``g - delta`` keeps every expert accepted with margin >= delta. Iterating that step is a

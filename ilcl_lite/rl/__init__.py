@@ -18,7 +18,7 @@ from .ppo import train as train_ppo
 from .sac_lagrangian import (Actor, CRLConfig, Critics, Policy, Rollouts, make_vector_env,
                              sample_trajectories, train)
 
-__all__ = ["Episodes", "CRLConfig", "train", "Policy", "Rollouts", "sample_trajectories", "Actor", "Critics",
-           "TrajectoryBuffer", "dense_cost", "step_costs", "cost_threshold", "violation",
+__all__ = ["Episodes", "CRLConfig", "train", "Policy", "Rollouts", "sample_trajectories", "Actor",
+           "Critics", "TrajectoryBuffer", "dense_cost", "step_costs", "cost_threshold", "violation",
            "GradientLagrange", "PIDLagrange", "make_lagrange", "make_vector_env",
            "PPOConfig", "PPOPolicy", "Trajectories", "compute_gae", "train_ppo"]

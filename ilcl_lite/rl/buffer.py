@@ -44,7 +44,8 @@ class TrajectoryBuffer:
                  persistent_ratio: float = 0.0):
         if capacity < 1 or horizon < 1 or state_dim < 1 or act_dim < 1 or batch_size < 1:
             raise ValueError("capacity, horizon, state_dim, act_dim and batch_size must be >= 1")
-        self.capacity, self.T, self.k, self.m = int(capacity), int(horizon), int(state_dim), int(act_dim)
+        self.capacity, self.T = int(capacity), int(horizon)
+        self.k, self.m = int(state_dim), int(act_dim)
         self.alpha, self.upsilon, self.delay = float(alpha), float(upsilon), bool(delay)
         self.time_feature = bool(time_feature)
         self.batch_size = int(batch_size)

@@ -4,8 +4,8 @@ Pure functions on arrays:
 
 - ``dense_cost(rho, alpha, upsilon)`` -- Eq. (10): ``C'(xi) = alpha C(xi) + (1 - alpha)/Upsilon
   CLIP(-rho, 0, Upsilon)`` with ``C(xi) = 1[rho <= 0]`` (violated iff robustness <= 0, the pinned
-  semantics; the paper writes ``< 0``).  ``C'`` lies in ``[0, 1]``; it is ``0`` exactly on satisfying
-  trajectories and at least ``alpha`` on violating ones.
+  semantics; the paper writes ``< 0``).  ``C'`` lies in ``[0, 1]``; it is ``0`` exactly on
+  satisfying trajectories and at least ``alpha`` on violating ones.
 - ``step_costs(traj_cost, horizon, delay)`` -- Eq. (11): uniform redistribution, every one of the T
   transitions of a trajectory carries the trajectory's ``C'`` as its step cost (the cost critic
   then learns the expectation of Eq. 11 over the replay buffer).  ``delay=True`` is the ablation

@@ -90,7 +90,8 @@ class CRLConfig:
     batch_size: int = 256
     """Transitions per gradient step."""
     utd: float = 0.6
-    """Gradient steps per env step; 0.6 chosen by measurement (40k steps fit the 3-min budget; 0.5/0.7 worse)."""
+    """Gradient steps per env step; 0.6 chosen by measurement (40k steps fit the 3-min budget;
+    0.5/0.7 worse)."""
     gamma: float = 0.99
     """Reward discount."""
     cost_gamma: float = 0.99
@@ -98,7 +99,8 @@ class CRLConfig:
     tau: float = 0.005
     """Polyak factor of the target critics."""
     actor_lr: float = 4e-3
-    """Adam learning rate of the actor; 4e-3 chosen by measurement on GT1 (1e-3..3e-3 learned slower)."""
+    """Adam learning rate of the actor; 4e-3 chosen by measurement on GT1
+    (1e-3..3e-3 learned slower)."""
     critic_lr: float = 4e-3
     """Adam learning rate of the critics; 4e-3 chosen by measurement (as actor_lr)."""
     ent_lr: float = 3e-4
@@ -112,7 +114,8 @@ class CRLConfig:
     buffer_size: int = 1_000_000
     """Replay capacity in transitions (rounded down to whole trajectories)."""
     demo_ratio: float = 0.25
-    """Share of every batch from the expert/feasible slots (0: uniform); 0.25 by measurement (0.1, 0.5 worse)."""
+    """Share of every batch from the expert/feasible slots (0: uniform); 0.25 by measurement
+    (0.1, 0.5 worse)."""
     alpha: float = 0.5
     """Eq. (10): weight of the binary violation in the dense cost C' (paper: in [0, 1])."""
     upsilon: float = 1.0
@@ -138,13 +141,15 @@ class CRLConfig:
     time_feature: bool = True
     """Append t/T to the network input (finite-horizon PCMDP)."""
     torch_threads: int | None = 1
-    """torch intra-op threads in training (None: as is); 1 by measurement (2 threads: 6x slower updates)."""
+    """torch intra-op threads in training (None: as is); 1 by measurement
+    (2 threads: 6x slower updates)."""
     progress: bool = True
     """Show the tqdm bar (return, cost, lambda, VR)."""
 
     def __post_init__(self):
         if self.lagrangian not in ("pid", "gradient", "none"):
-            raise ValueError(f"lagrangian must be 'pid', 'gradient' or 'none', got {self.lagrangian!r}")
+            raise ValueError(
+                f"lagrangian must be 'pid', 'gradient' or 'none', got {self.lagrangian!r}")
         for name in ("total_steps", "num_envs", "hidden", "batch_size", "n_xi"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -311,7 +316,8 @@ class Policy:
 
 # -- rollouts over a batch of envs -------------------------------------------------------
 def make_vector_env(env_id: str, phi: Formula, num_envs: int, **env_kwargs):
-    """``ProductVectorEnv(SyncVectorEnv([...]), phi)`` with autoreset disabled (we reset every T)."""
+    """``ProductVectorEnv(SyncVectorEnv([...]), phi)`` with autoreset disabled
+    (we reset every T)."""
     from ..envs import register_envs
     from ..envs.product import ProductVectorEnv
 
@@ -551,7 +557,6 @@ def _train(env_id, phi, cfg: CRLConfig, demos, feasible, seed, env_kwargs, callb
         state["updates"] += 1
 
     steps = 0
-    ready = buf.size > 0 and cfg.learning_starts == 0
 
     def per_step():
         nonlocal steps
