@@ -12,10 +12,15 @@ feature names, its unicode form, VR / REW / TR per round and after transfer), fi
 ``runs/<task>/<seed>/`` (``paper``) or ``runs/quick/<task>/<seed>/`` (``quick``); baselines get a
 ``<method>/`` level before the seed.  ILCL writes every round as it finishes: after Ctrl-C or a
 crash ``--resume`` continues from the last finished round; ``--resume --rounds N`` continues a
-finished run for more rounds.
+finished run for more rounds; deleting ``DIR/round_<k>/`` and resuming computes round k and the
+rounds after it again.
 
 ``evaluate`` rebuilds an ILCL run from its rounds and rescores the selected policy under GT
 (train split by default), writing ``DIR/evaluation.json``.
+
+Errors a user can cause (a run folder that holds other settings or rounds, a damaged file of a
+run or of the demonstrations, a bad flag) print one line ``error: ...`` naming the flag or the
+file to change and exit with code 2.
 """
 
 from __future__ import annotations
@@ -24,11 +29,12 @@ import argparse
 import inspect
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 
-from .harness import BUDGETS, score
-from .task_specs import TASKS
+from .harness import BUDGETS, RunFolderError, n_test_envs, score
+from .task_specs import TASKS, get_task
 
 __all__ = ["main", "default_out"]
 log = logging.getLogger("ilcl_lite")
@@ -38,6 +44,34 @@ def default_out(task: str, seed: int, budget: str, method: str = "ilcl") -> Path
     """``runs/[quick/]<task>/[<method>/]<seed>``."""
     root = Path("runs") / ("quick" if budget == "quick" else "") / task
     return (root if method == "ilcl" else root / method) / str(seed)
+
+
+def _error(message: str) -> int:
+    """Print ``error: message`` as one line on stderr; the exit code 2 of a user's error."""
+    lines = (line.strip() for line in str(message).splitlines())
+    print("error: " + " ".join(line for line in lines if line), file=sys.stderr)
+    return 2
+
+
+def _flags(args) -> dict[str, str]:
+    """What the fields of a :class:`RunFolderError`'s fix say on this command line."""
+    if args.command == "learn":
+        return {"resume": "--resume", "out_dir": "--out DIR", "rounds": "--rounds"}
+    return {"resume": _resume_command(Path(args.run)), "out_dir": "a new run folder",
+            "rounds": "--rounds"}
+
+
+def _resume_command(out: Path) -> str:
+    """The ``learn ... --resume`` command that continues the ILCL run in ``out``."""
+    try:
+        meta = json.loads((out / "run.json").read_text())
+        flags = (f" --task {meta['task']}" + ("" if meta["method"] == "ilcl" else
+                                              f" --method {meta['method']}")
+                 + f" --budget {meta['budget']} --seed {meta['seed']}"
+                 + f" --rounds {meta['config']['rounds']}")
+    except (OSError, ValueError, KeyError, TypeError):          # run.json unreadable
+        flags = ""
+    return f"`python -m ilcl_lite learn{flags} --out {out} --resume`"
 
 
 def _metrics_line(name: str, m) -> str:
@@ -53,7 +87,8 @@ def _figures(result, out: Path) -> None:
     from .viz import draw_navigation, log_trajectories, plot_rounds
 
     if getattr(result, "rounds", None):
-        fig = plot_rounds(result.history, result.selected, title=result.extra.get("formula_unicode"))
+        fig = plot_rounds(result.history, result.selected,
+                          title=result.extra.get("formula_unicode"))
         fig.savefig(out / "rounds.png", dpi=120)
         plt.close(fig)
     n_show = 4
@@ -69,7 +104,7 @@ def _figures(result, out: Path) -> None:
         fig.tight_layout()
         fig.savefig(out / "trajectories.png", dpi=120)
         plt.close(fig)
-    names = TASKS[result.task].feature_names
+    names = get_task(result.task).feature_names
     log_trajectories(out / "trajectories.rrd", ro.states, phi, names=names,
                      application_id=f"ilcl_lite_{result.method}")
 
@@ -78,27 +113,29 @@ def _learn(args) -> int:
     from .methods import get_learn
 
     learn = get_learn(args.method)
-    out = Path(args.out) if args.out else default_out(args.task, args.seed, args.budget,
+    spec = get_task(args.task)
+    out = Path(args.out) if args.out else default_out(spec.name, args.seed, args.budget,
                                                       args.method)
     kwargs = dict(budget=args.budget, seed=args.seed, progress=not args.quiet)
     accepts = inspect.signature(learn).parameters
     if "out_dir" in accepts:
         kwargs.update(out_dir=out, resume=args.resume)
     elif args.resume:
-        print(f"error: --resume: method {args.method!r} does not write rounds to resume from",
-              file=sys.stderr)
-        return 2
+        return _error(f"--resume: method {args.method!r} does not write rounds to resume from")
     if args.rounds is not None:
         if "rounds" not in accepts:
-            print(f"error: --rounds: method {args.method!r} plays no rounds of the game",
-                  file=sys.stderr)
-            return 2
+            return _error(f"--rounds: method {args.method!r} plays no rounds of the game")
         if args.rounds < 1:
-            print(f"error: --rounds must be >= 1, got {args.rounds}", file=sys.stderr)
-            return 2
+            return _error(f"--rounds must be >= 1, got {args.rounds}")
         kwargs.update(rounds=args.rounds)
     try:
-        result = learn(args.task, **kwargs)
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        return _error(f"--out {out}: cannot create the run folder ({e.strerror or e})")
+    if not os.access(out, os.W_OK | os.X_OK):
+        return _error(f"--out {out}: the run folder is not writable")
+    try:
+        result = learn(spec, **kwargs)
     except KeyboardInterrupt:
         done = sorted(out.glob("round_*/round.json"))
         print(f"\ninterrupted: {len(done)} finished round(s) in {out}; continue with --resume",
@@ -108,7 +145,7 @@ def _learn(args) -> int:
           f"{result.wall_time:.0f}s")
     if result.constraint is not None:
         print(f"learned constraint: {result.extra.get('formula_unicode', result.constraint)}")
-    print(f"ground truth:       {TASKS[args.task].gt_constraint}")
+    print(f"ground truth:       {spec.gt_constraint}")
     print(_metrics_line("train split", result.metrics["train"]))
     if not args.no_transfer:
         tr = result.transfer(progress=not args.quiet, out_dir=out)
@@ -127,12 +164,19 @@ def _evaluate(args) -> int:
 
     out = Path(args.run)
     if not (out / "run.json").exists():
-        print(f"error: {out} is not an ILCL run folder (no run.json)", file=sys.stderr)
-        return 2
+        return _error(f"{out} is not an ILCL run folder (no run.json); give the folder "
+                      f"an ILCL `learn` wrote (its --out)")
+    if args.n < 1:
+        return _error(f"--n must be >= 1, got {args.n}")
+    if args.variant is not None and args.split != "test":
+        return _error("--variant picks a test environment: add --split test")
     result = load_result(out)
     kw = {} if args.variant is None else {"variant": args.variant}
     if args.split == "test" and args.variant is None:
         kw["variant"] = 0
+    if kw and not 0 <= kw["variant"] < n_test_envs(result.task):
+        return _error(f"--variant must be in 0..{n_test_envs(result.task) - 1} for "
+                      f"{result.task}, got {kw['variant']}")
     m = score(result.policy, result.task, split=args.split, n=args.n, **kw)
     print(f"selected round {result.selected}: {result.extra['formula_unicode']}")
     print(_metrics_line(f"{args.split} split" + (f" env {kw['variant']}" if kw else ""), m))
@@ -166,4 +210,9 @@ def main(argv=None) -> int:
     ep.add_argument("--variant", type=int, help="test environment (default 0 on the test split)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    return _learn(args) if args.command == "learn" else _evaluate(args)
+    try:
+        return _learn(args) if args.command == "learn" else _evaluate(args)
+    except RunFolderError as e:                  # a run folder the command cannot use
+        return _error(e.render(_flags(args)))
+    except ValueError as e:                      # bad input the library names (e.g. demos)
+        return _error(str(e))

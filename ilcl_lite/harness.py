@@ -33,15 +33,58 @@ from typing import Any, Callable
 import numpy as np
 
 from .metrics import Metrics, evaluate
-from .task_specs import get_task
+from .task_specs import TaskSpec, get_task
 
 __all__ = ["BUDGETS", "check_budget", "expert_rewards", "score", "score_transfer",
            "mean_metrics", "metrics_json", "read_transfer_record", "transfer_seconds",
-           "differing_keys", "claim_run_folder", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED"]
+           "differing_keys", "claim_run_folder", "read_json", "RunFolderError", "MethodResult",
+           "n_test_envs", "torch_threads", "EVAL_SEED"]
 
 BUDGETS = ("quick", "paper")
 EVAL_SEED = 20_000
 """Reset seed of the evaluation episodes (disjoint from training seeds and demo seeds)."""
+
+
+class RunFolderError(ValueError):
+    """A run folder the call cannot use: other settings or rounds, unfinished, a damaged file.
+
+    ``problem`` says what is wrong, ``fix`` what to do, naming the arguments to change as the
+    fields ``{resume}``, ``{out_dir}`` and ``{rounds}``: ``str(e)`` fills them with the keyword
+    arguments of ``ilcl.learn`` (:attr:`KEYWORDS`), the CLI with its flags (:meth:`render`).
+    """
+
+    KEYWORDS = {"resume": "resume=True", "out_dir": "another out_dir", "rounds": "rounds"}
+
+    def __init__(self, problem: str, fix: str):
+        super().__init__(problem, fix)
+        self.problem, self.fix = problem, fix
+
+    def render(self, terms: dict[str, str]) -> str:
+        """The message with the fields of ``fix`` filled from ``terms``."""
+        return f"{self.problem}; {self.fix.format_map(terms)}"
+
+    def __str__(self) -> str:
+        return self.render(self.KEYWORDS)
+
+    @classmethod
+    def damaged(cls, path, error: BaseException, fix: str) -> "RunFolderError":
+        """The error of a run-folder file that cannot be read (``error``: why)."""
+        why = str(error).strip().splitlines()
+        return cls(f"{path} is damaged ({type(error).__name__}{': ' + why[0] if why else ''})",
+                   fix)
+
+
+def read_json(path, fix: str) -> dict:
+    """The JSON object in the run-folder file ``path``; a :class:`RunFolderError` naming the
+    file (``fix``: what to do) if it is not one (truncated, overwritten)."""
+    try:
+        d = json.loads(Path(path).read_text())
+    except ValueError as e:                 # JSONDecodeError, UnicodeDecodeError
+        raise RunFolderError.damaged(path, e, fix) from e
+    if not isinstance(d, dict):
+        why = TypeError(f"holds a {type(d).__name__}, not an object")
+        raise RunFolderError.damaged(path, why, fix)
+    return d
 
 
 def check_budget(budget: str) -> str:
@@ -50,7 +93,7 @@ def check_budget(budget: str) -> str:
     return budget
 
 
-def n_test_envs(task: str) -> int:
+def n_test_envs(task: str | TaskSpec) -> int:
     """Number of fixed novel test environments of a task (``variant=0..n-1``)."""
     spec = get_task(task)
     if spec.name.startswith("navigation"):
@@ -63,27 +106,30 @@ def n_test_envs(task: str) -> int:
 
 
 @lru_cache(maxsize=64)
-def _expert_rewards(task: str, split: str, variant: int | None, n: int, seed: int) -> np.ndarray:
+def _expert_rewards(spec: TaskSpec, split: str, variant: int | None, n: int,
+                    seed: int) -> np.ndarray:
     from .envs import make_expert, make_task_env, rollout
 
-    env = make_task_env(task, split=split, **({} if variant is None else {"variant": variant}))
-    expert = make_expert(task)
+    env = make_task_env(spec.name, split=split,
+                        **({} if variant is None else {"variant": variant}))
+    expert = make_expert(spec.name)
     out = np.array([rollout(env, expert, seed=seed + i).rewards.sum() for i in range(n)])
     env.close()
     return out
 
 
-def expert_rewards(task: str, split: str = "train", variant: int | None = None, n: int = 20,
-                   seed: int = EVAL_SEED) -> np.ndarray:
+def expert_rewards(task: str | TaskSpec, split: str = "train", variant: int | None = None,
+                   n: int = 20, seed: int = EVAL_SEED) -> np.ndarray:
     """Episode rewards (n,) of the scripted expert, the REW reference of an environment.
 
     Train split without a variant: the shipped demonstrations' rewards (the paper's reference).
     Otherwise ``n`` expert rollouts in that split/variant (cached).
     """
+    spec = get_task(task)
     if split == "train" and variant is None:
         from .data import load_demos
-        return load_demos(task).rewards.sum(axis=1)
-    return _expert_rewards(task, split, variant, int(n), int(seed))
+        return load_demos(spec.name).rewards.sum(axis=1)
+    return _expert_rewards(spec, split, variant, int(n), int(seed))
 
 
 @contextmanager
@@ -103,14 +149,14 @@ def torch_threads(n: int | None):
         torch.set_num_threads(old)
 
 
-def score(policy, task: str, split: str = "train", variant: int | None = None, n: int = 100,
-          seed: int = EVAL_SEED) -> Metrics:
+def score(policy, task: str | TaskSpec, split: str = "train", variant: int | None = None,
+          n: int = 100, seed: int = EVAL_SEED) -> Metrics:
     """VR / REW / TR of ``n`` deterministic episodes of ``policy`` under the task's GT formula."""
+    spec = get_task(task)
     env_kwargs = {"split": split, **({} if variant is None else {"variant": variant})}
     with torch_threads(1):
         ro = policy.sample(n, seed=seed, **env_kwargs)
-    return evaluate(get_task(task).gt_formula(), ro.states, ro.rewards,
-                    expert_rewards(task, split, variant))
+    return evaluate(spec.gt_formula(), ro.states, ro.rewards, expert_rewards(spec, split, variant))
 
 
 def mean_metrics(items: list[Metrics]) -> Metrics:
@@ -122,7 +168,8 @@ def mean_metrics(items: list[Metrics]) -> Metrics:
                    tr=float(np.mean([m.tr for m in items])), n=int(sum(m.n for m in items)))
 
 
-def score_transfer(train_fresh: Callable[[dict, int], Any], task: str, split: str = "test",
+def score_transfer(train_fresh: Callable[[dict, int], Any], task: str | TaskSpec,
+                   split: str = "test",
                    variants: int | list[int] | None = None, n: int = 100, seed: int = 0,
                    progress: bool = True, out_dir=None) -> dict:
     """Train a fresh policy in each fixed ``split`` environment and score it there.
@@ -133,23 +180,25 @@ def score_transfer(train_fresh: Callable[[dict, int], Any], task: str, split: st
     environments already done, so an interrupted transfer resumes.  Returns ``{"per_env":
     {variant: Metrics}, "mean": Metrics}``.
     """
-    n_all = n_test_envs(task)
+    spec = get_task(task)
+    n_all = n_test_envs(spec)
     if variants is None:
         chosen = list(range(n_all))
     elif isinstance(variants, int):
         if not 1 <= variants <= n_all:
-            raise ValueError(f"variants must be in 1..{n_all} for {task}, got {variants}")
+            raise ValueError(f"variants must be in 1..{n_all} for {spec.name}, got {variants}")
         chosen = list(range(variants))
     else:
         chosen = [int(v) for v in variants]
         bad = [v for v in chosen if not 0 <= v < n_all]
         if bad or not chosen:
-            raise ValueError(f"test variants of {task} are 0..{n_all - 1}, got {variants}")
+            raise ValueError(f"test variants of {spec.name} are 0..{n_all - 1}, "
+                             f"got {variants}")
     from tqdm.auto import tqdm
 
     folder = None if out_dir is None else Path(out_dir) / "transfer"
     per_env = {}
-    for v in tqdm(chosen, desc=f"transfer {task}", disable=not progress, leave=False):
+    for v in tqdm(chosen, desc=f"transfer {spec.name}", disable=not progress, leave=False):
         record = None if folder is None else read_transfer_record(out_dir, v, n, seed, split)
         if record is not None:
             per_env[v] = record[0]
@@ -157,7 +206,7 @@ def score_transfer(train_fresh: Callable[[dict, int], Any], task: str, split: st
         kw = {"split": split, "variant": v}
         t0 = time.perf_counter()
         policy = train_fresh(kw, seed + 1000 * (v + 1))
-        per_env[v] = score(policy, task, split=split, variant=v, n=n)
+        per_env[v] = score(policy, spec, split=split, variant=v, n=n)
         seconds = time.perf_counter() - t0
         if folder is not None:
             folder.mkdir(parents=True, exist_ok=True)
@@ -175,10 +224,14 @@ def read_transfer_record(out_dir, variant: int, n: int, seed: int,
     path = Path(out_dir) / "transfer" / f"{split}_{variant}.json"
     if not path.exists():
         return None
-    d = json.loads(path.read_text())
-    if d["n"] != n or d["seed"] != seed:
-        return None
-    return Metrics(d["VR"], d["REW"], d["TR"], d["n"]), float(d.get("seconds", 0.0))
+    fix = "delete it to train and score that environment again"
+    d = read_json(path, fix)
+    try:
+        if d["n"] != n or d["seed"] != seed:
+            return None
+        return Metrics(d["VR"], d["REW"], d["TR"], d["n"]), float(d.get("seconds", 0.0))
+    except (KeyError, TypeError, ValueError) as e:
+        raise RunFolderError.damaged(path, e, fix) from e
 
 
 def differing_keys(held: dict, now: dict) -> list[str]:
@@ -189,13 +242,14 @@ def differing_keys(held: dict, now: dict) -> list[str]:
 
 def claim_run_folder(folder, settings: dict, advice: str) -> None:
     """Write ``settings`` to ``folder/run.json``; if the folder already holds other settings,
-    raise ValueError naming the differing keys (``advice``: what the caller can do instead)."""
+    raise a :class:`RunFolderError` naming the differing keys (``advice``: what the caller can
+    do instead, its ``fix``)."""
     path = Path(folder) / "run.json"
     if path.exists():
-        held = json.loads(path.read_text())
+        held = read_json(path, advice)
         if held != settings:
-            raise ValueError(f"{folder} holds a run with different settings "
-                             f"({', '.join(differing_keys(held, settings))}); {advice}")
+            raise RunFolderError(f"{folder} holds a run with different settings "
+                                 f"({', '.join(differing_keys(held, settings))})", advice)
     path.write_text(json.dumps(settings, indent=2) + "\n")
 
 

@@ -17,8 +17,11 @@
 constraint in each fixed test environment and scores VR / REW / TR against GT there.
 
 Every round is written to ``out_dir`` (``round_<k>/``: ``policy.pt``, ``samples.npz``,
-``round.json``) as soon as it finishes, so a crash or Ctrl-C loses at most the round in progress and
-``resume=True`` continues from the last finished round.
+``round.json``, written last) as soon as it finishes, so a crash or Ctrl-C loses at most the round
+in progress and ``resume=True`` continues from the last finished round.  Resuming loads rounds 0,
+1, .. up to the first one missing; that round and every round after it are computed again (round k
+depends on the earlier rounds), so deleting a round folder recomputes it and the later rounds.  A
+damaged file of a round raises a :class:`~ilcl_lite.harness.RunFolderError` naming it.
 
 Choices the paper leaves open, pinned here:
 
@@ -61,12 +64,13 @@ import torch
 from tqdm.auto import tqdm
 
 from .data import load_demos
-from .harness import MethodResult, check_budget, claim_run_folder, score
+from .harness import (MethodResult, RunFolderError, check_budget, claim_run_folder, read_json,
+                      score)
 from .logic import TRUE, Formula, parse, pretty, robustness, to_text
 from .metrics import Metrics
 from .mining import MiningConfig, mine
 from .rl import CRLConfig, Policy, train
-from .task_specs import get_task
+from .task_specs import TaskSpec, get_task
 
 __all__ = ["ILCLConfig", "ILCLResult", "Round", "learn", "learn_delay", "transfer",
            "expert_action_error", "load_result", "mine_round", "round_seed", "transfer_trainer"]
@@ -215,8 +219,8 @@ def round_seed(seed: int, k: int) -> int:
     return seed * 1000 + k
 
 
-def mine_round(cfg: ILCLConfig, task: str, expert_states, learner_states, seed: int, k: int,
-               earlier: Sequence[Formula] = (), progress: bool = False):
+def mine_round(cfg: ILCLConfig, task: str | TaskSpec, expert_states, learner_states, seed: int,
+               k: int, earlier: Sequence[Formula] = (), progress: bool = False):
     """Round ``k``'s GA-TL-Mining of the game (Eq. 4): ``cfg.mining`` against Xi_{1:k}.
 
     expert_states: (N_E, T+1, k); learner_states: (N_L, T+1, k), the learner set so far;
@@ -242,52 +246,86 @@ def _save_round(out: Path, r: Round, samples, names) -> None:
 
 
 def _load_round(out: Path, k: int, names):
+    """``(Round, samples)`` of round ``k`` in ``out``, None if it is not finished (no
+    ``round.json``); a RunFolderError naming the file if a file of the round is damaged."""
     d = out / f"round_{k}"
     if not (d / "round.json").exists():
         return None
-    info = json.loads((d / "round.json").read_text())
-    z = np.load(d / "samples.npz")
-    r = Round(k=k, formula=parse(info["formula"], names=names), fitness=info["fitness"],
-              policy=Policy.load(d / "policy.pt"),
-              metrics=Metrics(info["VR"], info["REW"], info["TR"], info["n"]),
-              action_error=info["action_error"], n_learner_total=info["n_learner_total"],
-              seconds=info["seconds"], mining_seconds=info["mining_seconds"])
-    return r, (z["states"], z["actions"], z["rewards"])
+    fix = (f"delete round_{k} and rerun with {{resume}} to recompute that round and the ones "
+           f"after it")
+    info = read_json(d / "round.json", fix)
+    try:
+        kw = dict(formula=parse(info["formula"], names=names), fitness=float(info["fitness"]),
+                  metrics=Metrics(info["VR"], info["REW"], info["TR"], info["n"]),
+                  action_error=info["action_error"], n_learner_total=info["n_learner_total"],
+                  seconds=info["seconds"], mining_seconds=info["mining_seconds"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise RunFolderError.damaged(d / "round.json", e, fix) from e
+    try:
+        with np.load(d / "samples.npz") as z:
+            samples = (z["states"], z["actions"], z["rewards"])
+    except Exception as e:              # BadZipFile, EOFError, ValueError, ...: unreadable
+        raise RunFolderError.damaged(d / "samples.npz", e, fix) from e
+    try:
+        policy = Policy.load(d / "policy.pt")
+    except Exception as e:              # torch: RuntimeError, KeyError, EOFError, ...
+        raise RunFolderError.damaged(d / "policy.pt", e, fix) from e
+    return Round(k=k, policy=policy, **kw), samples
 
 
-def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
+def _finished_rounds(out: Path) -> list[int]:
+    """Sorted k of the finished rounds in ``out`` (``round_<k>/round.json``)."""
+    ks = (p.parent.name.removeprefix("round_") for p in out.glob("round_*/round.json"))
+    return sorted(int(k) for k in ks if k.isdigit())
+
+
+def _recompute_after(out: Path, k: int) -> None:
+    """Round ``k`` is missing: unmark the finished rounds after it (their ``round.json``), which
+    depend on it and are computed again."""
+    later = [j for j in _finished_rounds(out) if j > k]
+    if later:
+        log.warning("%s: round_%d is missing; rounds %s after it are computed again", out, k,
+                    ", ".join(map(str, later)))
+    for j in later:
+        (out / f"round_{j}" / "round.json").unlink()
+
+
+def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: int = 0,
           config: ILCLConfig | None = None, progress: bool = True, out_dir=None,
           resume: bool = False, method: str = "ilcl", rounds: int | None = None) -> ILCLResult:
     """Run ILCL on ``task``; returns the ``ILCLResult`` (selected constraint, policy, history).
 
     ``config`` overrides the ``budget`` preset, ``rounds`` (N) the config's.  ``out_dir``: write
     every finished round there; ``resume``: continue from the rounds already in ``out_dir`` (same
-    settings required, except that a run may continue for more rounds than it was started with).
+    settings required, except that a run may continue for more rounds than it was started with;
+    see the module docstring for missing and damaged rounds).  A folder that cannot serve the
+    call raises a :class:`~ilcl_lite.harness.RunFolderError`.
     """
     spec = get_task(task)
     cfg = config or ILCLConfig.preset(budget, delay=method == "ilcl-delay")
     if rounds is not None:
         cfg = replace(cfg, rounds=rounds)
     names = spec.feature_names
-    demos = load_demos(task)
+    demos = load_demos(spec.name)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        meta = {"method": method, "task": task, "budget": budget, "seed": seed,
+        meta = {"method": method, "task": spec.name, "budget": budget, "seed": seed,
                 "config": cfg.to_json(), "demos": demos.fingerprint()}
         if resume:
             _allow_more_rounds(out, meta)
-            claim_run_folder(out, meta, "use another out_dir or drop resume")
+            claim_run_folder(out, meta, "use {out_dir} for this run" if _finished_rounds(out)
+                             else "drop {resume} to start it again, or use {out_dir}")
         else:
-            stale = sorted(out.glob("round_*/round.json"))
-            if stale:
-                raise ValueError(f"{out} already holds finished rounds; pass resume=True to "
-                                 f"continue them or choose an empty out_dir")
+            if _finished_rounds(out):
+                raise RunFolderError(f"{out} already holds finished rounds",
+                                     "add {resume} to continue them, or {out_dir} for a new run")
             (out / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
     t_start = time.perf_counter()
     rounds: list[Round] = []
     learner: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []   # Xi_{1:k}
-    bar = tqdm(total=cfg.rounds + 1, desc=f"ILCL {task}", disable=not progress, unit="round")
+    bar = tqdm(total=cfg.rounds + 1, desc=f"ILCL {spec.name}", disable=not progress,
+               unit="round")
 
     def finish(r: Round, samples):
         rounds.append(r)
@@ -297,13 +335,17 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
         bar.set_postfix(phi=pretty(r.formula, names)[:40], VR=f"{r.metrics.vr:.0f}%",
                         REW=f"{r.metrics.rew:.2f}")
 
+    resuming = out is not None and resume
     for k in range(cfg.rounds + 1):
-        loaded = _load_round(out, k, names) if (out is not None and resume) else None
+        loaded = _load_round(out, k, names) if resuming else None
         if loaded is not None:
             r, samples = loaded
             learner.append(samples)
             finish(r, samples)
             continue
+        if resuming:                                   # the first missing round
+            _recompute_after(out, k)
+            resuming = False
         t0 = time.perf_counter()
         crl_seed = round_seed(seed, k)
         if k == 0:                                     # pi_1: reward only
@@ -313,7 +355,7 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
             feasible = None
         else:                                          # Eq. (4): mine against Xi_{1:k}
             states = np.concatenate([s[0] for s in learner])
-            res = mine_round(cfg, task, demos.states, states, seed, k,
+            res = mine_round(cfg, spec, demos.states, states, seed, k,
                              [r.formula for r in rounds[1:]], progress)
             phi, fit, mining_s = res.formula, float(res.fitness), time.perf_counter() - t0
             if not np.all(np.atleast_1d(robustness(phi, demos.states)) > 0):
@@ -327,7 +369,7 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
         samples = (ro.states[keep], ro.actions[keep], ro.rewards[keep])
         learner.append(samples)
         r = Round(k=k, formula=phi, fitness=fit, policy=policy, metrics=score(
-            policy, task, n=cfg.n_eval), action_error=expert_action_error(
+            policy, spec, n=cfg.n_eval), action_error=expert_action_error(
             policy, demos, cfg.select_samples, seed=crl_seed),
             n_learner_total=int(sum(len(s[0]) for s in learner)),
             seconds=time.perf_counter() - t0, mining_seconds=mining_s)
@@ -336,11 +378,10 @@ def learn(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
                  r.seconds)
         finish(r, samples)
     bar.close()
-    return _result(method, task, seed, budget, cfg, rounds, names,
-                   time.perf_counter() - t_start)
+    return _result(method, spec, seed, budget, cfg, rounds, time.perf_counter() - t_start)
 
 
-def learn_delay(task: str = "navigation-gt1", budget: str = "quick", seed: int = 0,
+def learn_delay(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: int = 0,
                 config: ILCLConfig | None = None, progress: bool = True, out_dir=None,
                 resume: bool = False, rounds: int | None = None) -> ILCLResult:
     """ILCL-Delay: ILCL with the trajectory cost charged at the last step only (ablation)."""
@@ -358,15 +399,16 @@ def _allow_more_rounds(out: Path, meta: dict) -> None:
     path = out / "run.json"
     if not path.exists():
         return
-    held = json.loads(path.read_text())
+    held = read_json(path, "use {out_dir} for this run")
     n = meta["config"]["rounds"]
     if held.get("config", {}).get("rounds") == n or \
             {**held, "config": {**held.get("config", {}), "rounds": n}} != meta:
         return                                          # same N, or other changes: claim decides
-    finished = len(list(out.glob("round_*/round.json")))
-    if finished > n + 1:
-        raise ValueError(f"{out} holds {finished} finished rounds (0..{finished - 1}); "
-                         f"rounds={n} would leave some out, pass rounds >= {finished - 1}")
+    finished = _finished_rounds(out)
+    if finished and finished[-1] > n:
+        raise RunFolderError(f"{out} holds {len(finished)} finished rounds (up to {finished[-1]})",
+                             f"{{rounds}}={n} would leave some out, pass {{rounds}} >= "
+                             f"{finished[-1]}")
     path.write_text(json.dumps(meta, indent=2) + "\n")
 
 
@@ -377,7 +419,7 @@ class _Traj:
     rewards: np.ndarray
 
 
-def transfer_trainer(task: str, formula: Formula, crl: CRLConfig):
+def transfer_trainer(task: str | TaskSpec, formula: Formula, crl: CRLConfig):
     """``train_fresh(env_kwargs, seed) -> Policy``: a fresh Logic-CRL policy under ``formula`` in
     one environment of ``task`` (no demonstrations: they come from the train split)."""
     env_id = get_task(task).env_id
@@ -388,8 +430,9 @@ def transfer_trainer(task: str, formula: Formula, crl: CRLConfig):
     return train_fresh
 
 
-def _result(method, task, seed, budget, cfg, rounds, names, wall) -> ILCLResult:
-    spec = get_task(task)
+def _result(method: str, spec: TaskSpec, seed: int, budget: str, cfg: ILCLConfig,
+            rounds: list[Round], wall: float) -> ILCLResult:
+    names = spec.feature_names
     selected = int(np.argmin([r.action_error for r in rounds]))        # Eq. (13)
     best = rounds[selected]
     history = [{"round": r.k, "formula": to_text(r.formula, names),
@@ -398,10 +441,10 @@ def _result(method, task, seed, budget, cfg, rounds, names, wall) -> ILCLResult:
                 "action_error": r.action_error, "n_learner": r.n_learner_total,
                 "seconds": r.seconds, "mining_seconds": r.mining_seconds} for r in rounds]
     result = ILCLResult(
-        method=method, task=task, seed=seed, budget=budget, policy=best.policy,
+        method=method, task=spec.name, seed=seed, budget=budget, policy=best.policy,
         constraint=to_text(best.formula, names), metrics={"train": best.metrics},
         history=history, wall_time=wall,
-        train_fresh=transfer_trainer(task, best.formula, cfg.transfer_crl), rounds=rounds,
+        train_fresh=transfer_trainer(spec, best.formula, cfg.transfer_crl), rounds=rounds,
         selected=selected, names=names, config=cfg,
         extra={"formula": to_text(best.formula, names),
                "formula_unicode": pretty(best.formula, names),
@@ -410,7 +453,7 @@ def _result(method, task, seed, budget, cfg, rounds, names, wall) -> ILCLResult:
     return result
 
 
-def transfer(result: ILCLResult, task: str | None = None, split: str = "test",
+def transfer(result: ILCLResult, task: str | TaskSpec | None = None, split: str = "test",
              progress: bool = True, out_dir=None) -> dict:
     """Fresh Logic-CRL policies under ``result``'s constraint in the test environments of
     ``task`` (default: the task it was learned on), scored against GT there.
@@ -418,26 +461,33 @@ def transfer(result: ILCLResult, task: str | None = None, split: str = "test",
     Returns (and stores as ``result.transfer_result``) ``{"per_env": {variant: Metrics},
     "mean": Metrics}``.
     """
-    if task is not None and task != result.task:
+    if task is not None and get_task(task).name != result.task:
         raise ValueError(f"the result was learned on {result.task!r}; transfer goes to the test "
-                         f"environments of that task, got task={task!r}")
+                         f"environments of that task, got task={get_task(task).name!r}")
     return result.transfer(split=split, progress=progress, out_dir=out_dir)
 
 
 def load_result(out_dir) -> ILCLResult:
-    """Rebuild the ``ILCLResult`` of a finished run from its ``out_dir`` (all rounds on disk)."""
+    """Rebuild the ``ILCLResult`` of a finished run from its ``out_dir`` (all rounds on disk);
+    a :class:`~ilcl_lite.harness.RunFolderError` if it is unfinished or a file is damaged."""
     out = Path(out_dir)
-    meta = json.loads((out / "run.json").read_text())
-    cfg = _config_from_json(meta["config"])
-    names = get_task(meta["task"]).feature_names
+    path = out / "run.json"
+    fix = "learn the run again in {out_dir}"
+    meta = read_json(path, fix)
+    try:
+        cfg = _config_from_json(meta["config"])
+        spec = get_task(meta["task"])
+        method, seed, budget = meta["method"], meta["seed"], meta["budget"]
+    except (KeyError, TypeError, ValueError) as e:
+        raise RunFolderError.damaged(path, e, fix) from e
     rounds = []
     for k in range(cfg.rounds + 1):
-        loaded = _load_round(out, k, names)
+        loaded = _load_round(out, k, spec.feature_names)
         if loaded is None:
-            raise ValueError(f"{out} has only {k} of {cfg.rounds + 1} rounds; resume the run first")
+            raise RunFolderError(f"{out} has only {k} of {cfg.rounds + 1} rounds",
+                                 "continue the run with {resume} first")
         rounds.append(loaded[0])
-    return _result(meta["method"], meta["task"], meta["seed"], meta["budget"], cfg, rounds,
-                   names, float(sum(r.seconds for r in rounds)))
+    return _result(method, spec, seed, budget, cfg, rounds, float(sum(r.seconds for r in rounds)))
 
 
 def _config_from_json(d: dict) -> ILCLConfig:

@@ -1,7 +1,8 @@
 """The registry of methods the harness and the CLI run: ILCL, its Delay ablation, the baselines.
 
 Every entry names a ``learn(task, budget="quick", seed=0, config=None, progress=True) ->
-ilcl_lite.harness.MethodResult``; modules are imported only when a method is used.
+ilcl_lite.harness.MethodResult`` (``task``: a name or a ``TaskSpec``); modules are imported only
+when a method is used.
 """
 
 from __future__ import annotations

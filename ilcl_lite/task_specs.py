@@ -102,9 +102,12 @@ TASKS: dict[str, TaskSpec] = {
 }
 
 
-def get_task(name: str) -> TaskSpec:
-    """The TaskSpec called ``name`` (``navigation-gt1``, ``navigation-gt2``, ``wiping``, ``peg``)."""
+def get_task(task: str | TaskSpec) -> TaskSpec:
+    """The TaskSpec of a task name (``navigation-gt1``, ``navigation-gt2``, ``wiping``, ``peg``);
+    a TaskSpec is returned as is, so every function taking ``task`` accepts either."""
+    if isinstance(task, TaskSpec):
+        return task
     try:
-        return TASKS[name]
-    except KeyError:
-        raise ValueError(f"unknown task {name!r}; known tasks: {', '.join(TASKS)}") from None
+        return TASKS[task]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown task {task!r}; known tasks: {', '.join(TASKS)}") from None

@@ -1,12 +1,20 @@
 """``python -m ilcl_lite learn / evaluate`` on the quick ILCL run (shared with tests/test_ilcl.py
-and notebooks 00/06/07: whichever runs first computes ``runs/quick/navigation-gt1/0``)."""
+and notebooks 00/06/07: whichever runs first computes ``runs/quick/navigation-gt1/0``), and the
+errors a user can cause, each one line naming the flag or file, exit code 2 (in this process, on
+fake run folders or copies of the quick run: seconds)."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+from ilcl_lite import cli, ilcl
 from ilcl_lite.cli import default_out
+from ilcl_lite.data import load_demos
+from ilcl_lite.ilcl import ILCLConfig
 from ilcl_lite.logic import parse
 from ilcl_lite.task_specs import get_task
 
@@ -64,3 +72,154 @@ def test_learn_runs_a_baseline_through_the_same_harness(tmp_path):
     assert p.returncode == 2 and "does not write rounds" in p.stderr
     p = _cli("learn", "--method", "icrl", "--task", TASK, "--rounds", "3", "--out", str(tmp_path))
     assert p.returncode == 2 and "plays no rounds" in p.stderr
+
+
+# -- errors a user can cause: one line naming the flag, exit code 2, no traceback ---------------
+def _error_line(capsys, *argv) -> str:
+    """The stderr line of ``python -m ilcl_lite *argv`` run in this process, which must fail
+    with exit code 2 and exactly one line."""
+    code = cli.main([*argv])
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+@pytest.fixture
+def no_training(monkeypatch):
+    """Every error below is found before training: training fails the test."""
+    def train(*args, **kwargs):
+        raise AssertionError("the CLI trained instead of refusing")
+    monkeypatch.setattr(ilcl, "train", train)
+
+
+def _fake_run(folder: Path, finished: int) -> Path:
+    """A quick ILCL run folder of TASK, seed 0, as learn's checks see it: its run.json and the
+    round.json markers of rounds 0..finished-1 (no policies)."""
+    meta = {"method": "ilcl", "task": TASK, "budget": "quick", "seed": 0,
+            "config": ILCLConfig.preset("quick").to_json(), "demos": load_demos(TASK).fingerprint()}
+    folder.mkdir(parents=True)
+    (folder / "run.json").write_text(json.dumps(meta))
+    for k in range(finished):
+        (folder / f"round_{k}").mkdir()
+        (folder / f"round_{k}" / "round.json").write_text("{}")
+    return folder
+
+
+def test_learn_again_names_resume_and_out(capsys, monkeypatch, tmp_path, no_training):
+    monkeypatch.chdir(tmp_path)
+    _fake_run(tmp_path / default_out(TASK, 0, "quick"), finished=3)
+    line = _error_line(capsys, "learn", "--task", TASK, "--quiet")
+    assert line == (f"error: {default_out(TASK, 0, 'quick')} already holds finished rounds; "
+                    f"add --resume to continue them, or --out DIR for a new run")
+
+
+def test_resume_with_other_settings_names_out(capsys, tmp_path, no_training):
+    run = _fake_run(tmp_path / "run", finished=3)
+    line = _error_line(capsys, "learn", "--task", TASK, "--seed", "1", "--resume", "--quiet",
+                       "--out", str(run))
+    assert "different settings (seed)" in line and line.endswith("use --out DIR for this run")
+    empty = _fake_run(tmp_path / "empty", finished=0)
+    line = _error_line(capsys, "learn", "--task", TASK, "--budget", "paper", "--resume",
+                       "--out", str(empty))
+    assert "different settings (budget, config)" in line
+    assert line.endswith("drop --resume to start it again, or use --out DIR")
+
+
+def test_fewer_rounds_than_finished_names_rounds(capsys, tmp_path, no_training):
+    run = _fake_run(tmp_path / "run", finished=3)
+    line = _error_line(capsys, "learn", "--task", TASK, "--resume", "--rounds", "1",
+                       "--out", str(run))
+    assert "3 finished rounds" in line and line.endswith("pass --rounds >= 2")
+    assert "rounds=" not in line.replace("--rounds=", "")
+
+
+def test_evaluate_an_unfinished_run_names_the_resume_command(capsys, tmp_path):
+    run = _fake_run(tmp_path / "run", finished=0)
+    line = _error_line(capsys, "evaluate", str(run))
+    assert line == (f"error: {run} has only 0 of 3 rounds; continue the run with `python -m "
+                    f"ilcl_lite learn --task {TASK} --budget quick --seed 0 --rounds 2 --out {run} "
+                    f"--resume` first")
+    assert "not an ILCL run folder" in _error_line(capsys, "evaluate", str(tmp_path))
+    assert "--n must be >= 1" in _error_line(capsys, "evaluate", str(run), "--n", "0")
+    assert "--split test" in _error_line(capsys, "evaluate", str(run), "--variant", "1")
+
+
+def test_an_out_that_cannot_be_a_folder_names_out(capsys, tmp_path, no_training):
+    (tmp_path / "file").write_text("")
+    line = _error_line(capsys, "learn", "--task", TASK, "--out", str(tmp_path / "file" / "run"))
+    assert line.startswith(f"error: --out {tmp_path / 'file' / 'run'}: cannot create")
+
+
+def test_damaged_demos_are_one_line_naming_the_file(capsys, monkeypatch, tmp_path, no_training):
+    data = tmp_path / "data"
+    shutil.copytree(REPO / "data" / TASK, data / TASK)
+    demos = data / TASK / "demos.npz"
+    demos.write_bytes(demos.read_bytes()[:1000])                    # truncated
+    monkeypatch.setenv("ILCL_LITE_DATA", str(data))
+    line = _error_line(capsys, "learn", "--task", TASK, "--out", str(tmp_path / "run"))
+    assert str(demos) in line
+
+
+def test_a_bug_still_shows_its_traceback(monkeypatch, tmp_path):
+    def learn(*args, **kwargs):
+        raise RuntimeError("a bug")
+    monkeypatch.setattr(ilcl, "learn", learn)
+    with pytest.raises(RuntimeError, match="a bug"):
+        cli.main(["learn", "--task", TASK, "--out", str(tmp_path)])
+
+
+@pytest.fixture
+def run_copy(quick_ilcl, tmp_path):
+    """A copy of the finished quick run (its rounds; no transfer records)."""
+    copy = tmp_path / "run"
+    shutil.copytree(RUN, copy, ignore=shutil.ignore_patterns("transfer", "*.png", "*.rrd"))
+    return copy
+
+
+@pytest.mark.parametrize("name", ["round.json", "samples.npz", "policy.pt"])
+def test_a_damaged_round_file_is_named_with_the_way_back(capsys, run_copy, no_training, name):
+    path = run_copy / "round_1" / name
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])  # truncated
+    line = _error_line(capsys, "learn", "--task", TASK, "--resume", "--quiet", "--no-transfer",
+                       "--out", str(run_copy))
+    assert line.startswith(f"error: {path} is damaged (")
+    assert line.endswith("delete round_1 and rerun with --resume to recompute that round and "
+                         "the ones after it")
+    line = _error_line(capsys, "evaluate", str(run_copy))
+    assert line.startswith(f"error: {path} is damaged (") and f"--out {run_copy} --resume`" in line
+
+
+def test_a_deleted_round_is_recomputed_with_the_rounds_after_it(run_copy, monkeypatch):
+    """The way back the damaged-round error gives: resuming after deleting round_1 trains round
+    1 again, and round 2 (computed from the old round 1) is no longer taken as finished."""
+    class Trained(Exception):
+        pass
+
+    def train(*args, **kwargs):
+        raise Trained
+    monkeypatch.setattr(ilcl, "train", train)
+    shutil.rmtree(run_copy / "round_1")
+    with pytest.raises(Trained):
+        ilcl.learn(TASK, out_dir=run_copy, resume=True, progress=False)
+    assert (run_copy / "round_0" / "round.json").exists()
+    assert not (run_copy / "round_2" / "round.json").exists()
+
+
+def test_a_damaged_transfer_record_is_named(capsys, run_copy, no_training):
+    record = run_copy / "transfer" / "test_0.json"
+    record.parent.mkdir()
+    record.write_text('{"VR": 1.0, "RE')
+    line = _error_line(capsys, "learn", "--task", TASK, "--resume", "--quiet",
+                       "--out", str(run_copy))
+    assert line.startswith(f"error: {record} is damaged (JSONDecodeError")
+    assert line.endswith("delete it to train and score that environment again")
+
+
+def test_learn_takes_a_spec_and_records_its_name(run_copy, no_training):
+    spec = get_task(TASK)
+    result = ilcl.learn(spec, out_dir=run_copy, resume=True, progress=False)
+    assert result.task == TASK and result.to_json()["task"] == TASK
+    assert json.loads((run_copy / "run.json").read_text())["task"] == TASK
+    assert cli.main(["evaluate", str(run_copy), "--n", "2"]) == 0

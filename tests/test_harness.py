@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from ilcl_lite.envs import make_expert, make_task_env, rollout
-from ilcl_lite.harness import (MethodResult, expert_rewards, mean_metrics, score,
-                               score_transfer, n_test_envs)
+from ilcl_lite.harness import (MethodResult, RunFolderError, expert_rewards, mean_metrics,
+                               score, score_transfer, n_test_envs)
 from ilcl_lite.metrics import Metrics
+from ilcl_lite.task_specs import TASKS, get_task
 
 TASK = "navigation-gt1"
 
@@ -66,3 +67,34 @@ def test_bad_variants_and_results_without_transfer_are_rejected():
     with pytest.raises(ValueError, match="cannot transfer"):
         result.transfer()
     assert result.to_json()["metrics"]["train"] == {"VR": 1.0, "REW": 0.5, "TR": 0.0, "n": 3}
+
+
+def test_a_task_is_its_name_or_its_spec():
+    spec = get_task(TASK)
+    assert get_task(spec) is spec and spec is TASKS[TASK]
+    with pytest.raises(ValueError, match="unknown task 'nowhere'"):
+        get_task("nowhere")
+    assert n_test_envs(spec) == n_test_envs(TASK)
+    np.testing.assert_array_equal(expert_rewards(spec, "test", 1), expert_rewards(TASK, "test", 1))
+    np.testing.assert_array_equal(expert_rewards(spec), expert_rewards(TASK))
+    assert score(ScriptedPolicy(), spec, split="test", variant=1, n=5) == \
+        score(ScriptedPolicy(), TASK, split="test", variant=1, n=5)
+
+
+def test_transfer_to_a_spec_keeps_the_records_of_its_name(tmp_path):
+    policy = ScriptedPolicy()
+    by_spec = score_transfer(lambda kw, s: policy, get_task(TASK), variants=[1], n=5,
+                             progress=False, out_dir=tmp_path)
+    by_name = score_transfer(lambda kw, s: pytest.fail("retrained"), TASK, variants=[1], n=5,
+                             progress=False, out_dir=tmp_path)
+    assert by_spec["mean"] == by_name["mean"]
+
+
+def test_a_damaged_transfer_record_is_named(tmp_path):
+    score_transfer(lambda kw, s: ScriptedPolicy(), TASK, variants=[0], n=5, progress=False,
+                   out_dir=tmp_path)
+    record = tmp_path / "transfer" / "test_0.json"
+    record.write_text(record.read_text()[:20])                     # truncated
+    with pytest.raises(RunFolderError, match=r"test_0\.json is damaged .*delete it"):
+        score_transfer(lambda kw, s: pytest.fail("retrained"), TASK, variants=[0], n=5,
+                       progress=False, out_dir=tmp_path)

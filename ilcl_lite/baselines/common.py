@@ -37,7 +37,7 @@ import numpy as np
 import torch.nn as nn
 
 from ..harness import MethodResult, check_budget, score, torch_threads
-from ..task_specs import get_task
+from ..task_specs import TaskSpec, get_task
 
 __all__ = ["constraint_features", "reward_features", "select", "mlp", "make_config", "finish",
            "expert_data", "torch_threads", "N_EVAL"]
@@ -53,12 +53,12 @@ _REWARD_FEATURES = {
 }
 
 
-def constraint_features(task: str) -> tuple[int, ...]:
+def constraint_features(task: str | TaskSpec) -> tuple[int, ...]:
     """Sorted state indices read by the atoms of the task's GT constraint."""
     return get_task(task).gt_features
 
 
-def reward_features(task: str) -> tuple[int, ...]:
+def reward_features(task: str | TaskSpec) -> tuple[int, ...]:
     """State indices the task's env reward depends on (table in the module docstring)."""
     spec = get_task(task)
     return tuple(spec.feature_names.index(n) for n in _REWARD_FEATURES[spec.name])
@@ -108,27 +108,27 @@ def make_config(cls, config, budget: str, presets: dict[str, dict]):
     return cls(**overrides)
 
 
-def expert_data(task: str):
+def expert_data(task: str | TaskSpec):
     """``(states (N, T+1, k), actions (N, T, m))`` of the shipped demonstrations, float32."""
     from ..data import load_demos
 
-    d = load_demos(task)
+    d = load_demos(get_task(task).name)
     return d.states.astype(np.float32), d.actions.astype(np.float32)
 
 
-def finish(method: str, task: str, seed: int, budget: str, policy, t_start: float, *,
+def finish(method: str, spec: TaskSpec, seed: int, budget: str, policy, t_start: float, *,
            constraint: str, history: list[dict], train_fresh: Callable[[dict, int], Any],
            constraint_fn: Callable[[np.ndarray], np.ndarray] | None = None,
            extra: dict | None = None, n_eval: int = N_EVAL) -> MethodResult:
-    """The method's result: ``metrics["train"] = score(policy, task, n=n_eval)``.
+    """The method's result: ``metrics["train"] = score(policy, spec, n=n_eval)``.
 
     ``wall_time`` is the time since ``t_start`` (``time.perf_counter()``) *before* scoring, i.e.
     the learning time.
     """
     wall = time.perf_counter() - t_start
-    result = MethodResult(method=method, task=task, seed=seed, budget=budget, policy=policy,
+    result = MethodResult(method=method, task=spec.name, seed=seed, budget=budget, policy=policy,
                           constraint=constraint, history=history, wall_time=wall,
                           extra=dict(extra or {}), train_fresh=train_fresh,
                           constraint_fn=constraint_fn)
-    result.metrics["train"] = score(policy, task, split="train", n=n_eval)
+    result.metrics["train"] = score(policy, spec, split="train", n=n_eval)
     return result

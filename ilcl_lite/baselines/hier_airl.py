@@ -50,6 +50,7 @@ import torch.nn.functional as F
 from .common import make_config
 from .option_gail import OptionDiscriminator, OptionGAILConfig, Transitions, adversarial_learn
 from ..rl.options import OptionPolicy
+from ..task_specs import TaskSpec, get_task
 
 __all__ = ["HierAIRLConfig", "HierAIRLDiscriminator", "Posterior", "learn", "PRESETS"]
 
@@ -180,8 +181,9 @@ class HierAIRLDiscriminator(OptionDiscriminator):
                 f"GRU posterior q(c | s, c') bonus {self.cfg.bonus_coef:g}")
 
 
-def learn(task: str, budget: str = "quick", seed: int = 0, config=None, progress: bool = True):
+def learn(task: str | TaskSpec, budget: str = "quick", seed: int = 0, config=None,
+          progress: bool = True):
     """Hier-AIRL on ``task``: the option policy, its train-split metrics and transfer."""
     cfg = make_config(HierAIRLConfig, config, budget, PRESETS)
-    return adversarial_learn("hier-airl", task, budget, seed, cfg, progress,
+    return adversarial_learn("hier-airl", get_task(task), budget, seed, cfg, progress,
                              lambda f, m: HierAIRLDiscriminator(f, m, cfg.n_options, cfg))

@@ -61,7 +61,7 @@ import torch
 import torch.nn as nn
 
 from ..rl.ppo import PPOConfig, train as ppo_train
-from ..task_specs import get_task
+from ..task_specs import TaskSpec, get_task
 from .common import (constraint_features, expert_data, finish, make_config, mlp, select,
                      torch_threads)
 
@@ -97,7 +97,8 @@ class ICRLConfig:
     """PPO-Lagrangian env steps of a fresh policy under the learned cost (transfer)."""
     ppo: dict = field(default_factory=lambda: {"lagrangian": "pid", "cost_limit": 0.0,
                                                "target_kl": 0.01})
-    """PPOConfig overrides of the forward and transfer policies (a given dict replaces the preset's)."""
+    """PPOConfig overrides of the forward and transfer policies (a given dict replaces the
+    preset's)."""
     torch_threads: int | None = 1
     """torch intra-op threads (None: as is)."""
 
@@ -191,20 +192,21 @@ def backward_step(net: FeasibilityNet, opt: torch.optim.Optimizer, expert: torch
     return stats
 
 
-def learn(task: str, budget: str = "quick", seed: int = 0, config=None, progress: bool = True):
+def learn(task: str | TaskSpec, budget: str = "quick", seed: int = 0, config=None,
+          progress: bool = True):
     """ICRL on ``task``; returns a :class:`~ilcl_lite.harness.MethodResult`.
 
     ``config``: None, a dict of :class:`ICRLConfig` overrides, or an ICRLConfig (used as is).
     """
     cfg = make_config(ICRLConfig, config, budget, PRESETS)
     spec = get_task(task)
-    idx = constraint_features(task)
+    idx = constraint_features(spec)
     t_start = time.perf_counter()
     with torch_threads(cfg.torch_threads):
         torch.manual_seed(seed)
         net = FeasibilityNet(len(idx), cfg.cn_hidden)
         opt = torch.optim.Adam(net.parameters(), lr=cfg.cn_lr, eps=1e-5)
-        states, _ = expert_data(task)
+        states, _ = expert_data(spec)
         expert = torch.from_numpy(select(states[:, 1:], idx).reshape(-1, len(idx)))
 
         @torch.no_grad()
@@ -249,6 +251,6 @@ def learn(task: str, budget: str = "quick", seed: int = 0, config=None, progress
     names = ", ".join(spec.feature_names[i] for i in idx)
     description = (f"ICRL cost 1 - zeta({names}) of the next state; zeta: sigmoid MLP "
                    f"{list(cfg.cn_hidden)}")
-    return finish("icrl", task, seed, budget, policy, t_start, constraint=description,
+    return finish("icrl", spec, seed, budget, policy, t_start, constraint=description,
                   history=history, train_fresh=train_fresh, constraint_fn=constraint_fn,
                   extra={"config": dataclasses.asdict(cfg)})

@@ -77,7 +77,7 @@ from ..data import load_demos
 from ..envs import make_task_env
 from ..logic import robustness
 from ..rl.ppo import PPOConfig, PPOPolicy, train as ppo_train
-from ..task_specs import get_task
+from ..task_specs import TaskSpec, get_task
 from .common import (constraint_features, expert_data, finish, make_config, mlp, select,
                      torch_threads)
 
@@ -272,15 +272,15 @@ def _behaviour_clone(policy: PPOPolicy, states: np.ndarray, actions: np.ndarray,
 class _Game:
     """The rounds of the game, played from PPO's per-iteration callback (module docstring)."""
 
-    def __init__(self, task: str, cfg: MTICLConfig, seed: int):
+    def __init__(self, spec: TaskSpec, cfg: MTICLConfig, seed: int):
         self.cfg, self.seed = cfg, seed
-        self.spec = get_task(task)
+        self.spec = spec
         self.T = self.spec.horizon_train
-        self.idx = constraint_features(task)
+        self.idx = constraint_features(spec)
         self.phi = self.spec.gt_formula()
-        self.demo_states, self.demo_actions = expert_data(task)
+        self.demo_states, self.demo_actions = expert_data(spec)
         self.expert = select(self.demo_states[:, 1:], self.idx).reshape(-1, len(self.idx))
-        self.expert_return = float(load_demos(task).rewards.sum(1).mean())
+        self.expert_return = float(load_demos(spec.name).rewards.sum(1).mean())
         self.net = ConstraintNet(len(self.idx), cfg.constraint_hidden)
         self.gen = torch.Generator().manual_seed(seed)
         self.learner: list[np.ndarray] = []
@@ -370,7 +370,7 @@ def _frozen(net: ConstraintNet) -> ConstraintNet:
     return out
 
 
-def learn(task: str, budget: str = "quick", seed: int = 0, config=None,
+def learn(task: str | TaskSpec, budget: str = "quick", seed: int = 0, config=None,
           progress: bool = True):
     """Run MTICL on ``task``; returns a :class:`~ilcl_lite.harness.MethodResult`.
 
@@ -379,14 +379,13 @@ def learn(task: str, budget: str = "quick", seed: int = 0, config=None,
     """
     cfg = make_config(MTICLConfig, config, budget, PRESETS)
     with torch_threads(cfg.torch_threads):          # also while scoring: one thread is fastest
-        return _learn(task, cfg, budget, seed, progress)
+        return _learn(get_task(task), cfg, budget, seed, progress)
 
 
-def _learn(task: str, cfg: MTICLConfig, budget: str, seed: int, progress: bool):
-    spec = get_task(task)
+def _learn(spec: TaskSpec, cfg: MTICLConfig, budget: str, seed: int, progress: bool):
     t_start = time.perf_counter()
     torch.manual_seed(seed)
-    game = _Game(task, cfg, seed)
+    game = _Game(spec, cfg, seed)
     total = (1 + cfg.rounds * cfg.iters_per_round) * cfg.num_envs * game.T
     policy = ppo_train(spec.env_id, cfg.ppo(total, progress=progress), seed=seed,
                        cost_fn=game.cost_fn, obs_fn=game.obs_fn, callback=game.callback)
@@ -411,7 +410,7 @@ def _learn(task: str, cfg: MTICLConfig, budget: str, seed: int, progress: bool):
     policy.obs_fn, policy.cost_fn = obs_fn, cost_fn
 
     def train_fresh(env_kwargs: dict, fresh_seed: int):
-        env = make_task_env(task, **env_kwargs)
+        env = make_task_env(spec.name, **env_kwargs)
         T_new = env.unwrapped.horizon
         env.close()
         ppo_cfg = cfg.ppo(cfg.transfer_steps, cost_limit=per_step * T_new, progress=False)
@@ -422,7 +421,7 @@ def _learn(task: str, cfg: MTICLConfig, budget: str, seed: int, progress: bool):
     text = (f"MTICL Markovian constraint c({', '.join(names)}): MLP "
             f"{list(cfg.constraint_hidden) or 'linear'} ReLU, cost log(1 + relu(c(s'))), "
             f"limit {per_step:.4f} per step")
-    return finish("mticl", task, seed, budget, policy, t_start, constraint=text,
+    return finish("mticl", spec, seed, budget, policy, t_start, constraint=text,
                   history=game.history, train_fresh=train_fresh, constraint_fn=cost,
                   extra={"config": dataclasses.asdict(cfg), "expert_cost": game.expert_cost,
                          "limit_per_step": per_step})

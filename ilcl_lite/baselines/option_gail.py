@@ -53,7 +53,7 @@ import torch.nn.functional as F
 
 from ..rl.option_ppo import OptionBatch, OptionPPOConfig, OptionPPOPolicy
 from ..rl.option_ppo import train as option_ppo_train
-from ..task_specs import get_task
+from ..task_specs import TaskSpec, get_task
 from .common import (constraint_features, expert_data, finish, make_config, mlp, reward_features,
                      torch_threads)
 from ..rl.options import INFERENCE, OptionPolicy, infer_options
@@ -244,7 +244,8 @@ class OptionDiscriminator(nn.Module):
 
 
 # -- the adversarial loop ----------------------------------------------------------------------
-def adversarial_learn(method: str, task: str, budget: str, seed: int, cfg, progress: bool,
+def adversarial_learn(method: str, task: str | TaskSpec, budget: str, seed: int, cfg,
+                      progress: bool,
                       make_disc: Callable[[int, int], OptionDiscriminator]):
     """The shared Option-GAIL / Hier-AIRL loop; returns the :class:`MethodResult`.
 
@@ -252,17 +253,17 @@ def adversarial_learn(method: str, task: str, budget: str, seed: int, cfg, progr
     ``cfg.torch_threads`` torch threads (scoring included; small networks on a shared CPU).
     """
     with torch_threads(cfg.torch_threads):
-        return _adversarial_learn(method, task, budget, seed, cfg, progress, make_disc)
+        return _adversarial_learn(method, get_task(task), budget, seed, cfg, progress,
+                                  make_disc)
 
 
-def _adversarial_learn(method, task, budget, seed, cfg, progress, make_disc):
+def _adversarial_learn(method: str, spec: TaskSpec, budget, seed, cfg, progress, make_disc):
     t_start = time.perf_counter()
-    spec = get_task(task)
     torch.manual_seed(seed)
     np.random.seed(seed)
-    demo_s, demo_a = expert_data(task)
+    demo_s, demo_a = expert_data(spec)
     T = demo_a.shape[1]
-    idx = sorted(set(constraint_features(task)) | set(reward_features(task)))
+    idx = sorted(set(constraint_features(spec)) | set(reward_features(spec)))
     feats = FeatureMap(idx, demo_s)
     disc = make_disc(len(idx), demo_a.shape[2])
     gen = torch.Generator().manual_seed(int(seed))
@@ -306,14 +307,15 @@ def _adversarial_learn(method, task, budget, seed, cfg, progress, make_disc):
                                 seed=fresh_seed, env_kwargs=env_kwargs)
 
     names = [spec.feature_names[i] for i in idx]
-    return finish(method, task, seed, budget, policy, t_start,
+    return finish(method, spec, seed, budget, policy, t_start,
                   constraint=disc.describe(names), history=history, train_fresh=train_fresh,
                   extra={"config": dataclasses.asdict(cfg), "features": names,
                          "demo_options": demo_options["last"][:, 1:].tolist()})
 
 
-def learn(task: str, budget: str = "quick", seed: int = 0, config=None, progress: bool = True):
+def learn(task: str | TaskSpec, budget: str = "quick", seed: int = 0, config=None,
+          progress: bool = True):
     """Option-GAIL on ``task``: the option policy, its train-split metrics and transfer."""
     cfg = make_config(OptionGAILConfig, config, budget, PRESETS)
-    return adversarial_learn("option-gail", task, budget, seed, cfg, progress,
+    return adversarial_learn("option-gail", get_task(task), budget, seed, cfg, progress,
                              lambda f, m: OptionDiscriminator(f, m, cfg.n_options, cfg))

@@ -85,7 +85,7 @@ from ..data import load_demos
 from ..envs import make_task_env
 from ..rl.ppo import Actor, Critic, PPOConfig, PPOPolicy, RunningNorm, compute_gae
 from ..rl.ppo import train as ppo_train
-from ..task_specs import get_task
+from ..task_specs import TaskSpec, get_task
 from .common import (constraint_features, finish, make_config, mlp, reward_features, select,
                      torch_threads)
 
@@ -328,14 +328,13 @@ class _SidePolicy:
 class _Game:
     """Reward hook and per-round callback of the total policy's PPO run."""
 
-    def __init__(self, task: str, cfg: TCLConfig, seed: int):
+    def __init__(self, spec: TaskSpec, cfg: TCLConfig, seed: int):
         self.cfg = cfg
-        spec = get_task(task)
         self.T = spec.horizon_train
-        self.cidx, self.ridx = constraint_features(task), reward_features(task)
-        demos = load_demos(task)
+        self.cidx, self.ridx = constraint_features(spec), reward_features(spec)
+        demos = load_demos(spec.name)
         self.k, self.m = demos.states.shape[-1], demos.actions.shape[-1]
-        env = make_task_env(task)
+        env = make_task_env(spec.name)
         self.lo, self.hi = env.action_space.low.astype(float), env.action_space.high.astype(float)
         env.close()
         self.ppo = cfg.ppo(cfg.total_steps, self.T)
@@ -459,7 +458,7 @@ class _Game:
         return float(alpha), float(beta)
 
 
-def learn(task: str, budget: str = "quick", seed: int = 0, config=None,
+def learn(task: str | TaskSpec, budget: str = "quick", seed: int = 0, config=None,
           progress: bool = True):
     """Run TCL on ``task``; returns a :class:`~ilcl_lite.harness.MethodResult`.
 
@@ -468,14 +467,13 @@ def learn(task: str, budget: str = "quick", seed: int = 0, config=None,
     """
     cfg = make_config(TCLConfig, config, budget, PRESETS)
     with torch_threads(cfg.torch_threads):          # also while scoring: one thread is fastest
-        return _learn(task, cfg, budget, seed, progress)
+        return _learn(get_task(task), cfg, budget, seed, progress)
 
 
-def _learn(task: str, cfg: TCLConfig, budget: str, seed: int, progress: bool):
-    spec = get_task(task)
+def _learn(spec: TaskSpec, cfg: TCLConfig, budget: str, seed: int, progress: bool):
     t_start = time.perf_counter()
     torch.manual_seed(seed)
-    game = _Game(task, cfg, seed)
+    game = _Game(spec, cfg, seed)
     policy = ppo_train(spec.env_id, dataclasses.replace(game.ppo, progress=progress), seed=seed,
                        reward_fn=game.reward_fn, callback=game.callback)
     alpha, beta = game.projection()
@@ -498,7 +496,7 @@ def _learn(task: str, cfg: TCLConfig, budget: str, seed: int, progress: bool):
         return norm(x.reshape(-1, 1))[:, 0].astype(float)
 
     def train_fresh(env_kwargs: dict, fresh_seed: int):
-        env = make_task_env(task, **env_kwargs)
+        env = make_task_env(spec.name, **env_kwargs)
         T_new = env.unwrapped.horizon
         env.close()
         return ppo_train(spec.env_id, cfg.ppo(cfg.transfer_steps, T_new), seed=fresh_seed,
@@ -508,6 +506,6 @@ def _learn(task: str, cfg: TCLConfig, budget: str, seed: int, progress: bool):
     text = (f"TCL constraint reward r_c({', '.join(names)}): MLP {list(cfg.reward_hidden)} "
             f"ReLU (potential-shaped in training); transfer reward "
             f"{alpha:.3f} R + {beta:.3f} + r_c(s)")
-    return finish("tcl", task, seed, budget, policy, t_start, constraint=text,
+    return finish("tcl", spec, seed, budget, policy, t_start, constraint=text,
                   history=game.history, train_fresh=train_fresh, constraint_fn=cost,
                   extra={"config": dataclasses.asdict(cfg), "alpha": alpha, "beta": beta})
