@@ -1,7 +1,10 @@
 """Robustness: hand-computed cases, a brute-force oracle from the definitions, rtamt, batching,
-monotonicity in the thresholds, and input validation."""
+monotonicity in the thresholds, input validation, and the raw-input path (any layout and dtype,
+only the features read, scratch memory kept between calls)."""
 
 import math
+import tracemalloc
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -288,3 +291,122 @@ def test_prepared_states_validate_once():
         robustness(parse("G s3 < 1"), bad)
     with pytest.raises(ValueError, match="index 5"):
         robustness(parse("F s5 > 0"), prepare_states(np.zeros((3, 4))))
+
+
+# ---------------------------------------------------------------------------------------------
+# the raw-input path: layouts, dtypes, scratch memory
+# ---------------------------------------------------------------------------------------------
+def gt_states(spec, rng, n: int, t: int) -> np.ndarray:
+    """Random (n, t, k) states of a task, with many values exactly at the GT thresholds."""
+    states = rng.uniform(0.0, 1.0, size=(n, t, spec.state_dim))
+    states[..., 8] *= 60.0 if spec.name == "peg" else 3.0   # peg angle (deg), wiping force
+    for atom in spec.gt_formula().atoms:
+        states[rng.random((n, t)) < 0.1, atom.index] = atom.threshold
+    return states
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_raw_and_prepared_states_agree_on_every_gt_formula(task):
+    spec = TASKS[task]
+    phi = spec.gt_formula()
+    rng = np.random.default_rng(5)
+    states = gt_states(spec, rng, 40, 17)
+    prepared = prepare_states(states)
+    rho = robustness(phi, states)
+    np.testing.assert_array_equal(robustness(phi, prepared), rho)
+    np.testing.assert_array_equal(rho, [brute(phi, s) for s in states])
+    trace = robustness_trace(phi, states)
+    np.testing.assert_array_equal(robustness_trace(phi, prepared), trace)
+    np.testing.assert_array_equal(trace[:, 0], rho)
+    params = phi.params + rng.normal(scale=0.05, size=(7, phi.n_params))
+    batched = robustness(phi, states, params=params)
+    np.testing.assert_array_equal(robustness(phi, prepared, params=params), batched)
+    np.testing.assert_array_equal(batched[2], robustness(phi.with_params(params[2]), states))
+    np.testing.assert_array_equal(robustness(phi, states[3]), rho[3])
+    np.testing.assert_array_equal(robustness(phi, prepare_states(states[3])), rho[3])
+
+
+@settings(max_examples=100, deadline=None)
+@given(formulas(), traces())
+def test_any_layout_and_dtype_of_states_gives_the_same_results(phi, states):
+    """The raw path copies each feature it reads as float64 from any strided, Fortran-ordered,
+    byte-swapped, float32 or integer array (the grid values are exact in all of them)."""
+    rho, trace = robustness(phi, states), robustness_trace(phi, states)
+    for variant in (np.asfortranarray(states), np.repeat(states, 3, axis=2)[..., 1::3],
+                    np.stack([states, -states], axis=1)[:, 0], states.astype(">f8"),
+                    states.astype(np.float32)):
+        np.testing.assert_array_equal(robustness(phi, variant), rho)
+        np.testing.assert_array_equal(robustness_trace(phi, variant), trace)
+        np.testing.assert_array_equal(robustness(phi, variant[0]), rho[0])
+        np.testing.assert_array_equal(robustness(phi, prepare_states(variant)), rho)
+    quarters = states * 4                                     # integers on the grid
+    for dtype in (np.int8, np.int64, np.uint64 if (quarters >= 0).all() else np.int32):
+        np.testing.assert_array_equal(robustness(phi, quarters.astype(dtype)),
+                                      robustness(phi, quarters))
+
+
+def traced_peak(call) -> int:
+    """Peak bytes traced by tracemalloc (numpy reports its data buffers) during ``call()``."""
+    tracemalloc.start()
+    try:
+        call()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def test_repeated_calls_reuse_their_scratch_memory():
+    """Intermediate arrays come from memory kept between calls (touching fresh pages costs a
+    page fault each): a second call allocates its result, not one (T, N) array per node (nor
+    one (T, M, N) array with M parameter vectors; numpy's own small loop buffers aside)."""
+    phi = parse("F (s0 < 0.5 & F (s1 < 0.5 & (s2 > 0.5 U s0 > 0.2))) & G s1 > -1 & X s4 < 0")
+    states = np.random.default_rng(0).uniform(size=(400, 40, 6))
+    one_array = 400 * 40 * 8                                  # bytes of one (T, N) array
+    params = phi.params + np.linspace(-0.1, 0.1, 8)[:, None]  # M = 8
+    for batch in (states, prepare_states(states)):
+        for call, limit in ((lambda: robustness(phi, batch), one_array // 2),
+                            (lambda: satisfied(phi, batch), one_array // 2),
+                            (lambda: robustness(phi, batch, params=params), 8 * one_array // 4)):
+            call()
+            assert traced_peak(call) < limit
+
+
+def test_raw_states_are_converted_only_where_the_formula_reads():
+    """Integer states with many features: the call converts the one feature it reads to
+    float64, never the whole array (nor checks the others for NaN)."""
+    states = np.random.default_rng(1).integers(-3, 4, size=(50, 20, 400)).astype(np.int32)
+    phi = parse("G s7 < 2 | F s7 > 2")
+    expected = robustness(phi, states.astype(float))
+    robustness(phi, states)
+    assert traced_peak(lambda: robustness(phi, states)) < states.size * 8 // 20
+    np.testing.assert_array_equal(robustness(phi, states), expected)
+
+
+def test_results_are_not_overwritten_by_later_calls():
+    phi = parse("(s0 > 0 U G s1 < 0.5) & X s0 < 1")
+    rng = np.random.default_rng(2)
+    for shape in ((3, 5, 2), (1, 5, 2), (3, 1, 2), (5, 2)):
+        a, b = rng.normal(size=shape), rng.normal(size=shape)
+        params = rng.normal(size=(4, phi.n_params))
+        calls = (lambda s: robustness(phi, s), lambda s: robustness_trace(phi, s),
+                 lambda s: robustness(phi, s, params=params),
+                 lambda s: robustness_trace(phi, s, params=params),
+                 lambda s: [trace for _, trace in subformula_traces(phi, s)])
+        for call in calls:
+            first = call(a)
+            kept = np.array(first, copy=True)
+            call(b)
+            call(prepare_states(b))
+            np.testing.assert_array_equal(first, kept)
+
+
+def test_threads_evaluate_independently():
+    spec = TASKS["wiping"]
+    phi = spec.gt_formula()
+    rng = np.random.default_rng(4)
+    batches = [gt_states(spec, rng, 30 + i, 25) for i in range(4)]
+    expected = [robustness(phi, batch) for batch in batches]
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(lambda batch: robustness(phi, batch), batches * 10))
+    for result, wanted in zip(results, expected * 10):
+        np.testing.assert_array_equal(result, wanted)
