@@ -5,9 +5,12 @@ state dimension with T = 50, prints
 
 - our time per trajectory (one batched call over all N), on the raw (N, T, k) array and on
   ``prepare_states`` of it (validated and made time-major once, as mining does: the raw call
-  pays a strided copy of each feature it reads, which the floor below does not count),
+  pays a strided copy of each feature it reads, which the floor below does not count; the
+  line under each row gives the time of those copies alone, into preallocated arrays),
 - rtamt's time per trajectory on the same data (a subset, one monitor call per trajectory),
-- their ratio (target: at least 2000x),
+- their ratios, and whether the raw-input ratio meets the target of at least 2000x (ours,
+  rtamt and the copies are timed in ROUNDS interleaved rounds, so a change of load on the
+  shared machine hits them alike; the best round of each counts),
 - our time against a floor: as many elementwise numpy min/max passes over an (N, T) array as
   the formula has nodes (target: within 4x),
 
@@ -21,6 +24,7 @@ Run: ``.venv/bin/python benchmarks/robustness.py`` (``make bench`` runs it, benc
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +38,8 @@ from ilcl_lite.task_specs import TASKS  # noqa: E402
 
 N, T, M = 1000, 50, 256
 N_RTAMT = 20
+TARGET = 2000        # x rtamt per trajectory, on raw (N, T, k) input
+ROUNDS = 7
 # Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
 NEEDS: list[str] = []
 WRITES: list[str] = []
@@ -70,6 +76,18 @@ def floor_time(n_nodes: int, shape: tuple[int, ...]) -> float:
     return best_time(passes, repeats=7)
 
 
+def interleaved_best(fns: dict[str, Callable[[], object]], rounds: int = ROUNDS,
+                     repeats: dict[str, int] | None = None) -> dict[str, float]:
+    """Best wall time (s) of each callable over ``rounds`` rounds that each run every callable in
+    turn (``repeats[name]`` times, default 1), so the ratios compare like with like."""
+    best = dict.fromkeys(fns, float("inf"))
+    for _ in range(rounds):
+        for name, fn in fns.items():
+            elapsed = best_time(fn, repeats=(repeats or {}).get(name, 1))
+            best[name] = min(best[name], elapsed)
+    return best
+
+
 def random_trajectories(spec, rng) -> np.ndarray:
     states = rng.uniform(0.0, 1.0, size=(N, T, spec.state_dim))
     if spec.name == "peg":
@@ -81,27 +99,49 @@ def random_trajectories(spec, rng) -> np.ndarray:
 
 def main() -> None:
     rng = np.random.default_rng(0)
-    print(f"robustness, N={N} trajectories, T={T}; rtamt on {N_RTAMT} of them")
+    print(f"robustness, N={N} trajectories, T={T}; rtamt on {N_RTAMT} of them; "
+          f"target: raw input at least {TARGET}x faster than rtamt per trajectory")
     print(f"{'task':15s} {'|phi|':>5s} {'raw/traj':>10s} {'prep/traj':>10s} {'rtamt/traj':>11s} "
-          f"{'x rtamt':>8s} {'x rtamt':>8s} {'floor/traj':>10s} {'/floor':>7s} {'/floor':>7s}")
-    print(f"{'':15s} {'':5s} {'':>10s} {'':>10s} {'':>11s} {'raw':>8s} {'prep':>8s} {'':>10s} "
-          f"{'raw':>7s} {'prep':>7s}")
+          f"{'x rtamt':>8s} {'x rtamt':>8s} {'target':>7s} {'floor/traj':>10s} {'/floor':>7s} "
+          f"{'/floor':>7s}")
+    print(f"{'':15s} {'':5s} {'':>10s} {'':>10s} {'':>11s} {'raw':>8s} {'prep':>8s} "
+          f"{f'{TARGET}x':>7s} {'':>10s} {'raw':>7s} {'prep':>7s}")
+    met = []
     for spec in TASKS.values():
         phi = spec.gt_formula()
         states = random_trajectories(spec, rng)
-        raw = best_time(lambda: robustness(phi, states), repeats=7) / N
         prepared = prepare_states(states)
-        prep = best_time(lambda: robustness(phi, prepared), repeats=7) / N
         monitor = rtamt_monitor(phi, spec.state_dim)
         subset = states[:N_RTAMT]
         expected = rtamt_robustness(monitor, subset)
         np.testing.assert_allclose(robustness(phi, subset), expected, atol=1e-9)
-        theirs = best_time(lambda: rtamt_robustness(monitor, subset), repeats=2) / N_RTAMT
+        columns = sorted({atom.index for atom in phi.atoms})
+        copies = np.empty((len(columns), T, N))
+
+        def copy_columns():
+            for copy, column in zip(copies, columns):
+                np.copyto(copy, states[:, :, column].T)
+
+        best = interleaved_best({"raw": lambda: robustness(phi, states),
+                                 "prep": lambda: robustness(phi, prepared),
+                                 "copy": copy_columns,
+                                 "rtamt": lambda: rtamt_robustness(monitor, subset)},
+                                repeats={"raw": 3, "prep": 3, "copy": 3})
+        raw, prep, theirs = best["raw"] / N, best["prep"] / N, best["rtamt"] / N_RTAMT
         floor = floor_time(phi.size, (T, N)) / N
+        ok = theirs / raw >= TARGET
+        met.append((spec.name, ok))
         print(f"{spec.name:15s} {phi.size:5d} {raw * 1e6:8.3f}us {prep * 1e6:8.3f}us "
               f"{theirs * 1e6:9.1f}us {theirs / raw:7.0f}x {theirs / prep:7.0f}x "
+              f"{'met' if ok else 'MISSED':>7s} "
               f"{floor * 1e6:8.3f}us {raw / floor:6.2f}x {prep / floor:6.2f}x")
         print(f"{'':15s} {to_text(phi, spec.feature_names)}")
+        print(f"{'':15s} copying its {len(columns)} features time-major alone: "
+              f"{best['copy'] / N * 1e6:.3f}us/traj (the {TARGET}x budget: "
+              f"{theirs / TARGET * 1e6:.3f}us/traj)")
+    missed = [name for name, ok in met if not ok]
+    print(f"raw input >= {TARGET}x rtamt: met on {len(met) - len(missed)} of {len(met)} tasks"
+          + (f" (missed: {', '.join(missed)})" if missed else ""))
 
     for n in (N, 20):
         print(f"\nbatched parameters, M={M} threshold vectors x N={n} trajectories, T={T} "
@@ -118,6 +158,7 @@ def main() -> None:
             floor = floor_time(phi.size, (T, M, n)) / (M * n)
             print(f"{spec.name:15s} {ours * 1e9:12.2f}ns {loop * 1e9:12.2f}ns "
                   f"{loop / ours:6.2f}x {ours / floor:6.2f}x")
+
 
 if __name__ == "__main__":
     main()
