@@ -48,6 +48,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ..logic import Formula, pretty, simplify, to_text
+from .enumeration import exact_search
 from .fitness import regularized_fitness
 from .operators import (basis_trees, crossover, mutation_a, mutation_r, random_tree, shape_key,
                         temporally_consistent)
@@ -94,6 +95,11 @@ class MiningConfig:
     """Processes that fit thresholds in parallel (1: in this process)."""
     progress: bool = True
     """Show a tqdm bar over generations."""
+    exact_size: int = 0
+    """Opt-in exact search (``enumeration.py``): fit every shape of at most this many nodes
+    (cheapest first, up to the first size with a perfect separator) and let the best of them,
+    fitness > 0, replace up to ``n_random`` random trees of the initial population; its
+    evaluations and seconds count in the history. 0: off (the paper's initial population)."""
 
     def __post_init__(self):
         positive = ("max_generations", "n_parents", "tournament_size", "max_size", "n_workers",
@@ -101,6 +107,10 @@ class MiningConfig:
         for name in positive:
             if getattr(self, name) < (0 if name == "max_generations" else 1):
                 raise ValueError(f"MiningConfig.{name} must be positive, got {getattr(self, name)}")
+        if isinstance(self.exact_size, bool) or not isinstance(self.exact_size, int) \
+                or not 0 <= self.exact_size <= self.max_size:
+            raise ValueError(f"MiningConfig.exact_size must be an int in [0, max_size="
+                             f"{self.max_size}] (0: off), got {self.exact_size!r}")
         if self.n_random < 0 or self.n_elite < 0 or self.zeta < 0:
             raise ValueError("MiningConfig.n_random, n_elite and zeta must be >= 0")
         if not 0 < self.expert_margin < 0.5:
@@ -233,7 +243,9 @@ class _Fitter:
 # the genetic algorithm
 # ------------------------------------------------------------------------------------------
 def _initial_population(dims: np.ndarray, seed_formulas: Sequence[Formula], config: MiningConfig,
-                        rng: np.random.Generator) -> list[Formula]:
+                        rng: np.random.Generator, exact: Sequence[Formula] = ()) -> list[Formula]:
+    """Basis trees, seed formulas, the ``exact`` search's best shapes, then random trees up to
+    ``n_random`` trees besides the basis."""
     basis_over = dims
     if config.basis_dims is not None and config.basis_dims < len(dims):
         basis_over = np.sort(rng.choice(dims, size=config.basis_dims, replace=False))
@@ -245,11 +257,14 @@ def _initial_population(dims: np.ndarray, seed_formulas: Sequence[Formula], conf
             seeds.append(phi)
         else:
             logger.warning("seed formula %s is not a valid mining tree; skipped", phi)
-    n_random = max(config.n_random - len(seeds), 0)
+    known = {shape_key(phi) for phi in basis + seeds}
+    room = max(config.n_random - len(seeds), 0)
+    exact = [phi for phi in exact if shape_key(phi) not in known][:room]
+    n_random = room - len(exact)
     randoms = [random_tree(basis, dims, rng, depth=config.random_depth, p_stop=config.random_stop,
                            max_size=config.max_size) for _ in range(n_random)]
     unique: dict[Formula, Formula] = {}
-    for phi in basis + seeds + randoms:
+    for phi in basis + seeds + exact + randoms:
         unique.setdefault(shape_key(phi), phi)
     return list(unique.values())
 
@@ -328,8 +343,10 @@ def mine(expert_states, learner_states, *, names: Sequence[str] | None = None,
 
     fitter = _Fitter(experts, learners, config, seed)
     try:
-        population = _initial_population(dims, seed_formulas, config, rng)
-        seen = {shape_key(phi) for phi in population}
+        exact = exact_search(fitter.fit, dims, config.exact_size) if config.exact_size else []
+        best = [shape for shape, result in exact if result.fitness > 0]
+        population = _initial_population(dims, seed_formulas, config, rng, best)
+        seen = {shape_key(phi) for phi in population} | {shape for shape, _ in exact}
         results = _unique(fitter.fit(population))
         history: list[Generation] = []
         bar = tqdm(total=config.max_generations + 1, desc="GA-TL-Mining",
