@@ -38,10 +38,10 @@ from ilcl_lite.logic import parse, robustness
 from ilcl_lite.mining import MiningConfig, mine
 
 REPO = Path(__file__).resolve().parents[1]
-OUT = "benchmarks/results/mining_patterns.md"
 # Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
 NEEDS: list[str] = []
-WRITES: list[str] = [OUT]
+WRITES: list[str] = ["benchmarks/results/mining_patterns.md"]
+OUT = WRITES[0]
 
 P, Q, R = "s0 > 0.5", "s1 > 0.5", "s2 > 0.5"          # the propositions p, q, r
 NP, NQ, NR = "s0 < 0.5", "s1 < 0.5", "s2 < 0.5"       # their negations
@@ -54,6 +54,7 @@ PATTERNS = {  # Dwyer's patterns (global scope unless named), in positive normal
     "precedence (p only after q)": f"G {NP} | ({NP} U {Q})",
     "response": f"G ({NP} | F {Q})",
     "bounded response (next)": f"G ({NP} | X {Q})",
+    "until next (p until just before q)": f"{P} U X {Q}",
     "existence sequence (p then q)": f"F ({P} & F {Q})",
     "absence with existence": f"F {P} & G {NQ}",
     "absence after q": f"G ({NQ} | G {NP})",
@@ -163,6 +164,11 @@ def run_scarlet(positives, negatives, folder: str, name: str) -> Run:
 
 
 # ------------------------------------------------------------------------------------------
+def cell(text: str) -> str:
+    """``text`` for a markdown table cell (``|`` escaped, also inside code)."""
+    return text.replace("|", "\\|")
+
+
 def summary(runs: list[Run], planted: list[int], extra: bool) -> str:
     sizes = [r.size for r in runs if r.size is not None]
     close = sum(r.separated and r.size <= p + 1 for r, p in zip(runs, planted))
@@ -215,7 +221,7 @@ def main(argv=None) -> None:
     header = ["pattern", "planted", "size"]
     table = []
     for name, text in PATTERNS.items():
-        cells = [f"{name}: `{text}`", str(planted[name][0])]
+        cells = [f"{name}: `{cell(text)}`", str(planted[name][0])]
         for m in methods:
             sizes = [str(r.size) if r.size is not None else "-" for r in runs[m][name]]
             seps = sum(r.separated for r in runs[m][name])
@@ -235,15 +241,16 @@ def main(argv=None) -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
                             capture_output=True, text=True).stdout.strip() or "unknown"
     wall = time.perf_counter() - started
+    command = " ".join([".venv/bin/python", "benchmarks/mining_patterns.py",
+                        *(sys.argv[1:] if argv is None else argv)])
     examples = [f"- {name}: " + ", ".join(f"{m} `{runs[m][name][0].text}`" for m in methods)
                 for name in PATTERNS]
     report = "\n".join([
         "# GA-TL-Mining on Dwyer's specification patterns",
         "",
-        f"Written by `.venv/bin/python benchmarks/mining_patterns.py "
-        f"{' '.join(argv if argv is not None else sys.argv[1:])}`".rstrip() + "` "
-        f"at commit {commit}; wall time {wall / 60:.1f} min on {platform.machine()} "
-        f"(one process, one core; the machine was shared, so seconds are noisy).",
+        f"Written by `{command}` at commit {commit}; wall time {wall / 60:.1f} min on "
+        f"{platform.machine()} (one process, one core; the machine was shared, so seconds are "
+        f"noisy).",
         "",
         f"{args.seeds} samples per pattern: {N} positive and {N} negative random 0/1 traces of "
         f"length {T} labelled by our robustness. Separated: fitness 1.0. Sizes: nodes of the "

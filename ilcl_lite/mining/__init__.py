@@ -1,5 +1,6 @@
 """GA-TL-Mining: template-free genetic search for pTLTL constraints (paper IV-B)."""
 
+from .enumeration import enumerate_shapes, exact_search, fit_shapes
 from .fitness import fitness, regularized_fitness
 from .ga import Generation, MiningConfig, MiningResult, mine
 from .operators import (basis_trees, crossover, mutation_a, mutation_r, random_tree, shape_key,
@@ -11,5 +12,5 @@ __all__ = [
     "fitness", "regularized_fitness",
     "MiningData", "FitResult", "fit_thresholds", "fit_monotone", "fit_dual_annealing",
     "basis_trees", "random_tree", "crossover", "mutation_r", "mutation_a", "shape_key",
-    "temporally_consistent",
+    "temporally_consistent", "enumerate_shapes", "exact_search", "fit_shapes",
 ]
