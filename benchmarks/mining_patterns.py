@@ -35,7 +35,9 @@ from pathlib import Path
 import numpy as np
 
 from ilcl_lite.logic import parse, robustness
-from ilcl_lite.mining import MiningConfig, mine
+from ilcl_lite.mining import MiningConfig, MiningData, mine
+from ilcl_lite.mining.enumeration import enumerate_shapes, fit_shapes
+from ilcl_lite.mining.operators import temporally_consistent
 
 REPO = Path(__file__).resolve().parents[1]
 # Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
@@ -163,6 +165,26 @@ def run_scarlet(positives, negatives, folder: str, name: str) -> Run:
     return Run(True, int(words[0]), seconds, text=words[1])   # Scarlet verifies consistency
 
 
+def enumeration_cost(bound: int) -> list[str]:
+    """Table rows: per feature count and size, the shapes enumerated, the candidates fitted
+    (temporally consistent, with a threshold) and the seconds to fit them all on seed 0 of a
+    pattern over that many features (no early stop)."""
+    rows = []
+    for k, name in ((2, "response"), (3, "response chain (p -> q then r)")):
+        data = MiningData(*sample(parse(PATTERNS[name]), k, 0))
+        fit, shapes, fitted, seconds = fit_shapes(data), 0, 0, 0.0
+        for size, level in enumerate(enumerate_shapes(range(k), bound), start=1):
+            candidates = [phi for phi in level if phi.n_params and temporally_consistent(phi)]
+            start = time.perf_counter()
+            fit(candidates)
+            seconds += time.perf_counter() - start
+            shapes, fitted = shapes + len(level), fitted + len(candidates)
+            rows.append(f"| {k} ({name}) | {size} | {len(level)} | {shapes} | {fitted} | "
+                        f"{seconds:.1f} |")
+            print(rows[-1], flush=True)
+    return rows
+
+
 # ------------------------------------------------------------------------------------------
 def cell(text: str) -> str:
     """``text`` for a markdown table cell (``|`` escaped, also inside code)."""
@@ -186,10 +208,14 @@ def main(argv=None) -> None:
     parser.add_argument("--exact", type=int, nargs="*", default=[4],
                         help="exact_size values to run besides the default config")
     parser.add_argument("--no-scarlet", action="store_true", help="skip the Scarlet column")
+    parser.add_argument("--cost-size", type=int, default=5,
+                        help="largest tree size of the enumeration cost table (0: none)")
     parser.add_argument("--out", default=OUT, help="results file (repository-relative)")
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error("--seeds must be >= 1")
+    if args.cost_size < 0 or any(size < 1 for size in args.exact):
+        parser.error("--cost-size must be >= 0 and every --exact size >= 1")
     started = time.perf_counter()
     configs = {"default": MiningConfig(progress=False)}
     for size in args.exact:
@@ -238,6 +264,7 @@ def main(argv=None) -> None:
         totals.append(f"| {m} | {summary(flat, flat_planted, True)} |")
     for line in totals:
         print(line)
+    cost = enumeration_cost(args.cost_size) if args.cost_size else []
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
                             capture_output=True, text=True).stdout.strip() or "unknown"
     wall = time.perf_counter() - started
@@ -264,6 +291,14 @@ def main(argv=None) -> None:
         "Totals (trees fitted: by the exact search, its sizes up to the first that separates):",
         "",
         *totals,
+        "",
+        "What the exact search costs: shapes per size (all, cumulative), the candidates among "
+        "them (temporally consistent, with a threshold; cumulative) and the seconds to fit "
+        "every candidate up to that size (cumulative) on one sample:",
+        "",
+        "| features | size | shapes | shapes up to size | candidates up to size | seconds |",
+        "|---|---|---|---|---|---|",
+        *cost,
         "",
         "Returned formula on seed 0:",
         "",
