@@ -22,14 +22,11 @@ the two copies of ``A`` would get different thresholds; such trees are left to t
 from __future__ import annotations
 
 import logging
-import zlib
 from typing import Callable, Iterator, Sequence
 
-import numpy as np
-
-from ..logic import Atom, Formula, simplify, to_text
+from ..logic import Atom, Formula, simplify
 from .operators import BINARY_OPERATORS, UNARY_OPERATORS, shape_key, temporally_consistent
-from .thresholds import FitResult, MiningData, fit_thresholds, prune_constant_atoms
+from .thresholds import FitResult, MiningData, fit_shape
 
 __all__ = ["enumerate_shapes", "exact_search", "fit_shapes", "COMMUTATIVE"]
 
@@ -92,15 +89,7 @@ def fit_shapes(data: MiningData, seed: int = 0, restarts: int = 32) -> Fitter:
     seeded by (seed, shape) as in the GA, then constant atoms pruned (when that stays
     temporally consistent)."""
     def fit(shapes: list[Formula]) -> list[FitResult]:
-        results = []
-        for phi in shapes:
-            rng = np.random.default_rng([seed, zlib.crc32(to_text(shape_key(phi)).encode())])
-            result = fit_thresholds(phi, data, rng, "monotone", restarts=restarts)
-            pruned = prune_constant_atoms(result.formula, data)
-            if pruned is not result.formula and temporally_consistent(pruned):
-                result = FitResult(pruned, result.fitness, result.evaluations)
-            results.append(result)
-        return results
+        return [fit_shape(phi, data, seed, "monotone", restarts=restarts) for phi in shapes]
 
     return fit
 

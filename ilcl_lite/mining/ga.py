@@ -39,9 +39,8 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import time
-import zlib
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -52,7 +51,7 @@ from .enumeration import exact_search
 from .fitness import regularized_fitness
 from .operators import (basis_trees, crossover, mutation_a, mutation_r, random_tree, shape_key,
                         temporally_consistent)
-from .thresholds import FitResult, MiningData, fit_thresholds, prune_constant_atoms
+from .thresholds import FitResult, MiningData, fit_shape
 
 __all__ = ["MiningConfig", "MiningResult", "Generation", "mine"]
 logger = logging.getLogger(__name__)
@@ -182,17 +181,10 @@ def _worker_init(experts, learners, config: MiningConfig, seed: int) -> None:
 
 
 def _fit_one(phi: Formula, data: MiningData, config: MiningConfig, seed: int) -> FitResult:
-    """Fit the thresholds of ``phi``, then drop atoms that are constant on the data."""
-    key = to_text(shape_key(phi)).encode()
-    rng = np.random.default_rng([seed, zlib.crc32(key)])
+    """Fit the thresholds of ``phi`` as ``config`` says, then drop atoms constant on the data."""
     if config.fit_method == "monotone":
-        fit = fit_thresholds(phi, data, rng, "monotone", restarts=config.fit_restarts)
-    else:
-        fit = fit_thresholds(phi, data, rng, "dual_annealing", maxiter=config.annealing_maxiter)
-    pruned = prune_constant_atoms(fit.formula, data)
-    if pruned is not fit.formula and temporally_consistent(pruned):
-        fit = replace(fit, formula=pruned)
-    return fit
+        return fit_shape(phi, data, seed, "monotone", restarts=config.fit_restarts)
+    return fit_shape(phi, data, seed, "dual_annealing", maxiter=config.annealing_maxiter)
 
 
 def _fit_batch(formulas: list[Formula]) -> list[FitResult]:

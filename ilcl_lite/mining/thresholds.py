@@ -38,15 +38,18 @@ Work is counted in *robustness evaluations*: one (threshold vector, trajectory) 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import zlib
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import dual_annealing
 
-from ..logic import FALSE, TRUE, Atom, Formula, prepare_states, robustness, simplify
+from ..logic import FALSE, TRUE, Atom, Formula, prepare_states, robustness, simplify, to_text
 from .fitness import fitness
+from .operators import shape_key, temporally_consistent
 
-__all__ = ["MiningData", "FitResult", "fit_thresholds", "fit_monotone", "fit_dual_annealing",
+__all__ = ["MiningData", "FitResult", "fit_shape", "fit_thresholds", "fit_monotone",
+           "fit_dual_annealing",
            "prune_constant_atoms"]
 
 PAD, DELTA = 0.01, 1e-6
@@ -274,3 +277,17 @@ def fit_thresholds(phi: Formula, data: MiningData, rng: np.random.Generator,
         return fit_dual_annealing(phi, data, rng, **options)
     raise ValueError(f"unknown threshold fitting method {method!r}; "
                      "use 'monotone' or 'dual_annealing'")
+
+
+def fit_shape(phi: Formula, data: MiningData, seed: int, method: str = "monotone",
+              **options) -> FitResult:
+    """The thresholds of ``phi`` fitted with a generator seeded by (seed, its canonical shape),
+    so the result depends on neither evaluation order nor process; then the atoms constant on
+    the data pruned (when the pruned tree stays temporally consistent). What the GA and the
+    exact search fit every tree with."""
+    rng = np.random.default_rng([seed, zlib.crc32(to_text(shape_key(phi)).encode())])
+    fit = fit_thresholds(phi, data, rng, method, **options)
+    pruned = prune_constant_atoms(fit.formula, data)
+    if pruned is not fit.formula and temporally_consistent(pruned):
+        fit = replace(fit, formula=pruned)
+    return fit
