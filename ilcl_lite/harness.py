@@ -37,8 +37,8 @@ from .task_specs import TaskSpec, get_task
 
 __all__ = ["BUDGETS", "check_budget", "expert_rewards", "score", "score_transfer",
            "mean_metrics", "metrics_json", "read_transfer_record", "transfer_seconds",
-           "differing_keys", "claim_run_folder", "read_json", "RunFolderError", "MethodResult",
-           "n_test_envs", "torch_threads", "EVAL_SEED"]
+           "differing_keys", "claim_run_folder", "adopt_new_defaults", "read_json",
+           "RunFolderError", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED"]
 
 BUDGETS = ("quick", "paper")
 EVAL_SEED = 20_000
@@ -238,6 +238,37 @@ def differing_keys(held: dict, now: dict) -> list[str]:
     """Sorted keys whose values differ between a run folder's settings and the current ones
     (a key only one of them has differs): what a refused resume names."""
     return sorted(k for k in set(held) | set(now) if held.get(k) != now.get(k))
+
+
+def _with_new_defaults(held: dict, now: dict, defaults: dict) -> dict:
+    """``held`` plus every key of ``now`` it lacks whose value in ``now`` is its value in
+    ``defaults`` (nested dicts alike): a setting added to the package after the run began, at
+    its default, is the setting the run was made with."""
+    out = dict(held)
+    for key, value in now.items():
+        if key not in defaults:
+            continue
+        if key not in held:
+            if value == defaults[key]:
+                out[key] = value
+        elif isinstance(held[key], dict) and isinstance(value, dict) and \
+                isinstance(defaults[key], dict):
+            out[key] = _with_new_defaults(held[key], value, defaults[key])
+    return out
+
+
+def adopt_new_defaults(folder, settings: dict, defaults: dict, advice: str) -> None:
+    """Add to ``folder/run.json`` the settings a newer package version introduced, where the
+    current ``settings`` leave them at ``defaults`` (the same nested layout), so that a run
+    started before them can be resumed; every other difference stays for
+    :func:`claim_run_folder` to name (``advice``: what to do if run.json is damaged)."""
+    path = Path(folder) / "run.json"
+    if not path.exists():
+        return
+    held = read_json(path, advice)
+    upgraded = _with_new_defaults(held, settings, defaults)
+    if upgraded != held:
+        path.write_text(json.dumps(upgraded, indent=2) + "\n")
 
 
 def claim_run_folder(folder, settings: dict, advice: str) -> None:

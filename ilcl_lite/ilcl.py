@@ -64,8 +64,8 @@ import torch
 from tqdm.auto import tqdm
 
 from .data import load_demos
-from .harness import (MethodResult, RunFolderError, check_budget, claim_run_folder, read_json,
-                      score)
+from .harness import (MethodResult, RunFolderError, adopt_new_defaults, check_budget,
+                      claim_run_folder, read_json, score)
 from .logic import TRUE, Formula, parse, pretty, robustness, to_text
 from .metrics import Metrics
 from .mining import MiningConfig, mine
@@ -313,9 +313,11 @@ def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: 
         meta = {"method": method, "task": spec.name, "budget": budget, "seed": seed,
                 "config": cfg.to_json(), "demos": demos.fingerprint()}
         if resume:
+            advice = ("use {out_dir} for this run" if _finished_rounds(out)
+                      else "drop {resume} to start it again, or use {out_dir}")
+            adopt_new_defaults(out, meta, {"config": ILCLConfig().to_json()}, advice)
             _allow_more_rounds(out, meta)
-            claim_run_folder(out, meta, "use {out_dir} for this run" if _finished_rounds(out)
-                             else "drop {resume} to start it again, or use {out_dir}")
+            claim_run_folder(out, meta, advice)
         else:
             if _finished_rounds(out):
                 raise RunFolderError(f"{out} already holds finished rounds",

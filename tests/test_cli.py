@@ -223,3 +223,13 @@ def test_learn_takes_a_spec_and_records_its_name(run_copy, no_training):
     assert result.task == TASK and result.to_json()["task"] == TASK
     assert json.loads((run_copy / "run.json").read_text())["task"] == TASK
     assert cli.main(["evaluate", str(run_copy), "--n", "2"]) == 0
+
+
+def test_a_run_from_before_a_new_setting_resumes(run_copy, no_training):
+    """A run folder written before a config field existed (here: mining's exact_size, at its
+    default) is resumed, not refused for different settings."""
+    meta = json.loads((run_copy / "run.json").read_text())
+    del meta["config"]["mining"]["exact_size"]
+    (run_copy / "run.json").write_text(json.dumps(meta))
+    result = ilcl.learn(TASK, out_dir=run_copy, resume=True, progress=False)
+    assert len(result.rounds) == result.config.rounds + 1

@@ -1,11 +1,13 @@
 """The evaluation harness: expert-normalised scoring, per-environment transfer with resume."""
 
+import json
+
 import numpy as np
 import pytest
 
 from ilcl_lite.envs import make_expert, make_task_env, rollout
-from ilcl_lite.harness import (MethodResult, RunFolderError, expert_rewards, mean_metrics,
-                               score, score_transfer, n_test_envs)
+from ilcl_lite.harness import (MethodResult, RunFolderError, claim_run_folder, expert_rewards,
+                               mean_metrics, n_test_envs, score, score_transfer)
 from ilcl_lite.metrics import Metrics
 from ilcl_lite.task_specs import TASKS, get_task
 
@@ -98,3 +100,21 @@ def test_a_damaged_transfer_record_is_named(tmp_path):
     with pytest.raises(RunFolderError, match=r"test_0\.json is damaged .*delete it"):
         score_transfer(lambda kw, s: pytest.fail("retrained"), TASK, variants=[0], n=5,
                        progress=False, out_dir=tmp_path)
+
+
+def test_a_run_folder_adopts_settings_added_later_at_their_defaults(tmp_path):
+    from ilcl_lite.harness import adopt_new_defaults
+    now = {"task": "t", "config": {"rounds": 5, "mining": {"zeta": 0.01, "exact_size": 0}}}
+    defaults = {"config": {"rounds": 5, "mining": {"zeta": 0.01, "exact_size": 0}}}
+    older = {"task": "t", "config": {"rounds": 5, "mining": {"zeta": 0.01}}}
+    (tmp_path / "run.json").write_text(json.dumps(older))
+    adopt_new_defaults(tmp_path, now, defaults, "use another out_dir")
+    claim_run_folder(tmp_path, now, "use another out_dir")          # no longer refused
+    assert json.loads((tmp_path / "run.json").read_text()) == now
+    # a new setting away from its default, or a changed old one, is still a difference
+    for changed in ({"exact_size": 3, "zeta": 0.01}, {"exact_size": 0, "zeta": 0.02}):
+        (tmp_path / "run.json").write_text(json.dumps(older))
+        other = {**now, "config": {"rounds": 5, "mining": changed}}
+        adopt_new_defaults(tmp_path, other, defaults, "use another out_dir")
+        with pytest.raises(RunFolderError, match=r"different settings \(config\)"):
+            claim_run_folder(tmp_path, other, "use another out_dir")
