@@ -3,6 +3,7 @@
 - ``costs``: Eq. (10) dense trajectory cost, Eq. (11) redistribution, the threshold d of IV-C;
 - ``buffer``: replay of whole trajectories in the product space, relabelled per formula;
 - ``lagrange``: multiplier updates (dual gradient ascent, PID Lagrangian);
+- ``rollout``: the vector env, episode runner, action scaling of every agent;
 - ``sac_lagrangian``: the agent, ``train``, ``Policy`` (sample, save, load);
 - ``ppo``: the PPO / PPO-Lagrangian core of the Markovian baselines (``train_ppo``);
 - ``options``: one-step option policies, Viterbi / forward-backward option inference;
@@ -15,8 +16,9 @@ from .costs import cost_threshold, dense_cost, step_costs, violation
 from .lagrange import GradientLagrange, PIDLagrange, make_lagrange
 from .ppo import PPOConfig, PPOPolicy, Trajectories, compute_gae
 from .ppo import train as train_ppo
-from .sac_lagrangian import (Actor, CRLConfig, Critics, Policy, Rollouts, make_vector_env,
-                             sample_trajectories, train)
+from .rollout import make_vector_env
+from .sac_lagrangian import (Actor, CRLConfig, Critics, Policy, Rollouts, sample_trajectories,
+                             train)
 
 __all__ = ["Episodes", "CRLConfig", "train", "Policy", "Rollouts", "sample_trajectories", "Actor",
            "Critics", "TrajectoryBuffer", "dense_cost", "step_costs", "cost_threshold", "violation",
