@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ilcl_lite.data import load_demos
+from ilcl_lite.harness import lower_rewards
 from ilcl_lite.metrics import evaluate
 from ilcl_lite.rl import CRLConfig, train
 from ilcl_lite.task_specs import get_task
@@ -43,7 +44,7 @@ def curve(seed: int, steps: int, every: int, n_eval: int) -> list[dict]:
         if marks and stats["step"] >= marks[0]:
             marks.pop(0)
             ro = stats["policy"].sample(n_eval, seed=10_000)
-            m = evaluate(phi, ro.states, ro.rewards, demos.rewards)
+            m = evaluate(phi, ro.states, ro.rewards, demos.rewards, lower_rewards(TASK))
             out.append({"step": int(stats["step"]), "vr": m.vr, "rew": m.rew, "tr": m.tr,
                         "seconds": time.perf_counter() - t0})
             print(f"seed {seed} step {stats['step']:7d}: VR {m.vr:5.1f}%  REW {m.rew:.3f}  "

@@ -31,6 +31,7 @@ import torch.nn as nn
 from ilcl_lite.data import load_demos
 from ilcl_lite.envs import register_envs
 from ilcl_lite.envs.product import ProductEnv
+from ilcl_lite.harness import lower_rewards
 from ilcl_lite.metrics import evaluate
 from ilcl_lite.rl import CRLConfig, train
 from ilcl_lite.task_specs import get_task
@@ -150,7 +151,7 @@ def time_to_target(phi, demos, budget: float) -> None:
             return False
         t_eval = time.perf_counter()
         ro = stats["policy"].sample(100, seed=12345)
-        m = evaluate(phi, ro.states, ro.rewards, demos.rewards)
+        m = evaluate(phi, ro.states, ro.rewards, demos.rewards, lower_rewards(TASK))
         found["eval_time"] = found.get("eval_time", 0.0) + time.perf_counter() - t_eval
         print(f"  step {stats['step']:6d}  train {stats['time']:6.1f}s  VR {m.vr:5.1f}%  "
               f"REW {m.rew:.3f}  lambda {stats['lambda']:.3f}", flush=True)

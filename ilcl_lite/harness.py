@@ -8,9 +8,10 @@ Every method's ``learn(task, budget=..., seed=..., config=None, progress=True)``
   baselines);
 - :func:`score` samples ``n`` deterministic episodes in a split (and fixed test ``variant``) and
   returns VR / REW / TR under the task's GT constraint (``ilcl_lite.metrics``);
-- REW is normalised by the scripted expert's mean episode reward *in the same environment*: the
-  shipped demonstrations for the train split, fresh expert rollouts for a test variant
-  (:func:`expert_rewards`);
+- REW maps the scripted expert's mean episode reward *in the same environment* to 1 (the
+  shipped demonstrations for the train split, fresh expert rollouts for a test variant:
+  :func:`expert_rewards`) and that of uniformly random actions from the same initial states
+  to 0 (:func:`lower_rewards`; formula in ``ilcl_lite.metrics``);
 - :func:`score_transfer` trains a fresh policy in each fixed test environment with a
   method-provided ``train_fresh(env_kwargs, seed) -> policy`` and scores it there; the summary
   is the mean over environments of VR, REW and TR.
@@ -35,7 +36,8 @@ import numpy as np
 from .metrics import Metrics, evaluate
 from .task_specs import TaskSpec, get_task
 
-__all__ = ["BUDGETS", "check_budget", "expert_rewards", "score", "score_transfer",
+__all__ = ["BUDGETS", "check_budget", "expert_rewards", "lower_rewards", "score",
+           "score_transfer",
            "mean_metrics", "metrics_json", "read_transfer_record", "transfer_seconds",
            "differing_keys", "claim_run_folder", "adopt_new_defaults", "read_json",
            "RunFolderError", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED"]
@@ -132,6 +134,53 @@ def expert_rewards(task: str | TaskSpec, split: str = "train", variant: int | No
     return _expert_rewards(spec, split, variant, int(n), int(seed))
 
 
+LOWER_STREAM = 3
+"""Stream of the random actions of :func:`lower_rewards`: ``default_rng([reset_seed, 3])``."""
+
+
+class _UniformRandom:
+    """Uniform random actions in the env's action box, from ``default_rng([seed, 3])``."""
+
+    def __init__(self, seed: int):
+        self.seed = int(seed)
+
+    def reset(self, env) -> None:
+        self.rng = np.random.default_rng([self.seed, LOWER_STREAM])
+        self.low, self.high = env.action_space.low, env.action_space.high
+
+    def __call__(self, obs) -> np.ndarray:
+        return self.rng.uniform(self.low, self.high)
+
+
+@lru_cache(maxsize=64)
+def _lower_rewards(spec: TaskSpec, split: str, variant: int | None,
+                   seeds: tuple[int, ...]) -> np.ndarray:
+    from .envs import make_task_env, rollout
+
+    env = make_task_env(spec.name, split=split,
+                        **({} if variant is None else {"variant": variant}))
+    out = np.array([rollout(env, _UniformRandom(s), seed=s).rewards.sum() for s in seeds])
+    env.close()
+    return out
+
+
+def lower_rewards(task: str | TaskSpec, split: str = "train", variant: int | None = None,
+                  n: int = 20, seed: int = EVAL_SEED) -> np.ndarray:
+    """Episode rewards of uniformly random actions, the REW zero of an environment (cached).
+
+    One episode from each initial state of :func:`expert_rewards` (the same reset seeds: the
+    shipped demonstrations' for the train split without a variant, else ``seed .. seed+n-1``),
+    actions from ``default_rng([reset_seed, LOWER_STREAM])``; (n,) or (n_demos,).
+    """
+    spec = get_task(task)
+    if split == "train" and variant is None:
+        from .data import load_demos
+        seeds = load_demos(spec.name).seeds
+    else:
+        seeds = int(seed) + np.arange(int(n))
+    return _lower_rewards(spec, split, variant, tuple(int(s) for s in seeds))
+
+
 @contextmanager
 def torch_threads(n: int | None):
     """``torch.set_num_threads(n)`` inside the block (``None``/0: unchanged), restored after.
@@ -156,7 +205,8 @@ def score(policy, task: str | TaskSpec, split: str = "train", variant: int | Non
     env_kwargs = {"split": split, **({} if variant is None else {"variant": variant})}
     with torch_threads(1):
         ro = policy.sample(n, seed=seed, **env_kwargs)
-    return evaluate(spec.gt_formula(), ro.states, ro.rewards, expert_rewards(spec, split, variant))
+    return evaluate(spec.gt_formula(), ro.states, ro.rewards, expert_rewards(spec, split, variant),
+                    lower_rewards(spec, split, variant))
 
 
 def mean_metrics(items: list[Metrics]) -> Metrics:

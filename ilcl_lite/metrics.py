@@ -2,8 +2,16 @@
 
 - **VR**: violation rate in percent, the share of episodes whose GT robustness is ``<= 0`` (any
   violation of the finite-trace formula marks the whole episode as violated).
-- **REW**: mean episode reward (the sum of the step rewards) divided by the mean episode reward
-  of the expert demonstrations, so the expert scores 1 (the paper's Fig. 5 normalisation).
+- **REW**: the mean episode reward (the sum of the step rewards) normalised so that the expert
+  demonstrations score 1 and a lower reference scores 0 (Table I: "We normalize all REW values
+  to the 'Expert' score, resulting in a range of [0,1]")::
+
+      REW = (mean_i R_i - mean_j R_low_j) / (mean_j R_exp_j - mean_j R_low_j)
+
+  ``R_exp``: the expert's episode rewards in the environment scored; ``R_low``: the episode
+  rewards of uniformly random actions from the same initial states (``harness.lower_rewards``),
+  the zero point of the D4RL and Atari normalised scores.  A plain ratio to the expert's mean
+  has no fixed zero where returns can be negative or near zero (wiping's are both).
 - **TR**: mean truncated negative robustness, ``mean(max(-rho(xi, phi_GT), 0))``.
 
 Pure functions on arrays: ``rho`` (N,) robustness values, ``rewards`` (N, T) step rewards or
@@ -52,18 +60,22 @@ def episode_returns(rewards) -> np.ndarray:
     return r
 
 
-def normalized_reward(rewards, expert_rewards) -> float:
-    """REW: mean episode reward over the expert demonstrations' mean episode reward."""
-    ref = float(np.mean(episode_returns(expert_rewards)))
-    if not ref > 0:
-        raise ValueError(
-            f"the expert's mean episode reward must be positive to normalise by it, got {ref}")
-    return float(np.mean(episode_returns(rewards)) / ref)
+def normalized_reward(rewards, expert_rewards, lower_rewards) -> float:
+    """REW: ``(mean R - mean R_low) / (mean R_exp - mean R_low)``, expert 1, lower reference 0.
+
+    rewards: (N, T) or (N,); expert_rewards: (M, T) or (M,); lower_rewards: (L, T) or (L,).
+    """
+    top = float(np.mean(episode_returns(expert_rewards)))
+    low = float(np.mean(episode_returns(lower_rewards)))
+    if not top > low:
+        raise ValueError(f"the expert's mean episode reward ({top}) must exceed the lower "
+                         f"reference's ({low}) to normalise by their difference")
+    return float((np.mean(episode_returns(rewards)) - low) / (top - low))
 
 
 @dataclass(frozen=True)
 class Metrics:
-    """VR [%], REW (expert = 1), TR, and the number of episodes."""
+    """VR [%], REW (expert = 1, lower reference = 0), TR, and the number of episodes."""
 
     vr: float
     rew: float
@@ -71,10 +83,11 @@ class Metrics:
     n: int
 
 
-def evaluate(phi, states, rewards, expert_rewards) -> Metrics:
+def evaluate(phi, states, rewards, expert_rewards, lower_rewards) -> Metrics:
     """VR, REW and TR of trajectories under the GT formula ``phi``.
 
-    states: (N, T+1, k) float; rewards: (N, T) or (N,); expert_rewards: (M, T) or (M,).
+    states: (N, T+1, k) float; rewards: (N, T) or (N,); expert_rewards: (M, T) or (M,) and
+    lower_rewards: (L, T) or (L,), the references REW maps to 1 and 0.
     """
     from .logic import robustness
 
@@ -85,5 +98,6 @@ def evaluate(phi, states, rewards, expert_rewards) -> Metrics:
     ret = episode_returns(rewards)
     if len(ret) != len(rho):
         raise ValueError(f"{len(rho)} trajectories but {len(ret)} reward rows")
-    return Metrics(vr=violation_rate(rho), rew=normalized_reward(ret, expert_rewards),
+    return Metrics(vr=violation_rate(rho),
+                   rew=normalized_reward(ret, expert_rewards, lower_rewards),
                    tr=truncated_robustness(rho), n=len(rho))

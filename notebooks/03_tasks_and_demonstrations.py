@@ -48,6 +48,7 @@ from ilcl_lite.data import load_demos, load_unconstrained
 from ilcl_lite.envs import make_unconstrained, rollout
 from ilcl_lite.envs.navigation import BLUE, GREEN, RED
 from ilcl_lite.logic import pretty, robustness, to_text
+from ilcl_lite.harness import lower_rewards
 from ilcl_lite.metrics import evaluate
 from ilcl_lite.task_specs import get_task
 
@@ -216,16 +217,18 @@ plt.show()
 
 # %% [markdown]
 # ## 4. Metrics (section V-B)
-# VR is the share of episodes with GT robustness `<= 0`, REW the mean episode reward over the
-# expert demonstrations' mean (so the expert scores 1), TR the mean of `max(-rho, 0)`. The
+# VR is the share of episodes with GT robustness `<= 0`, REW the mean episode reward scaled so
+# that the expert demonstrations score 1 and uniformly random actions from the same initial
+# states score 0 (`harness.lower_rewards`), TR the mean of `max(-rho, 0)`. The
 # unconstrained rollouts earn *more* reward than the expert (REW > 1) because they ignore the
 # constraint — exactly the signal ILCL must learn to suppress.
 
 # %%
 for t in TASKS:
     phi = get_task(t).gt_formula()
-    me = evaluate(phi, demos[t].states, demos[t].rewards, demos[t].rewards)
-    mu = evaluate(phi, uncon[t].states, uncon[t].rewards, demos[t].rewards)
+    low = lower_rewards(t)
+    me = evaluate(phi, demos[t].states, demos[t].rewards, demos[t].rewards, low)
+    mu = evaluate(phi, uncon[t].states, uncon[t].rewards, demos[t].rewards, low)
     print(f"{t:15s} expert:        VR {me.vr:5.1f}%  REW {me.rew:.2f}  TR {me.tr:.3f}   (n={me.n})")
     print(f"{'':15s} unconstrained: VR {mu.vr:5.1f}%  REW {mu.rew:.2f}  TR {mu.tr:.3f}   "
           f"(n={mu.n})")

@@ -52,6 +52,7 @@ import rerun as rr
 from ilcl_lite.data import load_demos, load_unconstrained
 from ilcl_lite.envs.navigation import BLUE, GREEN, RED
 from ilcl_lite.logic import pretty, to_dfa
+from ilcl_lite.harness import lower_rewards
 from ilcl_lite.metrics import evaluate
 from ilcl_lite.rl import CRLConfig, train
 from ilcl_lite.task_specs import get_task
@@ -98,7 +99,7 @@ def keep_first(stats):
 cfg = CRLConfig(total_steps=total_steps, progress=False)
 policy = train(spec.env_id, phi, cfg, demos=demos, seed=seed, callback=keep_first)
 ro = policy.sample(n_eval, seed=1000)
-m = evaluate(phi, ro.states, ro.rewards, demos.rewards)
+m = evaluate(phi, ro.states, ro.rewards, demos.rewards, lower_rewards(TASK))
 print(f"Logic-CRL: VR {m.vr:.1f}%  REW {m.rew:.3f}  TR {m.tr:.4f}  "
       f"({policy.history['step'][-1]} steps, {policy.history['time'][-1]:.0f}s)")
 
@@ -178,9 +179,10 @@ plain = train(spec.env_id, phi, CRLConfig(total_steps=total_steps, progress=Fals
 rows = {}
 for name, pol in (("Logic-CRL", policy), ("ILCL-Delay", delay), ("unconstrained SAC", plain)):
     r = pol.sample(n_eval, seed=1000)
-    rows[name] = evaluate(phi, r.states, r.rewards, demos.rewards)
+    rows[name] = evaluate(phi, r.states, r.rewards, demos.rewards, lower_rewards(TASK))
 u = load_unconstrained(TASK)
-rows["greedy (shipped)"] = evaluate(phi, u.states, u.rewards, demos.rewards)
+rows["greedy (shipped)"] = evaluate(phi, u.states, u.rewards, demos.rewards,
+                                    lower_rewards(TASK))
 print(f"{'':20s} {'VR [%]':>7s} {'REW':>6s} {'TR':>7s}")
 for name, mm in rows.items():
     print(f"{name:20s} {mm.vr:7.1f} {mm.rew:6.3f} {mm.tr:7.4f}")

@@ -55,6 +55,7 @@ from ilcl_lite.data import load_demos, load_unconstrained  # noqa: E402
 from ilcl_lite.envs import make_expert, make_unconstrained, rollout  # noqa: E402
 from ilcl_lite.envs import peg as P  # noqa: E402
 from ilcl_lite.logic import pretty, robustness  # noqa: E402
+from ilcl_lite.harness import lower_rewards  # noqa: E402
 from ilcl_lite.metrics import evaluate  # noqa: E402
 from ilcl_lite.task_specs import get_task  # noqa: E402
 
@@ -237,8 +238,8 @@ plt.show()
 # feasible.
 
 # %%
-me = evaluate(phi, demos.states, demos.rewards, demos.rewards)
-mu = evaluate(phi, uncon.states, uncon.rewards, demos.rewards)
+me = evaluate(phi, demos.states, demos.rewards, demos.rewards, lower_rewards("peg"))
+mu = evaluate(phi, uncon.states, uncon.rewards, demos.rewards, lower_rewards("peg"))
 print(f"expert:        VR {me.vr:5.1f}%  REW {me.rew:.2f}  TR {me.tr:.3f}  (n={me.n})")
 print(f"unconstrained: VR {mu.vr:5.1f}%  REW {mu.rew:.2f}  TR {mu.tr:.3f}  (n={mu.n})")
 

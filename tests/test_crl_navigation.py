@@ -10,6 +10,7 @@ import time
 import pytest
 
 from ilcl_lite.data import load_demos
+from ilcl_lite.harness import lower_rewards
 from ilcl_lite.metrics import evaluate
 from ilcl_lite.rl import CRLConfig, train
 from ilcl_lite.task_specs import get_task
@@ -31,7 +32,7 @@ def _run(setup, **kw):
     pol = train(spec.env_id, phi, CRLConfig(**BUDGET, **kw), demos=demos, seed=0)
     wall = time.perf_counter() - t0
     ro = pol.sample(200, seed=10_000)
-    m = evaluate(phi, ro.states, ro.rewards, demos.rewards)
+    m = evaluate(phi, ro.states, ro.rewards, demos.rewards, lower_rewards(TASK))
     print(f"{kw or 'Logic-CRL'}: {pol.history['step'][-1]} steps in {wall:.0f}s -> "
           f"VR {m.vr:.1f}%  REW {m.rew:.3f}  TR {m.tr:.4f}")
     return m, wall

@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from ilcl_lite.data import load_demos
+from ilcl_lite.harness import lower_rewards
 from ilcl_lite.metrics import evaluate
 from ilcl_lite.rl import CRLConfig, train
 from ilcl_lite.task_specs import get_task
@@ -55,7 +56,7 @@ def main():
                                                     progress=False), demos=demos, seed=seed)
             wall = time.perf_counter() - t0
             ro = pol.sample(200, seed=10_000)
-            m = evaluate(phi, ro.states, ro.rewards, demos.rewards)
+            m = evaluate(phi, ro.states, ro.rewards, demos.rewards, lower_rewards(TASK))
             st = lambda_stats(np.asarray(pol.history["lambda"]))
             late = np.asarray(pol.history["vr"])[len(pol.history["vr"]) // 2:]
             viol = float(np.mean(late > 0))
