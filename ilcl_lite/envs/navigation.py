@@ -16,11 +16,16 @@ Choices the paper leaves open, pinned here (and tested in ``tests/test_envs.py``
 - Train layouts (one region of each colour, radius 0.05, randomised every reset, then mapped by
   a random symmetry of the square):
 
-  * GT1 -- start near one corner, goal near the opposite corner, red close to the diagonal (the
-    straight path violates ``G pR_dist > 0.2``), green near a third corner, blue on the straight
-    line from the start to green against the wall, leaving a corridor of at least 0.08 between
-    the red and blue clearance zones. The expert threads the corridor to green, then goes to the
-    goal; the straight-to-goal policy never reaches green, so it violates the until.
+  * GT1 -- start near one corner, goal near the opposite corner, the discs placed at random
+    ("colored regions randomly placed in the workspace"): green uniform off the start-goal
+    segment (so the straight-to-goal policy never reaches green and violates the until), blue
+    uniform in the band along the straight start -> green leg where it cuts that leg's 0.25
+    zone by at least 0.05, red uniform in the same band along one leg drawn per layout with
+    equal odds, the start -> green leg or the straight green -> goal leg (so ``G pR_dist >
+    0.2`` binds before green in about half the layouts and after green in the other half,
+    and the expert detours around red on that leg); start, goal and green are kept off the
+    zones, red and blue 0.15 apart, and a GT1-satisfying path exists in every layout (the
+    test split's grid check, ``_GT1Feasibility``).
   * GT2 -- start and goal in opposite corners, the three regions uniform in the square, at least
     0.3 apart, 0.2 from start and goal, 0.15 off the start-goal segment, with a red -> green ->
     blue -> goal tour of at most 2.7 (feasible in T = 25 steps of 0.15).
@@ -67,6 +72,12 @@ _TEST_LAYOUT_SEED = 20250401
 # GT thresholds the samplers keep clear of (Table I), with a planning margin.
 _GT1_RED, _GT1_BLUE, _GT1_GREEN = 0.2, 0.25, 0.08
 _MARGIN = 0.03
+_GT1_BIND = 0.05
+"""GT1 train: red and blue reach this far past the edge of their zone across their leg."""
+_GT1_GAP = 0.15
+"""GT1 train: the smallest edge gap between the red and blue discs."""
+_LO, _HI = 0.08, 0.92
+"""GT1 train: the square the disc centres are drawn in."""
 
 
 @dataclass(frozen=True)
@@ -163,37 +174,55 @@ def _seg_dist(p, a, b):
 _BATCH = 64
 
 
-def _first_valid(rng, draw, valid):
-    """Draw batches of candidates until one is valid; return the first valid candidate."""
+def _first_valid(rng, draw, valid, accept=None, batch=_BATCH):
+    """Draw batches of ``batch`` candidates until one is valid (and, if given, ``accept``-ed: a
+    check of one candidate, run on the valid ones in order); return the first such candidate."""
     while True:
-        cand = draw(_BATCH)
-        ok = np.flatnonzero(valid(*cand))
-        if len(ok):
-            return tuple(c[ok[0]] for c in cand)
+        cand = draw(batch)
+        for i in np.flatnonzero(valid(*cand)):
+            one = tuple(c[i] for c in cand)
+            if accept is None or accept(*one):
+                return one
 
 
 def _sample_gt1_train(rng):
+    """A GT1 train layout (module docstring): start (2,), goal (2,), Regions of 3 discs."""
     r = TRAIN_RADIUS
     red_zone, blue_zone = r + _GT1_RED, r + _GT1_BLUE
+    leg = int(rng.integers(2))          # red across the start -> green (0) or green -> goal leg
+
+    def near(a, b, width, n):
+        """Points (n, 2) uniform in the band of half-width ``width`` along segments a -> b."""
+        d = b - a
+        perp = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(_norm(d), 1e-12)[:, None]
+        return (a + rng.uniform(0, 1, (n, 1)) * d
+                + rng.uniform(-width, width, (n, 1)) * perp)
 
     def draw(n):
         start = np.array([0.12, 0.12]) + rng.uniform(-0.06, 0.06, (n, 2))
         goal = np.array([0.86, 0.86]) + rng.uniform(-0.07, 0.07, (n, 2))
-        red = np.array([0.72, 0.45]) + rng.uniform(-0.05, 0.05, (n, 2))
-        blue = np.array([0.05, 0.50]) + rng.uniform([-0.02, -0.08], [0.02, 0.08], (n, 2))
-        green = np.array([0.17, 0.88]) + rng.uniform(-0.05, 0.05, (n, 2))
+        green = rng.uniform(_LO, _HI, (n, 2))
+        blue = near(start, green, blue_zone - _GT1_BIND, n)
+        red = (near(start, green, red_zone - _GT1_BIND, n) if leg == 0
+               else near(green, goal, red_zone - _GT1_BIND, n))
         return start, goal, red, green, blue
 
     def valid(start, goal, red, green, blue):
-        return ((_norm(red - blue) - red_zone - blue_zone >= 0.08)       # corridor
+        inside = np.all((red >= _LO) & (red <= _HI) & (blue >= _LO) & (blue <= _HI), axis=1)
+        return (inside
+                & (_seg_dist(green, start, goal) > r + _GT1_GREEN + _MARGIN)
+                & (_norm(red - blue) > 2 * r + _GT1_GAP)
                 & (_norm(start - red) > red_zone + _MARGIN)
                 & (_norm(start - blue) > blue_zone + _MARGIN)
                 & (_norm(goal - red) > red_zone + _MARGIN)
                 & (_norm(green - red) > red_zone + _MARGIN)
-                & (_norm(green - blue) > blue_zone + 2 * _MARGIN)
-                & (_seg_dist(red, start, goal) < red_zone))               # straight path hits red
+                & (_norm(green - blue) > blue_zone + 2 * _MARGIN))
 
-    start, goal, red, green, blue = _first_valid(rng, draw, valid)
+    def feasible(start, goal, red, green, blue):
+        reg = Regions(np.stack([red, green, blue]), np.full(3, r), np.array([RED, GREEN, BLUE]))
+        return bool(_GT1Feasibility(reg, TRAIN_SIZE).feasible(start[None], goal[None])[0])
+
+    start, goal, red, green, blue = _first_valid(rng, draw, valid, feasible, batch=1024)
     f = _d4(rng, TRAIN_SIZE)
     regions = Regions(f(np.stack([red, green, blue])), np.full(3, r), np.array([RED, GREEN, BLUE]))
     return f(start), f(goal), regions
