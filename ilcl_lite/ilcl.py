@@ -11,7 +11,11 @@
    ``phi_k``) trajectories of ``pi_{k+1}`` join the learner set: ``Xi_{1:k+1}``;
 3. selection (Eq. 13): among ``pi_1..pi_{N+1}`` the policy whose actions on the expert states
    are closest to the expert's, ``E ||a_E - a||_2`` with ``a ~ pi(. | s_E, q_E, t)``; its
-   constraint is the result (``true`` if ``pi_1`` wins).
+   constraint is the result (``true`` if ``pi_1`` wins).  This is the rule a user gets.
+
+Table I's protocol, :func:`oracle_selection`, picks instead the lowest-VR constraint over all
+rounds (and seeds); it reads GT, so it is printed as "oracle (Table I)" (:data:`ORACLE_LABEL`),
+next to the Eq. (13) choice, never instead of it.
 
 ``transfer(result, task, split="test")`` trains a fresh Logic-CRL policy under the selected
 constraint in each fixed test environment and scores VR / REW / TR against GT there.
@@ -28,8 +32,15 @@ Choices the paper leaves open, pinned here:
 - Learner set: the paper's Xi_{1:k} (sampled from each policy, *stochastic* actions, since Eq. 4
   is an expectation over the policy); ``pi_1``'s samples are all kept (its constraint is
   ``true``), later policies contribute the trajectories that satisfy the constraint they were
-  trained under.  Mining sees only the features of the GT constraint (``dims="gt"``, the paper's
-  rule that every method receives the same features for the GT constraints).
+  trained under.  ``learner_filter`` (off by default) takes Eq. (3)'s premise literally: Eq. (6)
+  counts only the learner trajectories whose return is at least the scripted expert's return
+  from the same initial state (:func:`expert_returns` rebuilds it from the episode's reset seed
+  and checks it); every round records how many trajectories of Xi_{1:k} mining saw
+  (``n_mined``) and how many of its own out-earned the expert (``n_above_expert``).  If the
+  filter leaves no learner trajectory, the round raises a ValueError (no fallback: mining
+  against an empty set has no answer).  The replay of Logic-CRL is never filtered.
+- Mining sees only the features of the GT constraint (``dims="gt"``, the paper's rule that
+  every method receives the same features for the GT constraints).
 - Mining keeps an expert margin of 1% of each feature's range (``EXPERT_MARGIN``) instead of
   the paper's bare rho > 0.  With the earlier noise-free demonstrations (every Navigation-GT1
   demo came to pG_dist = 0.0600) mining at rho > 0 separated the learners by hair-thin bands
@@ -57,7 +68,7 @@ import math
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, NamedTuple, Sequence
 
 import numpy as np
 import torch
@@ -65,20 +76,26 @@ from tqdm.auto import tqdm
 
 from .data import load_demos
 from .harness import (MethodResult, RunFolderError, adopt_new_defaults, check_budget,
-                      claim_run_folder, read_json, score)
+                      claim_run_folder, metrics_json, read_json, score)
 from .logic import TRUE, Formula, parse, pretty, robustness, to_text
 from .metrics import Metrics
 from .mining import MiningConfig, mine
 from .rl import CRLConfig, Policy, train
 from .task_specs import TaskSpec, get_task
 
-__all__ = ["ILCLConfig", "ILCLResult", "Round", "learn", "learn_delay", "transfer",
-           "expert_action_error", "load_result", "mine_round", "round_seed", "transfer_trainer"]
+__all__ = ["ILCLConfig", "ILCLResult", "Round", "Choice", "learn", "learn_delay", "transfer",
+           "expert_action_error", "expert_returns", "learner_mask", "oracle_selection",
+           "ORACLE_LABEL", "load_result", "mine_round", "mining_set", "round_seed",
+           "transfer_trainer"]
 log = logging.getLogger(__name__)
 
 
 EXPERT_MARGIN = 0.01
 """Expert robustness margin of mining in the game, 1% of each feature's range (see above)."""
+LEARNER_ENVS = 10
+"""Envs the learner set is sampled in (``Policy.sample(num_envs=)``; :func:`expert_returns`)."""
+ORACLE_LABEL = "oracle (Table I)"
+"""How Table I's lowest-VR selection (:func:`oracle_selection`, it reads GT) is printed."""
 
 
 @dataclass
@@ -108,12 +125,18 @@ class ILCLConfig:
     """Test environments to transfer to (the first k; None: all)."""
     n_transfer_eval: int = 1000
     """Episodes per test environment (paper: 10^3)."""
+    learner_filter: bool = False
+    """Eq. (3)'s premise: Eq. (6) counts only the learner trajectories whose return is at least
+    the scripted expert's from the same initial state (off: all of Xi_{1:k})."""
 
     def __post_init__(self):
         for name in ("rounds", "n_learner", "n_eval", "select_samples", "reward_only_steps",
                      "n_transfer_eval"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"ILCLConfig.{name} must be >= 1, got {getattr(self, name)}")
+        if not isinstance(self.learner_filter, bool):
+            raise ValueError(f"ILCLConfig.learner_filter must be True or False, got "
+                             f"{self.learner_filter!r}")
         if isinstance(self.dims, str) and self.dims not in ("gt", "all"):
             raise ValueError(f"ILCLConfig.dims must be 'gt', 'all' or indices, got {self.dims!r}")
 
@@ -158,6 +181,12 @@ class Round:
     """Learner trajectories in Xi_{1:k+1} after this round."""
     seconds: float
     mining_seconds: float = 0.0
+    n_mined: int | None = None
+    """Learner trajectories Eq. (6) counted in this round's mining: all of Xi_{1:k}, or with
+    ``learner_filter`` those at least as rewarding as the expert (None: k = 0, no mining)."""
+    n_above_expert: int | None = None
+    """Of the trajectories this round added to the learner set, those whose return is at least
+    the expert's from the same initial state (None: unknown, a run from before the count)."""
 
 
 @dataclass
@@ -172,6 +201,11 @@ class ILCLResult(MethodResult):
     @property
     def formula(self) -> Formula:
         return self.rounds[self.selected].formula
+
+    @property
+    def oracle(self) -> "Choice":
+        """Table I's lowest-VR round of this run (:func:`oracle_selection`; it reads GT)."""
+        return oracle_selection(self)
 
     def transfer(self, split: str = "test", variants=None, n: int | None = None,
                  progress: bool = True, out_dir=None) -> dict:
@@ -206,6 +240,113 @@ def expert_action_error(policy: Policy, demos, samples: int = 10, seed: int = 0)
     return float(np.mean(errs))
 
 
+def expert_returns(task: str | TaskSpec, initial_states, seed: int,
+                   num_envs: int = LEARNER_ENVS) -> np.ndarray:
+    """The demonstrating expert's episode return (N,) from the initial state of each of N train
+    episodes sampled as ``Policy.sample(N, seed=seed, num_envs=num_envs)`` samples them.
+
+    The sampler resets env ``i`` with ``seed + i`` once and lets its later resets continue the
+    env's stream, so episode ``j`` is reset number ``j // E`` of env ``j % E`` (``E =
+    min(num_envs, N)``); the expert (``envs.make_expert(task, rng=[seed, j])``, margins and
+    noise as in the demonstrations) runs there.  initial_states: (N, k), the learner episodes'
+    first states; a ValueError if a rebuilt one differs (the sampler seeds otherwise).
+    """
+    from .envs import make_expert, make_task_env, rollout
+
+    spec = get_task(task)
+    first = np.asarray(initial_states, dtype=float)
+    if first.ndim != 2 or first.shape[1] != spec.state_dim or len(first) == 0:
+        raise ValueError(f"initial_states must be (N, {spec.state_dim}) with N >= 1, got shape "
+                         f"{first.shape}")
+    n = len(first)
+    e = min(int(num_envs), n)
+    envs = [make_task_env(spec.name, split="train") for _ in range(e)]
+    out = np.empty(n)
+    try:
+        for j in range(n):
+            expert = make_expert(spec.name, rng=np.random.default_rng([int(seed), j]))
+            tr = rollout(envs[j % e], expert, seed=int(seed) + j if j < e else None)
+            if not np.allclose(tr.states[0], first[j], rtol=0.0, atol=1e-9):
+                raise ValueError(
+                    f"episode {j} of the learner samples (seed {seed}, {e} envs) does not start "
+                    f"where env {j % e}'s reset {j // e} after seed {int(seed) + j % e} does: "
+                    f"the expert's initial state cannot be rebuilt from the seed")
+            out[j] = tr.rewards.sum()
+    finally:
+        for env in envs:
+            env.close()
+    return out
+
+
+def learner_mask(returns, reference) -> np.ndarray:
+    """``learner_filter``'s rule: (N,) bool, the learner episodes whose return (N,) is at least
+    the expert's ``reference`` (N,) from the same initial state."""
+    returns, reference = np.asarray(returns, dtype=float), np.asarray(reference, dtype=float)
+    if returns.shape != reference.shape or returns.ndim != 1:
+        raise ValueError(f"returns {returns.shape} and reference {reference.shape} must be the "
+                         f"same (N,) shape")
+    if np.isnan(reference).any():
+        raise ValueError("the expert reference returns contain NaN (not rebuilt)")
+    return returns >= reference
+
+
+class Choice(NamedTuple):
+    """What a selection rule picked: a round of one seed's game and its constraint."""
+
+    seed: int
+    round: int
+    formula: str
+    """Parseable text with the task's feature names."""
+    metrics: Metrics
+    """VR / REW / TR under GT of the policy trained under it (train split)."""
+
+
+def _histories(runs) -> dict[int, list[dict]]:
+    if isinstance(runs, ILCLResult):
+        return {int(runs.seed): runs.history}
+    if isinstance(runs, Mapping):
+        return {int(seed): (h.history if isinstance(h, ILCLResult) else list(h))
+                for seed, h in runs.items()}
+    out: dict[int, list[dict]] = {}
+    for r in runs:
+        if not isinstance(r, ILCLResult):
+            raise ValueError("oracle_selection takes an ILCLResult, a sequence of them or "
+                             f"{{seed: history}}; got an item of type {type(r).__name__}")
+        if int(r.seed) in out:
+            raise ValueError(f"two results of seed {r.seed}")
+        out[int(r.seed)] = r.history
+    return out
+
+
+def oracle_selection(runs) -> Choice:
+    """Table I's protocol, printed as :data:`ORACLE_LABEL`: the constraint whose policy has the
+    lowest GT violation rate (train split) over every round of every seed; ties go to the higher
+    REW, then the lower TR, then the lower seed and round.  It reads GT, so it is an oracle: the
+    rule a user gets is Eq. (13) (``ILCLResult.selected``).
+
+    runs: an ``ILCLResult``, a sequence of them (one per seed) or ``{seed: history}`` with the
+    ``ILCLResult.history`` dicts (``"round"``, ``"formula"``, ``"VR"``, ``"REW"``, ``"TR"``, and
+    ``"n"`` episodes if known).  Round 0 (``true``) is a candidate, as in Eq. (13).
+    """
+    best, key = None, None
+    for seed, history in sorted(_histories(runs).items()):
+        for h in history:
+            try:
+                m = Metrics(float(h["VR"]), float(h["REW"]), float(h["TR"]), int(h.get("n", 0)))
+                c = Choice(seed, int(h["round"]), str(h["formula"]), m)
+            except (KeyError, TypeError, ValueError) as e:
+                raise ValueError(f"seed {seed}: a round record needs round, formula, VR, REW "
+                                 f"and TR ({type(e).__name__}: {e})") from None
+            if np.isnan([m.vr, m.rew, m.tr]).any():
+                raise ValueError(f"seed {seed} round {c.round}: VR / REW / TR is NaN")
+            k = (m.vr, -m.rew, m.tr, seed, c.round)
+            if key is None or k < key:
+                best, key = c, k
+    if best is None:
+        raise ValueError("oracle_selection: no rounds to choose from")
+    return best
+
+
 def _mining_dims(cfg: ILCLConfig, spec) -> np.ndarray:
     if cfg.dims == "all":
         return np.arange(spec.state_dim)
@@ -232,22 +373,27 @@ def mine_round(cfg: ILCLConfig, task: str | TaskSpec, expert_states, learner_sta
                 seed_formulas=list(earlier), dims=_mining_dims(cfg, spec))
 
 
-def _save_round(out: Path, r: Round, samples, names) -> None:
+def _save_round(out: Path, r: Round, samples, reference, names) -> None:
+    """``reference``: the expert's return (N,) from each sample's initial state, or None."""
     d = out / f"round_{r.k}"
     d.mkdir(parents=True, exist_ok=True)
     r.policy.save(d / "policy.pt")
+    extra = {} if reference is None else {"expert_returns": reference}
     np.savez_compressed(d / "samples.npz", states=samples[0], actions=samples[1],
-                        rewards=samples[2])
+                        rewards=samples[2], **extra)
     info = {"k": r.k, "formula": to_text(r.formula, names), "fitness": r.fitness,
             "VR": r.metrics.vr, "REW": r.metrics.rew, "TR": r.metrics.tr, "n": r.metrics.n,
             "action_error": r.action_error, "n_learner_total": r.n_learner_total,
+            "n_mined": r.n_mined, "n_above_expert": r.n_above_expert,
             "seconds": r.seconds, "mining_seconds": r.mining_seconds}
     (d / "round.json").write_text(json.dumps(info, indent=2) + "\n")     # written last: the marker
 
 
-def _load_round(out: Path, k: int, names):
-    """``(Round, samples)`` of round ``k`` in ``out``, None if it is not finished (no
-    ``round.json``); a RunFolderError naming the file if a file of the round is damaged."""
+def _load_round(out: Path, k: int, names, need_reference: bool = False):
+    """``(Round, samples, reference)`` of round ``k`` in ``out`` (reference: the expert's return
+    from each sample's initial state, None if the round predates it), None if it is not finished
+    (no ``round.json``); a RunFolderError naming the file if a file of the round is damaged (or,
+    with ``need_reference``, lacks the reference)."""
     d = out / f"round_{k}"
     if not (d / "round.json").exists():
         return None
@@ -258,19 +404,29 @@ def _load_round(out: Path, k: int, names):
         kw = dict(formula=parse(info["formula"], names=names), fitness=float(info["fitness"]),
                   metrics=Metrics(info["VR"], info["REW"], info["TR"], info["n"]),
                   action_error=info["action_error"], n_learner_total=info["n_learner_total"],
-                  seconds=info["seconds"], mining_seconds=info["mining_seconds"])
+                  seconds=info["seconds"], mining_seconds=info["mining_seconds"],
+                  n_mined=_opt_int(info.get("n_mined")),
+                  n_above_expert=_opt_int(info.get("n_above_expert")))
     except (KeyError, TypeError, ValueError) as e:
         raise RunFolderError.damaged(d / "round.json", e, fix) from e
     try:
         with np.load(d / "samples.npz") as z:
             samples = (z["states"], z["actions"], z["rewards"])
+            reference = z["expert_returns"] if "expert_returns" in z.files else None
     except Exception as e:              # BadZipFile, EOFError, ValueError, ...: unreadable
         raise RunFolderError.damaged(d / "samples.npz", e, fix) from e
+    if need_reference and (reference is None or len(reference) != len(samples[0])):
+        why = KeyError("no expert_returns of its samples, which learner_filter needs")
+        raise RunFolderError.damaged(d / "samples.npz", why, fix)
     try:
         policy = Policy.load(d / "policy.pt")
     except Exception as e:              # torch: RuntimeError, KeyError, EOFError, ...
         raise RunFolderError.damaged(d / "policy.pt", e, fix) from e
-    return Round(k=k, policy=policy, **kw), samples
+    return Round(k=k, policy=policy, **kw), samples, reference
+
+
+def _opt_int(x) -> int | None:
+    return None if x is None else int(x)
 
 
 def _finished_rounds(out: Path) -> list[int]:
@@ -326,24 +482,25 @@ def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: 
     t_start = time.perf_counter()
     rounds: list[Round] = []
     learner: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []   # Xi_{1:k}
+    reference: list[np.ndarray | None] = []        # the expert's return from each initial state
     bar = tqdm(total=cfg.rounds + 1, desc=f"ILCL {spec.name}", disable=not progress,
                unit="round")
 
-    def finish(r: Round, samples):
+    def finish(r: Round, samples, ref):
         rounds.append(r)
+        learner.append(samples)
+        reference.append(ref)
         if out is not None:
-            _save_round(out, r, samples, names)
+            _save_round(out, r, samples, ref, names)
         bar.update(1)
         bar.set_postfix(phi=pretty(r.formula, names)[:40], VR=f"{r.metrics.vr:.0f}%",
                         REW=f"{r.metrics.rew:.2f}")
 
     resuming = out is not None and resume
     for k in range(cfg.rounds + 1):
-        loaded = _load_round(out, k, names) if resuming else None
+        loaded = _load_round(out, k, names, cfg.learner_filter) if resuming else None
         if loaded is not None:
-            r, samples = loaded
-            learner.append(samples)
-            finish(r, samples)
+            finish(*loaded)
             continue
         if resuming:                                   # the first missing round
             _recompute_after(out, k)
@@ -354,9 +511,10 @@ def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: 
             phi, fit, mining_s = TRUE, math.nan, 0.0
             crl = replace(cfg.crl, lagrangian="none", total_steps=cfg.reward_only_steps,
                           progress=progress)
-            feasible = None
+            feasible, n_mined = None, None
         else:                                          # Eq. (4): mine against Xi_{1:k}
-            states = np.concatenate([s[0] for s in learner])
+            states = mining_set(learner, reference, cfg.learner_filter, k)
+            n_mined = len(states)
             res = mine_round(cfg, spec, demos.states, states, seed, k,
                              [r.formula for r in rounds[1:]], progress)
             phi, fit, mining_s = res.formula, float(res.fitness), time.perf_counter() - t0
@@ -366,21 +524,63 @@ def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: 
             crl = replace(cfg.crl, progress=progress)
             feasible = [_Traj(*s) for s in learner]
         policy = train(spec.env_id, phi, crl, demos=demos, feasible=feasible, seed=crl_seed)
-        ro = policy.sample(cfg.n_learner, seed=crl_seed + 500, deterministic=False)
+        ro = policy.sample(cfg.n_learner, seed=crl_seed + 500, deterministic=False,
+                           num_envs=LEARNER_ENVS)
         keep = ro.rho > 0                              # zero violations of the policy's phi
         samples = (ro.states[keep], ro.actions[keep], ro.rewards[keep])
-        learner.append(samples)
+        ref = _reference(spec, ro.states[:, 0], crl_seed + 500, cfg.learner_filter)
+        ref = None if ref is None else ref[keep]
+        above = None if ref is None else int(learner_mask(samples[2].sum(axis=1), ref).sum())
         r = Round(k=k, formula=phi, fitness=fit, policy=policy, metrics=score(
             policy, spec, n=cfg.n_eval), action_error=expert_action_error(
             policy, demos, cfg.select_samples, seed=crl_seed),
-            n_learner_total=int(sum(len(s[0]) for s in learner)),
-            seconds=time.perf_counter() - t0, mining_seconds=mining_s)
-        log.info("round %d: %s fitness %.3f VR %.1f%% REW %.3f error %.4f (%.0fs)", k,
-                 to_text(phi, names), fit, r.metrics.vr, r.metrics.rew, r.action_error,
-                 r.seconds)
-        finish(r, samples)
+            n_learner_total=int(sum(len(s[0]) for s in learner) + len(samples[0])),
+            seconds=time.perf_counter() - t0, mining_seconds=mining_s, n_mined=n_mined,
+            n_above_expert=above)
+        log.info("round %d: %s fitness %.3f VR %.1f%% REW %.3f error %.4f mined %s, %s of %d "
+                 "above the expert (%.0fs)", k, to_text(phi, names), fit, r.metrics.vr,
+                 r.metrics.rew, r.action_error, n_mined, above, len(samples[0]), r.seconds)
+        finish(r, samples, ref)
     bar.close()
     return _result(method, spec, seed, budget, cfg, rounds, time.perf_counter() - t_start)
+
+
+def _reference(spec: TaskSpec, initial_states, seed: int, required: bool):
+    """:func:`expert_returns` of a round's samples; without ``required`` (the filter off) a
+    sampler whose episodes it cannot rebuild gives None (the count is then unknown)."""
+    try:
+        return expert_returns(spec, initial_states, seed, LEARNER_ENVS)
+    except ValueError:
+        if required:
+            raise
+        log.warning("%s: the expert's returns of the learner samples (seed %d) cannot be "
+                    "rebuilt; n_above_expert is not recorded", spec.name, seed, exc_info=True)
+        return None
+
+
+def mining_set(learner, reference, learner_filter: bool, k: int) -> np.ndarray:
+    """The learner states (M, T+1, k) Eq. (6) counts in round ``k``: every trajectory of
+    Xi_{1:k}, or with ``learner_filter`` those whose return is at least the expert's from the
+    same initial state (:func:`learner_mask`).
+
+    learner: one ``(states, actions, rewards)`` per earlier round; reference: the expert's
+    return (N_i,) for each (None if unknown).  A ValueError if the filter leaves none.
+    """
+    if not learner_filter:
+        return np.concatenate([s[0] for s in learner])
+    if any(ref is None for ref in reference):
+        raise ValueError(f"round {k}: learner_filter needs the expert's return from every "
+                         f"learner trajectory's initial state, and an earlier round has none")
+    masks = [learner_mask(s[2].sum(axis=1), ref) for s, ref in zip(learner, reference)]
+    n_all = int(sum(len(m) for m in masks))
+    if not any(m.any() for m in masks):
+        gap = max((float(np.max(s[2].sum(axis=1) - ref)) for s, ref in zip(learner, reference)
+                   if len(ref)), default=math.nan)
+        raise ValueError(f"round {k}: learner_filter left no learner trajectory for Eq. (6): "
+                         f"none of the {n_all} of Xi_1:{k} earns the expert's return from its "
+                         f"initial state (best return minus the expert's: {gap:.4g}); set "
+                         f"ILCLConfig.learner_filter=False to mine against all of them")
+    return np.concatenate([s[0][m] for s, m in zip(learner, masks)])
 
 
 def learn_delay(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: int = 0,
@@ -439,8 +639,9 @@ def _result(method: str, spec: TaskSpec, seed: int, budget: str, cfg: ILCLConfig
     best = rounds[selected]
     history = [{"round": r.k, "formula": to_text(r.formula, names),
                 "formula_unicode": pretty(r.formula, names), "fitness": r.fitness,
-                "VR": r.metrics.vr, "REW": r.metrics.rew, "TR": r.metrics.tr,
+                "VR": r.metrics.vr, "REW": r.metrics.rew, "TR": r.metrics.tr, "n": r.metrics.n,
                 "action_error": r.action_error, "n_learner": r.n_learner_total,
+                "n_mined": r.n_mined, "n_above_expert": r.n_above_expert,
                 "seconds": r.seconds, "mining_seconds": r.mining_seconds} for r in rounds]
     result = ILCLResult(
         method=method, task=spec.name, seed=seed, budget=budget, policy=best.policy,
@@ -452,6 +653,11 @@ def _result(method: str, spec: TaskSpec, seed: int, budget: str, cfg: ILCLConfig
                "formula_unicode": pretty(best.formula, names),
                "gt_formula": spec.gt_constraint, "selected_round": selected,
                "config": cfg.to_json()})
+    oracle = oracle_selection(result)
+    result.extra["oracle"] = {
+        "label": ORACLE_LABEL, "round": oracle.round, "formula": oracle.formula,
+        "formula_unicode": pretty(rounds[oracle.round].formula, names),
+        "train": metrics_json(oracle.metrics)}
     return result
 
 
