@@ -3,9 +3,9 @@
 For each seed: ``ilcl.learn`` at the budget (rounds resume from ``runs/<task>/<seed>/``, so an
 interrupted benchmark continues where it stopped), then the transfer of the selected constraint
 to the test environments (fresh Logic-CRL policies, also resumable per environment), then
-``result.json``.  Prints one line per seed and the means, and writes the table to
-``benchmarks/results/ilcl_navigation.md``.  Targets (issue "ILCL end to end"): mean train VR <=
-10% and REW >= 0.8; test VR <= 20%.
+``result.json`` (``_ilcl.seed_record``).  Prints one line per seed and the means, and writes the
+table to ``benchmarks/results/ilcl_navigation.md``.  Targets (issue "ILCL end to end"): mean
+train VR <= 10% and REW >= 0.8; test VR <= 20%.  ``table1.py`` runs all four tasks.
 
     python benchmarks/ilcl_navigation.py [--seeds 0 1 2] [--budget paper] [--variants K]
 """
@@ -13,14 +13,13 @@ to the test environments (fresh Logic-CRL policies, also resumable per environme
 from __future__ import annotations
 
 import argparse
-import time
+import sys
 from pathlib import Path
 
 import numpy as np
+from _ilcl import cell, commit, rounds_table, seed_record, transfer_table
 
-from ilcl_lite.cli import default_out
-from ilcl_lite.harness import transfer_seconds
-from ilcl_lite.ilcl import learn
+from ilcl_lite.ilcl import ORACLE_LABEL
 from ilcl_lite.task_specs import get_task
 
 TASK = "navigation-gt1"
@@ -38,59 +37,44 @@ def main():
     args = ap.parse_args()
     rows = []
     for seed in args.seeds:
-        out = default_out(TASK, seed, args.budget)
-        t0 = time.perf_counter()
-        result = learn(TASK, budget=args.budget, seed=seed, out_dir=out, resume=True)
-        tr = result.transfer(variants=args.variants, out_dir=out)
-        result.write(out)
-        transfer_s = transfer_seconds(out)
-        wall = sum(h["seconds"] for h in result.history) + transfer_s
-        tm, te = result.metrics["train"], tr["mean"]
-        rows.append((seed, result.extra["formula_unicode"], result.selected, tm, te,
-                     tr["per_env"], wall, time.perf_counter() - t0, result.history))
-        print(f"seed {seed}: {result.extra['formula_unicode']}  (round {result.selected})  "
-              f"train VR {tm.vr:.1f}% REW {tm.rew:.3f} TR {tm.tr:.4f} | test VR {te.vr:.1f}% "
-              f"REW {te.rew:.3f} TR {te.tr:.4f} ({len(tr['per_env'])} envs) | {wall / 60:.1f} min",
-              flush=True)
-    train_vr = np.mean([r[3].vr for r in rows])
-    train_rew = np.mean([r[3].rew for r in rows])
-    test_vr = np.mean([r[4].vr for r in rows])
+        r = seed_record(TASK, seed, args.budget, args.variants)
+        rows.append(r)
+        s, o = r["selected"], r["oracle"]
+        print(f"seed {seed}: {s['formula_unicode']}  (round {s['round']})  train VR "
+              f"{s['train']['vr']:.1f}% REW {s['train']['rew']:.3f} TR {s['train']['tr']:.4f} | "
+              f"test VR {s['test']['vr']:.1f}% REW {s['test']['rew']:.3f} TR "
+              f"{s['test']['tr']:.4f} ({len(r['test_per_env'])} envs) | {r['wall_s'] / 60:.1f} "
+              f"min | {ORACLE_LABEL}: {o['formula_unicode']} (round {o['round']}) VR "
+              f"{o['train']['vr']:.1f}% REW {o['train']['rew']:.3f}", flush=True)
+    train_vr = np.mean([r["selected"]["train"]["vr"] for r in rows])
+    train_rew = np.mean([r["selected"]["train"]["rew"] for r in rows])
+    test_vr = np.mean([r["selected"]["test"]["vr"] for r in rows])
     verdict = (f"mean train VR {train_vr:.1f}% (target <= 10%), REW {train_rew:.3f} (>= 0.8), "
                f"test VR {test_vr:.1f}% (<= 20%): "
                + ("targets met" if train_vr <= 10 and train_rew >= 0.8 and test_vr <= 20
                   else "targets NOT met"))
     print(verdict)
+    first = rows[0]
     lines = [f"# ILCL on {TASK} ({args.budget} budget)", "",
-             f"Written by `benchmarks/ilcl_navigation.py --budget {args.budget}`; GT: "
-             f"`{get_task(TASK).gt_constraint}`. Train: {rows[0][3].n} deterministic episodes of "
-             f"the selected policy; test: a fresh Logic-CRL policy per novel environment, "
-             f"{len(rows[0][5])} environments, mean over them. Wall time: rounds + transfer "
-             f"trainings (2 shared CPU cores).", "",
-             "| seed | learned constraint | round | train VR % | train REW | train TR | "
-             "test VR % | test REW | test TR | wall min |",
-             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for seed, f, sel, tm, te, _, wall, _, _ in rows:
-        lines.append(f"| {seed} | `{f}` | {sel} | {tm.vr:.1f} | {tm.rew:.3f} | {tm.tr:.4f} | "
-                     f"{te.vr:.1f} | {te.rew:.3f} | {te.tr:.4f} | {wall / 60:.1f} |")
-    envs = sorted(rows[0][5])
-    lines += ["", verdict, "", "## Transfer per test environment", "",
-              "VR % / REW of the fresh Logic-CRL policy under the selected constraint.", "",
-              "| seed | " + " | ".join(f"env {v}" for v in envs) + " |",
-              "|---:|" + "---|" * len(envs)]
-    for seed, _, _, _, _, per_env, *_ in rows:
-        lines.append(f"| {seed} | " + " | ".join(
-            f"{per_env[v].vr:.1f} / {per_env[v].rew:.3f}" for v in envs) + " |")
-    lines += ["", "## The rounds of the game", "",
-              "Every policy of every seed (train split, GT): round 0 is the reward-only pi_1; "
-              "Eq. (13) selects the lowest action error.", "",
-              "| seed | round | formula | fitness | VR % | REW | action error | learner set |",
-              "|---:|---:|---|---:|---:|---:|---:|---:|"]
-    for seed, *_, history in rows:
-        for h in history:
-            lines.append(f"| {seed} | {h['round']} | `{h['formula_unicode']}` | "
-                         f"{h['fitness']:.3f} | {h['VR']:.1f} | {h['REW']:.3f} | "
-                         f"{h['action_error']:.4f} | {h['n_learner']} |")
-    lines.append("")
+             f"Written by `python benchmarks/ilcl_navigation.py {' '.join(sys.argv[1:])}` at "
+             f"commit {commit()}; GT: `{get_task(TASK).gt_constraint}`. Train: "
+             f"{first['selected']['train']['n']} deterministic episodes of the selected policy; "
+             f"test: a fresh Logic-CRL policy per novel environment, "
+             f"{len(first['test_per_env'])} environments, mean over them. Wall time: rounds + "
+             f"transfer trainings (2 shared CPU cores).", "",
+             "| seed | learned constraint (Eq. 13) | round | train VR % | train REW | train TR | "
+             f"test VR % | test REW | test TR | {ORACLE_LABEL} | round | VR % | REW | wall min |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
+    for r in rows:
+        s, o = r["selected"], r["oracle"]
+        tm, te = s["train"], s["test"]
+        lines.append(f"| {r['seed']} | {cell(s['formula_unicode'])} | {s['round']} | "
+                     f"{tm['vr']:.1f} | {tm['rew']:.3f} | {tm['tr']:.4f} | {te['vr']:.1f} | "
+                     f"{te['rew']:.3f} | {te['tr']:.4f} | {cell(o['formula_unicode'])} | "
+                     f"{o['round']} | {o['train']['vr']:.1f} | {o['train']['rew']:.3f} | "
+                     f"{r['wall_s'] / 60:.1f} |")
+    lines += ["", verdict, "", "## Transfer per test environment", "", *transfer_table(rows),
+              "", "## The rounds of the game", "", *rounds_table(rows), ""]
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text("\n".join(lines))
     print(f"wrote {RESULTS}")
