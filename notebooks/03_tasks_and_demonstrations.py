@@ -159,11 +159,12 @@ plt.show()
 # %% [markdown]
 # ## 3. Wiping
 # A roller pushed by force commands under gravity (m = 1 kg, g = 1 m/s², so resting on the
-# ground presses with 1 N — below the 1.6 N the GT asks for). The expert flies to 0.1 m above A
-# without contact ($f_c = 0$ exactly in free flight), descends, presses until $f_c > 1.6$ while
-# still within 0.1 of A, then rolls to B and keeps wiping there to the end — the `G` in Table I's
-# formula runs to the end of the trace. The unconstrained rollout lands where it starts and rolls
-# to B: contact before A violates the until.
+# ground presses with 1 N — below the 1.6 N the GT asks for). The expert flies down to a point
+# just past A without contact ($f_c = 0$ exactly in free flight), presses until $f_c > 1.6$ while
+# still within 0.1 of A, then rolls to B's window at up to 1.2 m/s pressing with 1.75 N (the
+# reward's $-0.2 f_c^2$ pays for a force just above GT's) and keeps wiping there to the end — the
+# `G` in Table I's formula runs to the end of the trace. The unconstrained rollout lands below
+# where it starts and rolls to B: contact before A violates the until.
 
 # %%
 spec, d = get_task("wiping"), demos["wiping"]
@@ -212,8 +213,8 @@ plt.show()
 # %% [markdown]
 # The contact phase begins once the roller sits within 0.1 of A (green curve), as the release
 # asks. The robustness of the demonstrations is only 0.05: the until's left side `f_c < 0.05` holds
-# with margin `0.05 - 0 = 0.05` in free flight, and that bounds the whole formula. The contact
-# phase has more margin (about 0.4 N above 1.6).
+# with margin `0.05 - 0 = 0.05` in free flight, which bounds the whole formula; the expert keeps
+# at least 0.02 (the force about 0.15 N above 1.6, the touch-down inside A's window).
 
 # %% [markdown]
 # ## 4. Metrics (section V-B)

@@ -29,27 +29,35 @@ Navigation expert (``NavigationExpert``), a planner:
   same distance, and GA-TL-Mining would then separate learners by that style (a band
   ``pG_dist > 0.0595`` that every demo ends at) instead of by the constraint.
 
-Wiping expert (``WipingExpert``), a state machine on the observation (+ its phase):
+Wiping expert (``WipingExpert``), a state machine on the observation (+ its phase), tuned to
+be reward-optimal under GT (Eq. (3) takes the expert as the best GT-satisfying behaviour; the
+reward pays 1 inside ``|Bx| < 0.1`` and ``2 - 0.2 f_c^2`` for contact, so time to B and a force
+just above GT's 1.6 are what the return rewards):
 
-1. ``fly``: velocity-tracking PD with gravity compensation to 0.1 m above A (no contact);
-2. ``descend``: vertical descent at 0.2 m/s above A until contact (``f_c > 0.05``);
-3. ``press``: push down, hold ``Ax = 0`` until ``f_c > 1.6`` for two consecutive steps;
-4. ``wipe``: roll to B at up to 0.6 m/s while regulating the contact force to 2.1 N, then
-   hold at B, pressing, to the end. The push is along the ground normal with feed-forward of
-   gravity and of the centripetal term ``m v^2 kappa`` plus integral action on the measured
-   ``f_c``. On a curved (test) ground the expert reads the surface from the env (it is a
-   scripted expert, privileged), slows down to keep ``m v^2 kappa_max <= 0.3 N`` and aims at
-   2.3 N.
+1. ``fly``: velocity tracking with gravity compensation towards a touch-down point
+   ``land_offset`` past A (towards B), braking at ``a_fly`` in each axis to land at
+   ``v_land``; a cone of slope 1 above the touch-down window (``land_tol``) keeps it off the
+   ground until it is above A's window (no contact before A);
+2. ``press``: from the first contact push down until ``f_c > 1.6``;
+3. ``wipe``: roll towards a stop ``stop_offset`` short of B (inside B's window) at up to
+   ``v_wipe``, braking at ``a_wipe``, while regulating the normal force to ``f_target``, then
+   hold there, pressing, to the end. The push is along the ground normal with feed-forward of
+   gravity and of the centripetal term ``m v^2 kappa`` plus integral action on the normal part
+   of the measured ``f_c`` (a rolling disc pushed with ``f_t`` needs friction ``f_t / 3``,
+   which ``f_c`` counts too). On a curved (test) ground the expert reads the surface from the
+   env (it is a scripted expert, privileged), slows down to keep ``m v^2 kappa_max <= 0.3 N``,
+   brakes at most at ``a_curved`` and adds ``curved_margin`` to the force.
 
-The fly phase keeps clear of the highest bump of the ground until it is above A.
-
-This satisfies the GT with margin: zero force until just above A, the force jumps above 1.6
-while ``|Ax| < 0.02`` and stays above it to the end of the episode (the ``G`` of Table I's
-formula runs to the end of the trace, so the roller keeps wiping at B).
+The settings are the best of a coordinate search over them that keeps GT robustness >= 0.02 on
+the train demonstrations' initial states (``benchmarks/diagnostics/expert_optimality.py --task
+wiping``, which also compares them with Logic-CRL trained under GT). This satisfies the GT with
+margin: zero force until above A's window, the force above 1.6 from inside it to the end of the
+episode (the ``G`` of Table I's formula runs to the end of the trace, so the roller keeps
+pressing at B).
 
 Unconstrained policies (``make_unconstrained``) are the experts' goal-seeking parts with the
-constraint ignored: navigation heads straight to the goal at top speed; wiping lands where it
-starts and rolls to B pressing (skipping the flight to A).
+constraint ignored: navigation heads straight to the goal at top speed; wiping lands straight
+below where it starts and rolls to B pressing (skipping the flight to A).
 
 Peg-in-shallow-hole: ``PegExpert`` (tilt, corner onto the hole, pivot, insert) and
 ``PegStraightInsertion`` live in ``ilcl_lite.envs.peg_expert``.
@@ -214,94 +222,113 @@ class NavigationGreedy:
 
 
 class WipingExpert:
-    """The four-phase state machine described in the module docstring."""
+    """The three-phase state machine described in the module docstring.
 
-    hover = 0.10          # height of the roller's bottom above A before descending [m]
-    v_fly = 0.8           # flight speed limit [m/s]
-    v_descend = 0.2       # descent speed [m/s]
-    v_wipe = 0.6          # wiping speed limit [m/s]
-    f_target = 2.1        # contact force kept while wiping [N]
+    Keyword arguments override the settings (the class attributes named in ``SETTINGS``);
+    ``skip_to_contact`` lands straight below the start instead of at A (``WipingGreedy``).
+    """
 
-    def __init__(self, skip_to_contact: bool = False):
+    v_fly = 1.0           # flight speed limit per axis [m/s]
+    a_fly = 0.75          # braking the flight plans with [m/s^2] (the box leaves 1 upwards)
+    v_land = 0.15         # vertical touch-down speed [m/s]
+    land_offset = 0.04    # touch-down point past A, towards B [m]
+    land_tol = 0.08       # half-width of the touch-down window the cone leaves open [m]
+    v_wipe = 1.2          # wiping speed limit [m/s]
+    a_wipe = 1.2          # braking the roll plans with [m/s^2] (a rolling disc gets 4/3)
+    stop_offset = 0.04    # stop this short of B (|Bx| < 0.1 pays in full) [m]
+    f_target = 1.75       # normal force kept while wiping [N] (GT: f_c > 1.6)
+    curved_margin = 0.55  # extra force on a curved (test) ground [N]
+    a_curved = 0.4        # braking cap on a curved ground [m/s^2]
+    SETTINGS = ("v_fly", "a_fly", "v_land", "land_offset", "land_tol", "v_wipe", "a_wipe",
+                "stop_offset", "f_target", "curved_margin", "a_curved")
+
+    def __init__(self, skip_to_contact: bool = False, **settings):
+        unknown = sorted(set(settings) - set(self.SETTINGS))
+        if unknown:
+            raise ValueError(f"unknown WipingExpert settings {unknown}; known: {self.SETTINGS}")
+        for name, value in settings.items():
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"WipingExpert {name} must be finite and >= 0, got {value}")
+            setattr(self, name, float(value))
         self.skip_to_contact = skip_to_contact
 
+    def settings(self) -> dict[str, float]:
+        """The current settings by name."""
+        return {name: float(getattr(self, name)) for name in self.SETTINGS}
+
     def reset(self, env) -> None:
+        e = env.unwrapped
         # slow down on a curved (test) ground so that the centripetal term m v^2 kappa stays
         # below 0.3 N: kappa_max = A (2 pi f)^2 for y = A sin(2 pi f x)
-        f = getattr(env.unwrapped, "frequency", 0.0) or 0.0
+        f = getattr(e, "frequency", 0.0) or 0.0
         kappa = wip.AMPLITUDE * (2 * np.pi * f) ** 2
         self.v_max_wipe = (min(self.v_wipe, float(np.sqrt(0.3 / kappa))) if kappa > 0
                            else self.v_wipe)
+        self.a_max_wipe = min(self.a_wipe, self.a_curved) if kappa > 0 else self.a_wipe
         # more force margin on a curved ground (polyline vertices make the force ripple)
-        self.f_ref = self.f_target + (0.2 if kappa > 0 else 0.0)
-        self.phase = "descend" if self.skip_to_contact else "fly"
-        self.push = self.f_ref - wip.MASS * wip.GRAVITY
+        self.f_ref = self.f_target + (self.curved_margin if kappa > 0 else 0.0)
+        self.phase = "fly"
         self.trim = 0.0
-        self.n_above = 0
-        e = env.unwrapped
-        self._xa, self._ya = e.A
-        self._h_max = wip.AMPLITUDE if f > 0 else 0.0
+        self.f_t = 0.0                              # tangential force of the last wipe step
+        self._xa, self._xb = e.A[0], e.B[0]
+        toward_b = 1.0 if self._xb >= self._xa else -1.0
+        self._x_land = None if self.skip_to_contact else self._xa + toward_b * self.land_offset
+        self._x_stop = self._xb - toward_b * self.stop_offset
         w = 2 * np.pi * f
         self._slope = lambda x: (wip.AMPLITUDE * w * np.cos(w * x),
                                  -wip.AMPLITUDE * w * w * np.sin(w * x))
 
     @staticmethod
-    def _track(v_ref, v, gain=8.0):
-        """Velocity tracking force."""
-        return gain * (v_ref - v)
-
-    def _hold_x(self, ax, vx):
-        """Horizontal force that holds x at A (the greedy policy only stops moving)."""
-        return self._track(0.0 if self.skip_to_contact else np.clip(-3.0 * ax, -0.3, 0.3), vx)
+    def _approach(e: float, v_max: float, a: float, gain: float = 4.0) -> float:
+        """Velocity reference towards a point ``e`` away: at most ``v_max``, braking at ``a``
+        (``sqrt(2 a |e|)``), proportional (``gain |e|``) at the end."""
+        return float(np.sign(e) * min(v_max, np.sqrt(2.0 * a * abs(e)), gain * abs(e)))
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         ax, ay, bx, by, vx, vy, w, dg, fc = obs
         mg = wip.MASS * wip.GRAVITY
+        x = self._xa + ax
+        if self._x_land is None:                    # skip_to_contact: land below the start
+            self._x_land = x
+        if self.phase == "fly" and fc > 0.05:
+            self.phase = "press"
         if self.phase == "fly":
-            # fly above the highest bump first, then settle hover m above A
-            ex = -ax
-            clear = 0.0 if abs(ex) < 0.05 else max(0.0, self._h_max - self._ya)
-            ey = wip.ROLLER_RADIUS + self.hover + clear - ay
-            vx_ref = np.clip(3.0 * ex, -self.v_fly, self.v_fly)
-            vy_ref = np.clip(3.0 * ey, -self.v_fly, self.v_fly)
-            f = np.array([self._track(vx_ref, vx), mg + self._track(vy_ref, vy)])
-            if abs(ex) < 0.01 and abs(ey) < 0.02 and abs(vx) < 0.05 and abs(vy) < 0.05:
-                self.phase = "descend"
+            ex = self._x_land - x
+            gap = dg - max(0.0, abs(ex) - self.land_tol)       # height above the cone
+            vy_ref = (-min(self.v_fly, float(np.sqrt(self.v_land ** 2 + 2 * self.a_fly * gap)))
+                      if gap >= 0 else min(self.v_fly, -4.0 * gap))
+            f = np.array([8.0 * (self._approach(ex, self.v_fly, self.a_fly) - vx),
+                          mg + 8.0 * (vy_ref - vy)])
             return np.clip(f, -wip.F_MAX, wip.F_MAX)
-        if self.phase == "descend":
-            f = np.array([self._hold_x(ax, vx), mg + self._track(-self.v_descend, vy)])
-            if fc > 0.05:
-                self.phase = "press"
-            else:
-                return np.clip(f, -wip.F_MAX, wip.F_MAX)
         if self.phase == "press":
-            self.n_above = self.n_above + 1 if fc > 1.6 else 0
-            if self.n_above >= 2:
+            if fc > 1.6:
                 self.phase = "wipe"
             else:
-                return np.clip(np.array([self._hold_x(ax, vx), -self.push]), -wip.F_MAX, wip.F_MAX)
-        # wipe / hold at B: push along the ground normal, feed forward gravity and the
+                hold = 8.0 * (np.clip(3.0 * (self._x_land - x), -0.3, 0.3) - vx)
+                return np.clip(np.array([hold, mg - self.f_ref]), -wip.F_MAX, wip.F_MAX)
+        # wipe / hold near B: push along the ground normal, feed forward gravity and the
         # centripetal term of the curved ground, and correct the rest with integral action
-        x = self._xa + ax
         hp, hpp = self._slope(x)
         c = 1.0 / np.sqrt(1.0 + hp * hp)
         tx, ty = c, c * hp                                   # unit tangent
         nx, ny = -ty, tx                                     # unit upward normal
         v_t = vx * tx + vy * ty
         kappa = hpp * c ** 3
-        self.trim = float(np.clip(self.trim + 0.3 * (self.f_ref - fc), -1.0, 1.0))
+        normal = float(np.sqrt(max(fc * fc - (self.f_t / 3.0) ** 2, 0.0)))
+        self.trim = float(np.clip(self.trim + 0.3 * (self.f_ref - normal), -1.0, 1.0))
         push = self.f_ref - mg * ny - wip.MASS * v_t * v_t * kappa + self.trim
-        vx_ref = np.clip(-3.0 * bx, -self.v_max_wipe, self.v_max_wipe) / tx
-        f_t = self._track(vx_ref, v_t) + mg * ty
-        f = np.array([f_t * tx - push * nx, f_t * ty - push * ny])
-        return np.clip(f, -wip.F_MAX, wip.F_MAX)
+        v_ref = self._approach((self._x_stop - x) / tx, self.v_max_wipe, self.a_max_wipe)
+        f_t = 8.0 * (v_ref - v_t) + mg * ty
+        f = np.clip(np.array([f_t * tx - push * nx, f_t * ty - push * ny]), -wip.F_MAX, wip.F_MAX)
+        self.f_t = float(f[0] * tx + f[1] * ty - mg * ty)
+        return f
 
 
 class WipingGreedy(WipingExpert):
     """Lands straight below the start and rolls to B pressing: the wiping without A."""
 
-    def __init__(self):
-        super().__init__(skip_to_contact=True)
+    def __init__(self, **settings):
+        super().__init__(skip_to_contact=True, **settings)
 
 
 def make_expert(task: str, rng: np.random.Generator | int | None = None):
