@@ -10,7 +10,6 @@ import torch
 from ilcl_lite.logic import parse, robustness, to_dfa
 from ilcl_lite.rl import (CRLConfig, Critics, GradientLagrange, PIDLagrange, Policy,
                           TrajectoryBuffer, cost_threshold, dense_cost, step_costs, train)
-from ilcl_lite.rl.sac_lagrangian import make_vector_env, _Runner
 from ilcl_lite.task_specs import get_task
 
 GT1 = get_task("navigation-gt1")
@@ -145,17 +144,6 @@ def test_batched_critics_match_independent_mlps():
 
 
 # -- env batch, tiny training, policy I/O ------------------------------------------------
-def test_runner_dfa_states_match_dfa_run():
-    phi = GT1.gt_formula()
-    venv = make_vector_env(GT1.env_id, phi, 3)
-    runner = _Runner(venv, time_feature=True)
-    rng = np.random.default_rng(0)
-    s, a, r, q = runner.run(lambda o: rng.uniform(-0.15, 0.15, (3, 2)), seed=0)
-    assert s.shape == (3, 26, 10) and a.shape == (3, 25, 2) and r.shape == (3, 25)
-    np.testing.assert_array_equal(q, to_dfa(phi).run(s)[:, 1:])
-    venv.close()
-
-
 def test_train_tiny_save_load_sample(tmp_path):
     from ilcl_lite.data import load_demos
 
@@ -192,3 +180,99 @@ def test_bad_input():
 
     with pytest.raises(ValueError, match="demos"):
         train(GT1.env_id, GT1.gt_formula(), CRLConfig(total_steps=10, progress=False), demos=Bad())
+
+
+# -- ensembles ---------------------------------------------------------------------------
+TINY = dict(total_steps=400, num_envs=4, hidden=16, batch_size=32, utd=0.25, learning_starts=100,
+            progress=False)
+
+
+def test_ensemble_actor_members_export_exactly():
+    from ilcl_lite.rl.sac_lagrangian import EnsembleActor
+
+    ens = EnsembleActor(7, 2, 16, seeds=[0, 1, 2])
+    x = torch.randn(3, 5, 7)
+    x[:, :, 4:6] = 0.0                                  # padded one-hot columns of member 1
+    mean = ens(x)[0]
+    for e, rows in enumerate([range(7), [0, 1, 2, 3, 6], range(7)]):
+        actor = ens.member(e, rows, [-1.0, -2.0], [1.0, 2.0])
+        torch.testing.assert_close(actor(x[e][:, list(rows)])[0], mean[e])
+        torch.testing.assert_close(actor.to_env(torch.ones(1, 2)), torch.tensor([[1.0, 2.0]]))
+    assert not torch.equal(ens.w1[0], ens.w1[1])          # members start from their own seeds
+    torch.testing.assert_close(EnsembleActor(7, 2, 16, seeds=[1]).w1[0], ens.w1[1])
+
+
+def test_ensemble_update_keeps_members_apart():
+    """One batched step: a member's new weights do not depend on another member's batch."""
+    from ilcl_lite.rl.sac_lagrangian import SACLag
+
+    def step(perturb):
+        agent = SACLag(CRLConfig(**TINY), 9, 2, seeds=[0, 1])
+        torch.manual_seed(5)
+        batch = [torch.rand_like(x) for x in agent.batch]
+        if perturb:                                      # (its own generator: same noise)
+            g = torch.Generator().manual_seed(9)
+            for x in batch:
+                x[1] = torch.rand(x[1].shape, generator=g) * 3
+        agent.lam = torch.tensor([[0.5], [2.0]])
+        for _ in range(2):                               # (Adam's first step is sign-only)
+            stats = agent.update(batch)
+        assert set(stats) == {"q_loss", "actor_loss", "ent"}
+        return agent
+
+    a, b = step(False), step(True)
+    moved = []
+    for pa, pb in zip(list(a.actor.parameters()) + a.critic_params,
+                      list(b.actor.parameters()) + b.critic_params):
+        n = len(pa) // 2                                 # rows of member 0
+        torch.testing.assert_close(pa[:n], pb[:n])
+        moved.append(not torch.allclose(pa[n:], pb[n:]))
+    assert all(moved)                                    # member 1 saw its other batch
+    torch.testing.assert_close(a.log_ent[0], b.log_ent[0])
+
+
+def test_ensemble_train_per_member_formulas_save_load(tmp_path):
+    from ilcl_lite.data import load_demos
+    from ilcl_lite.rl import PerMember
+
+    demos = load_demos("navigation-gt1")
+    gt, small = GT1.gt_formula(), parse("G s4 > 0.2")
+    assert to_dfa(small).n_states < to_dfa(gt).n_states
+    pols = train(GT1.env_id, [gt, small], CRLConfig(**TINY), demos=PerMember([demos, None]),
+                 seed=[3, 4], env_kwargs=[{}, {"split": "train"}])
+    assert isinstance(pols, list) and len(pols) == 2
+    assert [p.phi for p in pols] == [gt, small] and pols[1].env_kwargs == {"split": "train"}
+    assert pols[0].obs_dim == 10 + to_dfa(gt).n_states + 1
+    assert pols[1].obs_dim == 10 + to_dfa(small).n_states + 1
+    for p in pols:
+        h = p.history
+        assert len(h["step"]) == 4 and h["updates"][-1] > 0 and h["step"][-1] == 400
+    assert not np.array_equal(pols[0].history["return"], pols[1].history["return"])
+    for e, p in enumerate(pols):
+        ro = p.sample(4, seed=5, num_envs=2)
+        p.save(tmp_path / f"p{e}.pt")
+        back = Policy.load(tmp_path / f"p{e}.pt")
+        assert back.phi == p.phi and back.obs_dim == p.obs_dim
+        np.testing.assert_array_equal(back.sample(4, seed=5, num_envs=2).actions, ro.actions)
+    again = train(GT1.env_id, [gt, small], CRLConfig(**TINY), demos=PerMember([demos, None]),
+                  seed=[3, 4], env_kwargs=[{}, {"split": "train"}])
+    for p, q in zip(pols, again):
+        np.testing.assert_array_equal(p.history["return"], q.history["return"])
+
+
+def test_ensemble_callback_and_bad_members():
+    seen = []
+
+    def cb(stats):
+        seen.append(stats)
+        return len(seen) == 2                           # stops every member
+
+    pols = train(GT1.env_id, GT1.gt_formula(), CRLConfig(**TINY), seed=[0, 1], callback=cb)
+    assert [len(s) for s in seen] == [2, 2] and all(len(p.history["step"]) == 2 for p in pols)
+    assert isinstance(seen[0][1]["policy"], Policy) and seen[0][0]["step"] == 100
+    with pytest.raises(ValueError, match="phi: 3 values for 2 seeds"):
+        train(GT1.env_id, [GT1.gt_formula()] * 3, CRLConfig(**TINY), seed=[0, 1])
+    with pytest.raises(ValueError, match="seed"):
+        train(GT1.env_id, GT1.gt_formula(), CRLConfig(**TINY), seed=[])
+    with pytest.raises(ValueError, match="env_kwargs"):
+        train(GT1.env_id, GT1.gt_formula(), CRLConfig(**TINY), seed=[0, 1], env_kwargs=[{}])

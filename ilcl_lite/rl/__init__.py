@@ -17,10 +17,11 @@ from .lagrange import GradientLagrange, PIDLagrange, make_lagrange
 from .ppo import PPOConfig, PPOPolicy, Trajectories, compute_gae
 from .ppo import train as train_ppo
 from .rollout import make_vector_env
-from .sac_lagrangian import (Actor, CRLConfig, Critics, Policy, Rollouts, sample_trajectories,
-                             train)
+from .sac_lagrangian import (Actor, CRLConfig, Critics, PerMember, Policy, Rollouts,
+                             sample_trajectories, train)
 
-__all__ = ["Episodes", "CRLConfig", "train", "Policy", "Rollouts", "sample_trajectories", "Actor",
-           "Critics", "TrajectoryBuffer", "dense_cost", "step_costs", "cost_threshold", "violation",
+__all__ = ["Episodes", "CRLConfig", "train", "PerMember", "Policy", "Rollouts",
+           "sample_trajectories", "Actor", "Critics", "TrajectoryBuffer", "dense_cost",
+           "step_costs", "cost_threshold", "violation",
            "GradientLagrange", "PIDLagrange", "make_lagrange", "make_vector_env",
            "PPOConfig", "PPOPolicy", "Trajectories", "compute_gae", "train_ppo"]

@@ -5,7 +5,8 @@ ends): the raw states ``s_0..s_T`` (kept float64 for relabelling), the DFA state
 the rewards, the trajectory cost ``C'(xi)`` (Eq. 10) and its step costs (Eq. 11: uniform, or the
 last step only with ``delay=True``).  Network inputs are stored once, float32, flattened
 time-major per trajectory: ``obs[i*(T+1) + t] = [s_t, onehot(q_t), t/T]`` (time feature
-optional, see ``sac_lagrangian``).
+optional, see ``sac_lagrangian``); the one-hot has ``q_slots >= n_states`` columns (the members
+of an ensemble, whose formulas' DFAs differ in size, share one padded input width).
 
 DFA convention (as ``envs.product``): ``q_t`` is the DFA state after reading ``s_0..s_t``, i.e.
 ``dfa.run(states)[:, 1:]``.
@@ -14,7 +15,8 @@ Slots: trajectories added with ``persistent=True`` (the expert demonstrations an
 feasible trajectories, paper IV-C last paragraph) are never overwritten; the others go to a ring
 over the remaining slots.  ``relabel(phi)`` recomputes DFA states, costs and inputs of everything
 stored for a new formula.  Sampling draws uniform (trajectory, step) pairs into preallocated
-tensors (no per-sample allocation); ``persistent_ratio`` of every batch is drawn from the
+tensors (no per-sample allocation), or into tensors the caller passes (an ensemble's
+``(E, B, ...)`` batch, one member per row); ``persistent_ratio`` of every batch is drawn from the
 persistent slots only (0 = uniform over everything stored).
 """
 
@@ -35,13 +37,14 @@ class TrajectoryBuffer:
     Arguments: ``capacity`` (trajectories), ``horizon`` T, ``state_dim`` k, ``act_dim`` m,
     ``phi`` (the constraint), ``alpha``/``upsilon`` (Eq. 10), ``delay`` (ILCL-Delay),
     ``time_feature`` (append t/T to the inputs), ``batch_size`` (of ``sample``), ``seed``,
-    ``persistent_ratio`` (share of each batch drawn from the persistent slots).
+    ``persistent_ratio`` (share of each batch drawn from the persistent slots), ``q_slots``
+    (width of the DFA one-hot in the inputs, >= the DFA's states; None: exactly its states).
     """
 
     def __init__(self, capacity: int, horizon: int, state_dim: int, act_dim: int, phi: Formula,
                  alpha: float = 0.5, upsilon: float = 1.0, delay: bool = False,
                  time_feature: bool = True, batch_size: int = 256, seed: int = 0,
-                 persistent_ratio: float = 0.0):
+                 persistent_ratio: float = 0.0, q_slots: int | None = None):
         if capacity < 1 or horizon < 1 or state_dim < 1 or act_dim < 1 or batch_size < 1:
             raise ValueError("capacity, horizon, state_dim, act_dim and batch_size must be >= 1")
         self.capacity, self.T = int(capacity), int(horizon)
@@ -52,6 +55,9 @@ class TrajectoryBuffer:
         if not 0.0 <= persistent_ratio <= 1.0:
             raise ValueError(f"persistent_ratio must be in [0, 1], got {persistent_ratio}")
         self.n_from_persistent = int(round(persistent_ratio * self.batch_size))
+        if q_slots is not None and int(q_slots) < 1:
+            raise ValueError(f"q_slots must be >= 1, got {q_slots}")
+        self._q_slots = None if q_slots is None else int(q_slots)
         T = self.T
         self.states = np.zeros((self.capacity, T + 1, self.k))
         self.q = np.zeros((self.capacity, T + 1), dtype=np.int64)
@@ -88,7 +94,11 @@ class TrajectoryBuffer:
         self.phi = phi
         self.dfa = to_dfa(phi)
         self.n_q = self.dfa.n_states
-        self.obs_dim = self.k + self.n_q + int(self.time_feature)
+        self.q_slots = self.n_q if self._q_slots is None else self._q_slots
+        if self.n_q > self.q_slots:
+            raise ValueError(f"the DFA of {phi} has {self.n_q} states, more than the "
+                             f"q_slots={self.q_slots} one-hot columns of the inputs")
+        self.obs_dim = self.k + self.q_slots + int(self.time_feature)
         self.obs = torch.zeros(self.capacity * (self.T + 1), self.obs_dim)
         self._obs_np = self.obs.numpy().reshape(self.capacity, self.T + 1, self.obs_dim)
         B = self.batch_size
@@ -112,7 +122,7 @@ class TrajectoryBuffer:
         self._costs_np[rows] = step_costs(c, self.T, self.delay)   # Eq. (11) (or Delay)
         o = self._obs_np
         o[rows, :, : self.k] = states
-        o[rows, :, self.k: self.k + self.n_q] = 0.0
+        o[rows, :, self.k: self.k + self.q_slots] = 0.0
         o[rows[:, None], np.arange(self.T + 1)[None, :], self.k + q] = 1.0
         if self.time_feature:
             o[rows, :, -1] = self._time
@@ -160,11 +170,12 @@ class TrajectoryBuffer:
         return self.traj_cost[rows].copy()
 
     # -- sampling ------------------------------------------------------------------------
-    def sample(self):
+    def sample(self, out: tuple | None = None):
         """A batch ``(obs, actions, rewards, costs, next_obs, done)`` of uniform transitions.
 
         Tensors of shapes (B, D), (B, m), (B,), (B,), (B, D), (B,), float32, overwritten by the
-        next call.  ``done`` is 1 at the last step of the horizon.
+        next call; ``out``: six contiguous tensors of these shapes to write into instead (then
+        returned).  ``done`` is 1 at the last step of the horizon.
         """
         if self.size == 0:
             raise ValueError("cannot sample from an empty buffer")
@@ -176,15 +187,17 @@ class TrajectoryBuffer:
         torch.randint(0, T, (self.batch_size,), generator=self._gen, out=self._t)
         torch.mul(self._i, T + 1, out=self._fo).add_(self._t)
         torch.mul(self._i, T, out=self._fa).add_(self._t)
-        torch.index_select(self.obs, 0, self._fo, out=self._out_obs)
-        torch.index_select(self.obs, 0, self._fo.add_(1), out=self._out_next)
-        torch.index_select(self.actions, 0, self._fa, out=self._out_act)
-        torch.index_select(self.rewards, 0, self._fa, out=self._out_rew)
-        torch.index_select(self.costs, 0, self._fa, out=self._out_cost)
+        o_obs, o_act, o_rew, o_cost, o_next, o_done = out if out is not None else (
+            self._out_obs, self._out_act, self._out_rew, self._out_cost, self._out_next,
+            self._out_done)
+        torch.index_select(self.obs, 0, self._fo, out=o_obs)
+        torch.index_select(self.obs, 0, self._fo.add_(1), out=o_next)
+        torch.index_select(self.actions, 0, self._fa, out=o_act)
+        torch.index_select(self.rewards, 0, self._fa, out=o_rew)
+        torch.index_select(self.costs, 0, self._fa, out=o_cost)
         torch.eq(self._t, T - 1, out=self._done_bool)
-        self._out_done.copy_(self._done_bool)
-        return (self._out_obs, self._out_act, self._out_rew, self._out_cost, self._out_next,
-                self._out_done)
+        o_done.copy_(self._done_bool)
+        return o_obs, o_act, o_rew, o_cost, o_next, o_done
 
     def step_costs_of(self, rows) -> np.ndarray:
         """Stored step costs (n, T) of trajectory slots ``rows``."""

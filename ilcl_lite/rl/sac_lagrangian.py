@@ -1,15 +1,27 @@
 """Logic-CRL: SAC-Lagrangian on the product MDP with constraint redistribution (paper IV-C).
 
 One algorithm, top to bottom (CleanRL's ``sac_continuous_action.py`` layout): the config, the
-networks (``Actor``; ``Critics`` = twin reward critics and the cost critic as one batched
-module), the ``Policy`` (actor + the DFA + the input layout; sample, save, load), the rollout
-runner over a batch of envs, the update step, and ``train``.
+networks (``Actor``, the policy a ``Policy`` keeps; ``EnsembleActor`` and ``Critics``, the
+batched networks training runs on), the ``Policy`` (actor + the DFA + the input layout; sample,
+save, load), the agent ``SACLag`` (networks, optimisers, temperatures, multipliers;
+``update(batch) -> dict``), and ``train``: a flat loop of step, store, update over the envs of
+``rollout``.
 
 SAC (Haarnoja et al. 2018): twin critics with target networks, tanh-squashed Gaussian actor,
 automatic entropy temperature.  SAC-Lag (Ha et al. 2021): a cost critic ``Q_C`` and a multiplier
 ``lambda >= 0``; the actor maximises ``min(Q1, Q2) - lambda Q_C - ent * log pi`` (Eq. 12 with the
 step costs of Eq. 11), lambda is moved by the measured violation ``mean C'(xi) - d``
 (``lagrange``).
+
+**Ensembles.**  ``train(..., seed=[0, 1, 2])`` trains one member per seed in one process and
+returns one ``Policy`` per member.  Every member has its own weights, Adam moments, entropy
+temperature, multiplier, replay and envs; the weights of all members are stacked (``(E, in,
+out)``, one ``baddbmm`` per layer) and one loss -- the sum of the members' losses, so each
+member's gradient is its own -- takes one backward and one fused Adam step (Adam is elementwise:
+the stacked moments are the members' moments).  On tiny networks a CPU update is per-operation
+overhead, so E members cost little more than one (``benchmarks/rl_core.py``).  The members step
+their envs in lockstep; with formulas of different DFA sizes the one-hot part of the inputs is
+padded to the largest (the padded columns are always 0 and are dropped from the exported actor).
 
 Choices the paper leaves open, pinned here:
 
@@ -42,6 +54,10 @@ Choices the paper leaves open, pinned here:
 - **Actions.**  The actor, the critics and the replay work with normalised actions in
   ``[-1, 1]^m`` (env action = ``scale * y + bias``); the entropy is that of the normalised action,
   target ``-m``.  Expert actions are normalised (and clipped to the bounds) when stored.
+- **Seeds of an ensemble.**  Member e's initial weights, replay sampling and warm-up actions
+  come from its own seed, and its envs are reset with it; the actors' sampling noise is one
+  stream seeded by the first seed (one draw for all members), so a member's run also depends
+  on the other members' seeds.  An int seed is an ensemble of one.
 - **Sizes, update ratio, threads** (measured on 2 cores, ``benchmarks/sac.py``): see the
   defaults of ``CRLConfig``.
 """
@@ -51,12 +67,12 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import numbers
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
-import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn as nn
@@ -68,9 +84,10 @@ from .buffer import TrajectoryBuffer
 from .costs import cost_threshold
 from .episodes import Episodes
 from .lagrange import make_lagrange
+from .rollout import EpisodeRunner, make_vector_env, sampling_runner, torch_threads
 
-__all__ = ["CRLConfig", "Actor", "Critics", "Policy", "Rollouts", "train", "sample_trajectories",
-           "make_vector_env"]
+__all__ = ["CRLConfig", "Actor", "EnsembleActor", "Critics", "Policy", "Rollouts", "SACLag",
+           "PerMember", "train", "sample_trajectories"]
 
 log = logging.getLogger(__name__)
 
@@ -161,6 +178,25 @@ class CRLConfig:
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 
 
+def _squash(out):
+    """Mean and bounded log std of the Gaussian from a head's output (..., 2m)."""
+    mean, log_std = out.chunk(2, dim=-1)
+    return mean, LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(log_std) + 1)
+
+
+def _tanh_sample(mean, log_std):
+    """Reparameterised normalised action y = tanh(x) (..., m) and its log-density (...)."""
+    noise = torch.randn_like(mean)
+    x = mean + log_std.exp() * noise
+    # log N(x) - log |dy/dx|, with log(1 - tanh^2 x) = 2 (log 2 - x - softplus(-2x)).  The
+    # density is that of the normalised action y in [-1, 1]^m (as SB3): the entropy target
+    # -m is then reachable whatever the action bounds (with the env's bounds, e.g. +-0.15,
+    # the largest entropy would be below -m and the temperature would grow without end).
+    logp = (-0.5 * noise.square() - log_std - 0.5 * math.log(2 * math.pi)
+            - 2.0 * (math.log(2.0) - x - F.softplus(-2.0 * x))).sum(-1)
+    return torch.tanh(x), logp
+
+
 class Actor(nn.Module):
     """Tanh-squashed Gaussian policy: obs (B, D) -> action in [low, high] (B, m)."""
 
@@ -176,23 +212,11 @@ class Actor(nn.Module):
         self.act_dim = act_dim
 
     def forward(self, obs):
-        mean, log_std = self.net(obs).chunk(2, dim=-1)
-        log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(log_std) + 1)
-        return mean, log_std
+        return _squash(self.net(obs))
 
     def sample(self, obs):
         """Reparameterised *normalised* action y in [-1, 1]^m (B, m) and its log-density (B,)."""
-        mean, log_std = self(obs)
-        noise = torch.randn_like(mean)
-        x = mean + log_std.exp() * noise
-        y = torch.tanh(x)
-        # log N(x) - log |dy/dx|, with log(1 - tanh^2 x) = 2 (log 2 - x - softplus(-2x)).  The
-        # density is that of the normalised action y in [-1, 1]^m (as SB3): the entropy target
-        # -m is then reachable whatever the action bounds (with the env's bounds, e.g. +-0.15,
-        # the largest entropy would be below -m and the temperature would grow without end).
-        logp = (-0.5 * noise.square() - log_std - 0.5 * math.log(2 * math.pi)
-                - 2.0 * (math.log(2.0) - x - F.softplus(-2.0 * x))).sum(-1)
-        return y, logp
+        return _tanh_sample(*self(obs))
 
     def deterministic(self, obs):
         """Mean action, normalised (B, m)."""
@@ -204,33 +228,95 @@ class Actor(nn.Module):
         return y * self.scale + self.bias
 
 
-class Critics(nn.Module):
-    """``n`` independent MLP critics as one batched module: x (B, in) -> (n, B).
+def _stacked_layer(gens: list[torch.Generator], n: int, fan_in: int, fan_out: int):
+    """Weights (len(gens) * n, fan_in, fan_out) and biases (.., 1, fan_out), nn.Linear's default
+    init; member e's n blocks drawn from ``gens[e]``."""
+    bound = 1.0 / math.sqrt(fan_in)
+    w = torch.empty(len(gens) * n, fan_in, fan_out)
+    b = torch.empty(len(gens) * n, 1, fan_out)
+    for e, g in enumerate(gens):
+        w[e * n:(e + 1) * n].uniform_(-bound, bound, generator=g)
+        b[e * n:(e + 1) * n].uniform_(-bound, bound, generator=g)
+    return nn.Parameter(w), nn.Parameter(b)
 
-    Weights have a leading ensemble dim and each layer is one ``baddbmm``; heads 0 and 1 are the
-    twin reward critics, head 2 (if n = 3) the cost critic.
+
+def _generators(seeds) -> list[torch.Generator]:
+    return [torch.Generator().manual_seed(int(s)) for s in seeds]
+
+
+class EnsembleActor(nn.Module):
+    """E tanh-Gaussian actors with stacked weights: obs (E, B, D) -> normalised actions (E, B, m).
+
+    Member e is the MLP ``D -> hidden -> hidden -> 2m`` of weights ``w*[e]``, initialised from
+    ``seeds[e]``; :meth:`member` exports it as an :class:`Actor`.
     """
 
-    def __init__(self, in_dim: int, hidden: int, n: int):
+    def __init__(self, obs_dim: int, act_dim: int, hidden: int, seeds: Sequence[int]):
         super().__init__()
-        self.n = n
+        gens = _generators(seeds)
+        self.members, self.act_dim = len(gens), act_dim
+        self.w1, self.b1 = _stacked_layer(gens, 1, obs_dim, hidden)
+        self.w2, self.b2 = _stacked_layer(gens, 1, hidden, hidden)
+        self.w3, self.b3 = _stacked_layer(gens, 1, hidden, 2 * act_dim)
 
-        def layer(fan_in, fan_out):
-            bound = 1.0 / math.sqrt(fan_in)      # nn.Linear's default init
-            w = nn.Parameter(torch.empty(n, fan_in, fan_out).uniform_(-bound, bound))
-            b = nn.Parameter(torch.empty(n, 1, fan_out).uniform_(-bound, bound))
-            return w, b
+    def forward(self, obs):
+        h = torch.baddbmm(self.b1, obs, self.w1).relu_()
+        h = torch.baddbmm(self.b2, h, self.w2).relu_()
+        return _squash(torch.baddbmm(self.b3, h, self.w3))
 
-        self.w1, self.b1 = layer(in_dim, hidden)
-        self.w2, self.b2 = layer(hidden, hidden)
-        self.w3, self.b3 = layer(hidden, 1)
+    def sample(self, obs):
+        """Normalised actions y (E, B, m) and their log-densities (E, B)."""
+        return _tanh_sample(*self(obs))
+
+    @torch.no_grad()
+    def member(self, e: int, rows: Sequence[int], low, high) -> Actor:
+        """Member e as an :class:`Actor` reading input columns ``rows`` (its own layout)."""
+        rows = torch.as_tensor(list(rows))
+        actor = Actor(len(rows), self.act_dim, self.w1.shape[2], low, high)
+        for lin, w, b in zip(actor.net[::2], (self.w1[e, rows], self.w2[e], self.w3[e]),
+                             (self.b1[e], self.b2[e], self.b3[e])):
+            lin.weight.copy_(w.T)
+            lin.bias.copy_(b[0])
+        return actor
+
+
+class Critics(nn.Module):
+    """``n`` independent MLP critics per member as one batched module.
+
+    x (B, in) -> (n, B) for one member, x (E, B, in) -> (E, n, B) for ``members = E``.  Weights
+    have a leading (member x head) dim and each layer is one ``baddbmm``; heads 0 and 1 are the
+    twin reward critics, head 2 (if n = 3) the cost critic.  Member e's heads are initialised
+    from ``seeds[e]`` (default: the global torch generator).
+    """
+
+    def __init__(self, in_dim: int, hidden: int, n: int, members: int = 1,
+                 seeds: Sequence[int] | None = None):
+        super().__init__()
+        self.n, self.members = n, members
+        if seeds is None:
+            gens = [torch.default_generator] * members
+        elif len(seeds) != members:
+            raise ValueError(f"Critics: {len(seeds)} seeds for {members} members")
+        else:
+            gens = _generators(seeds)
+        self.w1, self.b1 = _stacked_layer(gens, n, in_dim, hidden)
+        self.w2, self.b2 = _stacked_layer(gens, n, hidden, hidden)
+        self.w3, self.b3 = _stacked_layer(gens, n, hidden, 1)
 
     def forward(self, x, params=None):
         w1, b1, w2, b2, w3, b3 = params if params is not None else (
             self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
-        h = torch.baddbmm(b1, x.unsqueeze(0).expand(self.n, -1, -1), w1).relu_()
+        E, n = self.members, self.n
+        one = x.dim() == 2
+        if one:
+            if E != 1:
+                raise ValueError(f"Critics of {E} members need inputs (E, B, in)")
+            x = x.unsqueeze(0)
+        xs = x.unsqueeze(1).expand(E, n, *x.shape[1:]).reshape(E * n, *x.shape[1:])
+        h = torch.baddbmm(b1, xs, w1).relu_()
         h = torch.baddbmm(b2, h, w2).relu_()
-        return torch.baddbmm(b3, h, w3).squeeze(-1)
+        q = torch.baddbmm(b3, h, w3).view(E, n, -1)
+        return q[0] if one else q
 
 
 # -- policy ------------------------------------------------------------------------------
@@ -314,77 +400,6 @@ class Policy:
                    {k: np.asarray(v) for k, v in d["history"].items()})
 
 
-# -- rollouts over a batch of envs -------------------------------------------------------
-def make_vector_env(env_id: str, phi: Formula, num_envs: int, **env_kwargs):
-    """``ProductVectorEnv(SyncVectorEnv([...]), phi)`` with autoreset disabled
-    (we reset every T)."""
-    from ..envs import register_envs
-    from ..envs.product import ProductVectorEnv
-
-    register_envs()
-    fns = [lambda: gym.make(env_id, **env_kwargs) for _ in range(num_envs)]
-    venv = gym.vector.SyncVectorEnv(fns, autoreset_mode=gym.vector.AutoresetMode.DISABLED)
-    return ProductVectorEnv(venv, phi)
-
-
-def _horizon(venv) -> int:
-    env = venv.env.envs[0]
-    T = getattr(env.unwrapped, "horizon", None)
-    if T is None and env.spec is not None:
-        T = env.spec.max_episode_steps
-    if not T:
-        raise ValueError("Logic-CRL needs a fixed-horizon env: the env has neither a `horizon` "
-                         "attribute nor spec.max_episode_steps")
-    return int(T)
-
-
-class _Runner:
-    """Steps a ProductVectorEnv for whole fixed-horizon episodes into preallocated arrays."""
-
-    def __init__(self, venv, time_feature: bool):
-        self.venv = venv
-        self.N = venv.num_envs
-        self.T = _horizon(venv)
-        self.k = venv.env.single_observation_space.shape[0]
-        self.m = venv.single_action_space.shape[0]
-        self.n_q = venv.dfa.n_states
-        self.D = self.k + self.n_q + int(time_feature)
-        self.time_feature = time_feature
-        self.states = np.zeros((self.N, self.T + 1, self.k))
-        self.actions = np.zeros((self.N, self.T, self.m))
-        self.rewards = np.zeros((self.N, self.T))
-        self.q = np.zeros((self.N, self.T + 1), dtype=np.int64)
-        self.obs = torch.zeros(self.N, self.D)
-        self._obs_np = self.obs.numpy()
-        self._seeded = False
-
-    def _observe(self, pobs, t):
-        self.states[:, t] = pobs[:, : self.k]
-        self.q[:, t] = np.argmax(pobs[:, self.k:], axis=1)
-        self._obs_np[:, : self.k + self.n_q] = pobs
-        if self.time_feature:
-            self._obs_np[:, -1] = t / self.T
-
-    def run(self, act: Callable[[torch.Tensor], np.ndarray], seed: int | None = None,
-            per_step: Callable[[], None] | None = None):
-        """One episode per env; ``act(obs (N, D)) -> (N, m)``; ``per_step()`` after every step."""
-        pobs, _ = self.venv.reset(seed=seed if not self._seeded else None)
-        self._seeded = True
-        self._observe(pobs, 0)
-        for t in range(self.T):
-            a = act(self.obs)
-            self.actions[:, t] = a
-            pobs, r, term, trunc, _ = self.venv.step(a)
-            if np.any(term) or (t < self.T - 1 and np.any(trunc)):
-                raise ValueError(f"Logic-CRL needs fixed-horizon episodes of T={self.T} steps; "
-                                 f"an env ended at step {t + 1}")
-            self.rewards[:, t] = r
-            self._observe(pobs, t + 1)
-            if per_step is not None:
-                per_step()
-        return self.states, self.actions, self.rewards, self.q
-
-
 def sample_trajectories(policy: Policy, n: int, seed: int = 0, deterministic: bool = True,
                         env_id: str | None = None, num_envs: int = 10,
                         **env_kwargs) -> Rollouts:
@@ -394,27 +409,131 @@ def sample_trajectories(policy: Policy, n: int, seed: int = 0, deterministic: bo
     batch is reset with ``seed`` once, so the result is reproducible.  ``deterministic`` uses
     the mean action.
     """
-    if n < 1:
-        raise ValueError(f"n must be >= 1, got {n}")
     env_id = env_id or policy.env_id
     if env_id is None:
         raise ValueError("the policy has no env_id; pass env_id=")
-    kwargs = {**policy.env_kwargs, **env_kwargs}
-    num_envs = min(num_envs, n)
-    venv = make_vector_env(env_id, policy.phi, num_envs, **kwargs)
-    runner = _Runner(venv, policy.time_feature)
-    if runner.k != policy.state_dim:
-        raise ValueError(f"env {env_id} has state dim {runner.k}, the policy {policy.state_dim}")
+    runner = sampling_runner(env_id, n, num_envs, policy.state_dim, policy.phi,
+                             **{**policy.env_kwargs, **env_kwargs})
+    T = runner.T
+
+    def act(states, t):
+        return policy.act(policy.inputs(states[:, t], runner.q[:, t], t / T), deterministic)
+
     out = []
-    for b in range(math.ceil(n / num_envs)):
-        s, a, r, q = runner.run(lambda o: policy.act(o, deterministic), seed=seed)
-        out.append((s.copy(), a.copy(), r.copy(), q.copy()))
-    venv.close()
+    for b in range(math.ceil(n / runner.N)):
+        ep = runner.run(act, seed=seed if b == 0 else None)
+        out.append((ep.states.copy(), ep.actions.copy(), ep.rewards.copy(), runner.q.copy()))
+    runner.close()
     s, a, r, q = (np.concatenate(x)[:n] for x in zip(*out))
     return Rollouts(s, a, r, q, np.atleast_1d(robustness(policy.phi, s)))
 
 
+# -- the agent ---------------------------------------------------------------------------
+class SACLag:
+    """E SAC-Lag members trained as one (E = 1: plain SAC-Lag; ``lagrangian="none"``: SAC).
+
+    Holds the batched actor, critics and target critics, one fused Adam per network, the log
+    entropy temperatures ``log_ent`` (E,), the multipliers (one ``lagrange`` object per member)
+    and their values ``lam`` (E, 1).  Inputs have ``obs_dim`` D columns, actions are normalised
+    (m,).  :meth:`update` takes one gradient step of every member on a batch
+    ``(obs (E, B, D), act (E, B, m), rew (E, B), cost (E, B), next_obs (E, B, D), done (E, B))``.
+    """
+
+    def __init__(self, cfg: CRLConfig, obs_dim: int, act_dim: int, seeds: Sequence[int]):
+        self.cfg, self.E, self.D, self.m = cfg, len(seeds), int(obs_dim), int(act_dim)
+        self.constrained = cfg.lagrangian != "none"
+        n_heads = 3 if self.constrained else 2
+        E, D, m, B = self.E, self.D, self.m, cfg.batch_size
+        self.actor = EnsembleActor(D, m, cfg.hidden, seeds)
+        self.critics = Critics(D + m, cfg.hidden, n_heads, E, [s + 1 for s in seeds])
+        self.target = Critics(D + m, cfg.hidden, n_heads, E, [s + 1 for s in seeds])
+        self.target.load_state_dict(self.critics.state_dict())
+        self.target.requires_grad_(False)
+        self.critic_params = list(self.critics.parameters())
+        self.target_params = list(self.target.parameters())
+        self.critic_opt = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr, fused=True)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, fused=True)
+        self.log_ent = torch.full((E,), math.log(cfg.ent_init), requires_grad=True)
+        self.ent_opt = torch.optim.Adam([self.log_ent], lr=cfg.ent_lr, fused=True)
+        self.ent = self.log_ent.detach().exp()[:, None]                      # (E, 1)
+        self.target_entropy = -float(m) if cfg.target_entropy is None else \
+            float(cfg.target_entropy)
+        d = cost_threshold(cfg.eps, cfg.alpha, cfg.n_xi)                     # d of IV-C
+        self.lagranges = [make_lagrange(cfg.lagrangian, d, lr=cfg.lambda_lr,
+                                        init=cfg.lambda_init, kp=cfg.pid_kp, ki=cfg.pid_ki,
+                                        kd=cfg.pid_kd) for _ in range(E)] \
+            if self.constrained else []
+        self.lam = torch.tensor([[lg.value] for lg in self.lagranges]) if self.constrained \
+            else torch.zeros(E, 1)
+        self.updates = 0
+        # the batch the replay writes into, and the critics' inputs [obs, act]
+        self.batch = (torch.zeros(E, B, D), torch.zeros(E, B, m), torch.zeros(E, B),
+                      torch.zeros(E, B), torch.zeros(E, B, D), torch.zeros(E, B))
+        self._x, self._xn = torch.zeros(E, B, D + m), torch.zeros(E, B, D + m)
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor) -> np.ndarray:
+        """Sampled normalised actions (E, N, m) for inputs (E, N, D)."""
+        return self.actor.sample(obs)[0].numpy()
+
+    def update(self, batch) -> dict[str, float]:
+        """One gradient step of every member; the members' mean losses and temperature."""
+        cfg, D = self.cfg, self.D
+        obs, act, rew, cost, nobs, done = batch
+        ent, notdone = self.ent, 1.0 - done
+        # critic targets: twin min minus entropy for R, plain TD for the cost
+        with torch.no_grad():
+            na, nlogp = self.actor.sample(nobs)
+            self._xn[..., :D] = nobs
+            self._xn[..., D:] = na
+            qt = self.target(self._xn)                                       # (E, n, B)
+            y = rew + cfg.gamma * notdone * (torch.minimum(qt[:, 0], qt[:, 1]) - ent * nlogp)
+            if self.constrained:
+                yc = cost + cfg.cost_gamma * notdone * qt[:, 2]              # Eq. (11) costs
+                targets = torch.stack([y, y, yc], 1)
+            else:
+                targets = torch.stack([y, y], 1)
+        self._x[..., :D] = obs
+        self._x[..., D:] = act
+        q_loss = (self.critics(self._x) - targets).square().mean(-1).sum()  # heads' MSEs summed
+        self.critic_opt.zero_grad(set_to_none=True)
+        q_loss.backward()
+        self.critic_opt.step()
+        # actor: max  min(Q1, Q2) - lambda Q_C - ent log pi   (Eq. 12); critic weights detached
+        a, logp = self.actor.sample(obs)
+        qa = self.critics(torch.cat([obs, a], -1), [p.detach() for p in self.critic_params])
+        actor_loss = ent * logp - torch.minimum(qa[:, 0], qa[:, 1])
+        if self.constrained:
+            actor_loss = actor_loss + self.lam * qa[:, 2]
+        actor_loss = actor_loss.mean(-1).sum()
+        # entropy temperature (its loss sees logp detached: one backward for both, grads apart)
+        ent_loss = -(self.log_ent * (logp.detach().mean(-1) + self.target_entropy)).sum()
+        self.actor_opt.zero_grad(set_to_none=True)
+        self.ent_opt.zero_grad(set_to_none=True)
+        (actor_loss + ent_loss).backward()
+        self.actor_opt.step()
+        self.ent_opt.step()
+        self.ent = self.log_ent.detach().exp()[:, None]
+        with torch.no_grad():
+            torch._foreach_lerp_(self.target_params, self.critic_params, cfg.tau)
+        self.updates += 1
+        return {"q_loss": q_loss.item() / self.E, "actor_loss": actor_loss.item() / self.E,
+                "ent": float(self.ent.mean())}
+
+    def update_multipliers(self, jc: np.ndarray) -> np.ndarray:
+        """lambda_e <- the multiplier update of the measured ``mean C'(xi)`` jc[e] (E,)."""
+        if self.constrained:
+            self.lam = torch.tensor([[lg.update(float(j))] for lg, j in zip(self.lagranges, jc)])
+        return self.lam[:, 0].numpy().astype(float)
+
+
 # -- training ----------------------------------------------------------------------------
+class PerMember(list):
+    """One value per ensemble member: ``demos=PerMember([d0, d1, d2])`` (or ``feasible=``) in a
+    ``train`` with three seeds gives member e its own ``d_e`` (a plain list is one shared value:
+    a list of trajectory sets)."""
+
+
 def _as_trajectories(data, name: str, k: int, T: int, m: int):
     """(states, actions, rewards) arrays of a Demos-like object / Rollouts / list of them."""
     if data is None:
@@ -436,177 +555,165 @@ def _as_trajectories(data, name: str, k: int, T: int, m: int):
     return tuple(np.concatenate(x) for x in zip(*parts))
 
 
-def train(env_id: str, phi: Formula, config: CRLConfig | None = None, demos=None, feasible=None,
-          seed: int = 0, env_kwargs: dict | None = None,
-          callback: Callable[[dict], Any] | None = None) -> Policy:
+def _per_member(value, E: int, name: str, one: Callable[[Any], bool]) -> list:
+    """``value`` repeated E times, or its E items if it is one value per member."""
+    if one(value):
+        return [value] * E
+    items = list(value)
+    if len(items) != E:
+        raise ValueError(f"{name}: {len(items)} values for {E} seeds (give one, or one per seed)")
+    return items
+
+
+def train(env_id: str, phi, config: CRLConfig | None = None, demos=None, feasible=None,
+          seed: int | Sequence[int] = 0, env_kwargs=None,
+          callback: Callable[[Any], Any] | None = None) -> Policy | list[Policy]:
     """Train a Logic-CRL policy under constraint ``phi`` in ``env_id``; returns the ``Policy``.
 
     ``demos``: expert trajectories (``load_demos(task)``, or anything with ``.states`` (N, T+1, k),
     ``.actions`` (N, T, m), ``.rewards`` (N, T)); ``feasible``: earlier trajectories, of which
     those satisfying ``phi`` are kept.  Both are relabelled with ``phi`` and stored permanently in
     the replay.  ``callback(stats)`` is called after every rollout batch with the entries of
-    ``Policy.history`` and ``stats["policy"]``, the current policy (sharing the live actor; it is
-    put in eval mode); a true return value stops training.
+    ``Policy.history`` and ``stats["policy"]``, a snapshot of the current policy; a true return
+    value stops training.
+
+    **Ensemble**: with a sequence of seeds, one member per seed is trained in this process
+    (module docstring) and a list of ``Policy`` is returned, in the order of the seeds.
+    ``phi`` and ``env_kwargs`` are one value for all or a sequence of one per member; ``demos``
+    and ``feasible`` one value for all or a :class:`PerMember` list.  ``callback`` then receives
+    the list of the members' stats; a true return stops every member.
     """
     config = config or CRLConfig()
-    if not isinstance(phi, Formula):
-        raise TypeError(f"phi must be a pTLTL Formula, got {type(phi).__name__}")
-    env_kwargs = dict(env_kwargs or {})
-    old_threads = torch.get_num_threads()
-    if config.torch_threads:
-        torch.set_num_threads(config.torch_threads)
-    try:
-        return _train(env_id, phi, config, demos, feasible, seed, env_kwargs, callback)
-    finally:
-        torch.set_num_threads(old_threads)
+    single = isinstance(seed, numbers.Integral)
+    seeds = [int(seed)] if single else [int(s) for s in seed]
+    if not seeds:
+        raise ValueError("seed: give an int or a non-empty sequence of ints")
+    E = len(seeds)
+    phis = _per_member(phi, E, "phi", lambda v: not isinstance(v, (list, tuple)))
+    for p in phis:
+        if not isinstance(p, Formula):
+            raise TypeError(f"phi must be a pTLTL Formula, got {type(p).__name__}")
+    kwargs = [dict(kw or {}) for kw in _per_member(env_kwargs, E, "env_kwargs",
+                                                   lambda v: v is None or isinstance(v, dict))]
+    demo_sets = _per_member(demos, E, "demos", lambda v: not isinstance(v, PerMember))
+    feasible_sets = _per_member(feasible, E, "feasible", lambda v: not isinstance(v, PerMember))
+    with torch_threads(config.torch_threads):
+        policies = _train(env_id, phis, config, demo_sets, feasible_sets, seeds, kwargs,
+                          callback if callback is None or not single
+                          else (lambda stats: callback(stats[0])))
+    return policies[0] if single else policies
 
 
-def _train(env_id, phi, cfg: CRLConfig, demos, feasible, seed, env_kwargs, callback):
-    torch.manual_seed(seed)
-    np.random.seed(seed)
-    venv = make_vector_env(env_id, phi, cfg.num_envs, **env_kwargs)
-    runner = _Runner(venv, cfg.time_feature)
-    N, T, k, m, D = runner.N, runner.T, runner.k, runner.m, runner.D
-    space = venv.single_action_space
-    low, high = space.low.astype(np.float32), space.high.astype(np.float32)
-    if not (np.isfinite(low).all() and np.isfinite(high).all()):
+def _train(env_id, phis, cfg: CRLConfig, demo_sets, feasible_sets, seeds, kwargs, callback):
+    E = len(seeds)
+    torch.manual_seed(seeds[0])                       # the actors' sampling noise (one stream)
+    runners = [EpisodeRunner(make_vector_env(env_id, cfg.num_envs, p, **kw))
+               for p, kw in zip(phis, kwargs)]
+    first = runners[0]
+    N, T, k, m = first.N, first.T, first.k, first.m
+    scaler = first.scaler
+    if scaler is None:
         raise ValueError("Logic-CRL needs a bounded Box action space")
-    constrained = cfg.lagrangian != "none"
+    for r in runners[1:]:
+        if (r.T, r.k, r.m) != (T, k, m) or r.scaler is None or \
+                not np.array_equal(r.scaler.low, scaler.low) or \
+                not np.array_equal(r.scaler.high, scaler.high):
+            raise ValueError("env_kwargs: the members' envs differ in horizon, state or action "
+                             "space; an ensemble steps them in lockstep")
+    n_q = max(r.n_q for r in runners)                  # one-hot width shared by the members
+    D = k + n_q + int(cfg.time_feature)
+    low, high = scaler.low.astype(np.float32), scaler.high.astype(np.float32)
 
     # replay of whole trajectories in the product space, expert + feasible first (IV-C)
     capacity = max(cfg.buffer_size // T, 4 * N)
-    buf = TrajectoryBuffer(capacity, T, k, m, phi, cfg.alpha, cfg.upsilon, cfg.delay,
-                           cfg.time_feature, cfg.batch_size, seed, cfg.demo_ratio)
-    # the replay and the critics see normalised actions in [-1, 1] (env actions are clipped)
-    centre, half = (high + low) / 2.0, (high - low) / 2.0
+    bufs = []
+    for e in range(E):
+        buf = TrajectoryBuffer(capacity, T, k, m, phis[e], cfg.alpha, cfg.upsilon, cfg.delay,
+                               cfg.time_feature, cfg.batch_size, seeds[e], cfg.demo_ratio, n_q)
+        expert = _as_trajectories(demo_sets[e], "demos", k, T, m)
+        if expert is not None:
+            buf.add(expert[0], scaler.to_unit(expert[1]), expert[2], persistent=True)
+        earlier = _as_trajectories(feasible_sets[e], "feasible", k, T, m)
+        if earlier is not None:
+            ok = np.atleast_1d(robustness(phis[e], earlier[0])) > 0
+            if ok.any():
+                buf.add(earlier[0][ok], scaler.to_unit(earlier[1][ok]), earlier[2][ok],
+                        persistent=True)
+        bufs.append(buf)
+    agent = SACLag(cfg, D, m, seeds)
+    batch_rows = [tuple(x[e] for x in agent.batch) for e in range(E)]
+    rngs = [np.random.default_rng(s) for s in seeds]   # warm-up actions
+    # each member's actor inputs [s, onehot(q) padded to n_q, t/T]; rows of its own layout
+    obs = torch.zeros(E, N, D)
+    obs_np = obs.numpy()
+    rows = [list(range(k + r.n_q)) + ([D - 1] if cfg.time_feature else []) for r in runners]
+    env_rows = np.arange(N)
 
-    def to_unit(a):
-        return np.clip((a - centre) / half, -1.0, 1.0)
+    def policies(history=None, config=None) -> list[Policy]:
+        return [Policy(agent.actor.member(e, rows[e], low, high), phis[e], k, cfg.time_feature,
+                       env_id, kwargs[e], config, None if history is None else history[e])
+                for e in range(E)]
 
-    expert = _as_trajectories(demos, "demos", k, T, m)
-    if expert is not None:
-        buf.add(expert[0], to_unit(expert[1]), expert[2], persistent=True)
-    earlier = _as_trajectories(feasible, "feasible", k, T, m)
-    if earlier is not None:
-        ok = np.atleast_1d(robustness(phi, earlier[0])) > 0
-        if ok.any():
-            buf.add(earlier[0][ok], to_unit(earlier[1][ok]), earlier[2][ok], persistent=True)
-
-    # networks
-    actor = Actor(D, m, cfg.hidden, low, high)
-    n_heads = 3 if constrained else 2
-    critics = Critics(D + m, cfg.hidden, n_heads)
-    target = Critics(D + m, cfg.hidden, n_heads)
-    target.load_state_dict(critics.state_dict())
-    for p in target.parameters():
-        p.requires_grad_(False)
-    critic_params, target_params = list(critics.parameters()), list(target.parameters())
-    critic_opt = torch.optim.Adam(critic_params, lr=cfg.critic_lr, fused=True)
-    actor_opt = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, fused=True)
-    log_ent = torch.tensor([math.log(cfg.ent_init)], requires_grad=True)
-    ent_opt = torch.optim.Adam([log_ent], lr=cfg.ent_lr, fused=True)
-    target_entropy = -float(m) if cfg.target_entropy is None else float(cfg.target_entropy)
-    d = cost_threshold(cfg.eps, cfg.alpha, cfg.n_xi)                     # d of IV-C
-    lagrange = make_lagrange(cfg.lagrangian, d, lr=cfg.lambda_lr, init=cfg.lambda_init,
-                             kp=cfg.pid_kp, ki=cfg.pid_ki, kd=cfg.pid_kd) if constrained else None
-    x_in = torch.zeros(cfg.batch_size, D + m)
-    xn_in = torch.zeros(cfg.batch_size, D + m)
-    state = {"lam": lagrange.value if constrained else 0.0, "ent": cfg.ent_init,
-             "updates": 0, "pending": 0.0, "q_loss": float("nan")}
-
-    def update():
-        obs, act, rew, cost, nobs, done = buf.sample()
-        ent = state["ent"]
-        notdone = 1.0 - done
-        # critic targets: twin min minus entropy for R, plain TD for the cost
-        with torch.no_grad():
-            na, nlogp = actor.sample(nobs)
-            xn_in[:, :D] = nobs
-            xn_in[:, D:] = na
-            qt = target(xn_in)
-            y = rew + cfg.gamma * notdone * (torch.minimum(qt[0], qt[1]) - ent * nlogp)
-            if constrained:
-                yc = cost + cfg.cost_gamma * notdone * qt[2]     # Eq. (11) step costs
-                targets = torch.stack([y, y, yc])
-            else:
-                targets = torch.stack([y, y])
-        x_in[:, :D] = obs
-        x_in[:, D:] = act
-        q = critics(x_in)
-        q_loss = (q - targets).square().mean(1).sum()    # sum of the heads' MSEs, one op chain
-        critic_opt.zero_grad(set_to_none=True)
-        q_loss.backward()
-        critic_opt.step()
-        # actor: max  min(Q1, Q2) - lambda Q_C - ent log pi   (Eq. 12); critic weights detached
-        a, logp = actor.sample(obs)
-        qa = critics(torch.cat([obs, a], 1), [p.detach() for p in critic_params])
-        actor_loss = ent * logp - torch.minimum(qa[0], qa[1])
-        if constrained:
-            actor_loss = actor_loss + state["lam"] * qa[2]
-        actor_loss = actor_loss.mean()
-        # entropy temperature (its loss sees logp detached: one backward for both, grads apart)
-        ent_loss = -(log_ent * (logp.detach().mean() + target_entropy)).sum()
-        actor_opt.zero_grad(set_to_none=True)
-        ent_opt.zero_grad(set_to_none=True)
-        (actor_loss + ent_loss).backward()
-        actor_opt.step()
-        ent_opt.step()
-        state["ent"] = float(log_ent.detach().exp())
-        with torch.no_grad():
-            torch._foreach_lerp_(target_params, critic_params, cfg.tau)
-        state["updates"] += 1
-
-    steps = 0
-
-    def per_step():
-        nonlocal steps
-        steps += N
-        if steps >= cfg.learning_starts and buf.size > 0:
-            state["pending"] += cfg.utd * N
-            while state["pending"] >= 1.0:
-                update()
-                state["pending"] -= 1.0
-
-    def act(obs):
-        if steps < cfg.learning_starts:
-            return np.random.uniform(low, high, size=(N, m))
-        with torch.no_grad():
-            return actor.to_env(actor.sample(obs)[0]).numpy()
-
-    hist: dict[str, list] = {k_: [] for k_ in ("step", "time", "return", "cost", "vr", "lambda",
-                                                 "ent", "updates")}
+    keys = ("step", "time", "return", "cost", "vr", "lambda", "ent", "updates")
+    hist = [{key: [] for key in keys} for _ in range(E)]
     t0 = time.perf_counter()
     bar = tqdm(total=cfg.total_steps, disable=not cfg.progress, desc="Logic-CRL", unit="step")
-    first = True
+    steps, pending, batches = 0, 0.0, 0
     while steps < cfg.total_steps:
         if cfg.time_limit is not None and time.perf_counter() - t0 > cfg.time_limit:
             log.info("time limit %.0fs reached after %d steps", cfg.time_limit, steps)
             break
-        s, a, r, _ = runner.run(act, seed=seed if first else None, per_step=per_step)
-        first = False
-        traj_cost = buf.add(s, to_unit(a), r)                 # Eq. (10) + (11), relabelled q
-        jc = float(traj_cost.mean())
-        vr = float(100.0 * np.mean(buf.rho[buf.last_rows] <= 0.0))
-        if constrained:
-            state["lam"] = lagrange.update(jc)                # lambda <- violation of E[C'] <= d
-        stats = {"step": steps, "time": time.perf_counter() - t0,
-                 "return": float(r.sum(1).mean()), "cost": jc, "vr": vr,
-                 "lambda": state["lam"], "ent": state["ent"], "updates": state["updates"]}
-        for key, v in stats.items():
-            hist[key].append(v)
+        for e, r in enumerate(runners):
+            r.reset(seeds[e] if batches == 0 else None)
+        for t in range(T):
+            # step every member's envs
+            if steps < cfg.learning_starts:
+                y = np.stack([g.uniform(-1.0, 1.0, (N, m)) for g in rngs])
+            else:
+                obs_np[:, :, k: k + n_q] = 0.0
+                for e, r in enumerate(runners):
+                    obs_np[e, :, :k] = r.states[:, t]
+                    obs_np[e, env_rows, k + r.q[:, t]] = 1.0
+                if cfg.time_feature:
+                    obs_np[:, :, -1] = t / T
+                y = agent.act(obs)
+            for e, r in enumerate(runners):
+                r.step(t, scaler.to_env(y[e]))
+            steps += N
+            # update every member (UTD gradient steps per env step)
+            if steps >= cfg.learning_starts and all(b.size > 0 for b in bufs):
+                pending += cfg.utd * N
+                while pending >= 1.0:
+                    for b, out in zip(bufs, batch_rows):
+                        b.sample(out)
+                    agent.update(agent.batch)
+                    pending -= 1.0
+        # store the batch: Eq. (10) + (11) costs, relabelled q; then the multipliers
+        batches += 1
+        jc, vr, ret = np.zeros(E), np.zeros(E), np.zeros(E)
+        for e, (b, r) in enumerate(zip(bufs, runners)):
+            jc[e] = float(b.add(r.states, scaler.to_unit(r.actions), r.rewards).mean())
+            vr[e] = float(100.0 * np.mean(b.rho[b.last_rows] <= 0.0))
+            ret[e] = float(r.rewards.sum(1).mean())
+        lam = agent.update_multipliers(jc)
+        ent = agent.ent[:, 0].numpy()
+        stats = [{"step": steps, "time": time.perf_counter() - t0, "return": ret[e],
+                  "cost": jc[e], "vr": vr[e], "lambda": float(lam[e]), "ent": float(ent[e]),
+                  "updates": agent.updates} for e in range(E)]
+        for h, st in zip(hist, stats):
+            for key in keys:
+                h[key].append(st[key])
         bar.update(min(N * T, cfg.total_steps - bar.n))
-        bar.set_postfix(ret=f"{stats['return']:.2f}", cost=f"{jc:.3f}", lam=f"{state['lam']:.3f}",
-                        VR=f"{vr:.0f}%")
-        if callback is not None and callback({**stats, "policy": Policy(
-                actor, phi, k, cfg.time_feature, env_id, env_kwargs)}):
+        bar.set_postfix(ret=f"{ret.mean():.2f}", cost=f"{jc.mean():.3f}",
+                        lam=f"{lam.mean():.3f}", VR=f"{vr.mean():.0f}%")
+        if callback is not None and callback(
+                [{**st, "policy": p} for st, p in zip(stats, policies())]):
             log.info("stopped by the callback after %d steps", steps)
-            actor.train()
             break
-        actor.train()
     bar.close()
-    venv.close()
-    log.info("Logic-CRL: %d env steps, %d updates in %.1fs", steps, state["updates"],
-             time.perf_counter() - t0)
-    config = dataclasses.asdict(cfg)
-    return Policy(actor, phi, k, cfg.time_feature, env_id, env_kwargs, config,
-                  {key: np.asarray(v) for key, v in hist.items()})
+    for r in runners:
+        r.close()
+    log.info("Logic-CRL: %d members x %d env steps, %d updates in %.1fs", E, steps,
+             agent.updates, time.perf_counter() - t0)
+    return policies([{key: np.asarray(v) for key, v in h.items()} for h in hist],
+                    dataclasses.asdict(cfg))
