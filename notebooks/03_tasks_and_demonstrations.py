@@ -93,8 +93,9 @@ for t in TASKS:
 # Every demonstration has its own randomised layout (start, goal and one disc per colour,
 # mapped by a random symmetry of the unit square), so we redraw the scene of each from its
 # reset seed. The features are *edge* distances `|x - c| - r` of the nearest disc of a colour;
-# the dashed rings show the GT thresholds. With GT1 the expert threads the corridor between the
-# red and blue clearance zones to green, then heads to the goal — blue is allowed after green.
+# the dashed rings show the GT thresholds. With GT1 the expert detours around blue's clearance
+# zone (and red's, where red lies on the way) to green, then heads to the goal, around red's
+# zone where red lies on that leg — blue is allowed after green.
 # With GT2 it touches red, green and blue in that order. The unconstrained rollout (grey)
 # goes straight to the goal.
 #

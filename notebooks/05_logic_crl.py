@@ -130,8 +130,8 @@ curves({"Logic-CRL": policy.history})
 # %% [markdown]
 # ## 4. Trajectories before and after
 # The same four scenes (the sub-envs' first resets are seeded, so the layouts are redrawn from
-# `seed + i`). Before training the policy wanders; after, it threads the corridor between the red
-# and blue clearance zones (dashed) to green, then goes to the goal. The title gives the GT
+# `seed + i`). Before training the policy wanders; after, it keeps out of the red and blue
+# clearance zones (dashed) on its way to green, then goes to the goal. The title gives the GT
 # robustness; the colour of a point is the DFA state at that step.
 
 # %%
