@@ -100,6 +100,7 @@ def test_gt2_every_ordering_conjunct_is_broken_by_a_shortcut():
         "greedy": lambda s, g, r: _shortest_tour(s, g, r, [()]),
         "any order": lambda s, g, r: _shortest_tour(s, g, r, itertools.permutations(range(3))),
         "skip red": lambda s, g, r: _shortest_tour(s, g, r, [(1, 2), (2, 1)]),
+        "in order": lambda s, g, r: _shortest_tour(s, g, r, [(0, 1, 2)]),     # GT2's own
     }
     rng = np.random.default_rng(0)
     states = {p: [] for p in shortcuts}
@@ -115,6 +116,4 @@ def test_gt2_every_ordering_conjunct_is_broken_by_a_shortcut():
     assert share["any order"]["green after red"] >= 1 / 3
     assert share["any order"]["blue after green"] >= 1 / 3
     # the tour in GT2's order satisfies every conjunct: the shortcuts break them by their order
-    start, goal, reg = nav._sample_gt2_train(rng)
-    in_order = _shortest_tour(start, goal, reg, [(0, 1, 2)])
-    assert all(robustness(phi, in_order) > 0 for phi in conj.values())
+    assert all(v == 0.0 for v in share["in order"].values())
