@@ -624,21 +624,27 @@ def _train(env_id, phis, cfg: CRLConfig, demo_sets, feasible_sets, seeds, kwargs
     D = k + n_q + int(cfg.time_feature)
     low, high = scaler.low.astype(np.float32), scaler.high.astype(np.float32)
 
-    # replay of whole trajectories in the product space, expert + feasible first (IV-C)
-    capacity = max(cfg.buffer_size // T, 4 * N)
+    # replay of whole trajectories in the product space, expert + feasible first (IV-C); no
+    # larger than training can fill (buffer_size // T caps it; a ring that never wraps holds
+    # the same as a larger one)
+    batches_max = math.ceil(cfg.total_steps / (N * T))
     bufs = []
     for e in range(E):
-        buf = TrajectoryBuffer(capacity, T, k, m, phis[e], cfg.alpha, cfg.upsilon, cfg.delay,
-                               cfg.time_feature, cfg.batch_size, seeds[e], cfg.demo_ratio, n_q)
+        persistent = []
         expert = _as_trajectories(demo_sets[e], "demos", k, T, m)
         if expert is not None:
-            buf.add(expert[0], scaler.to_unit(expert[1]), expert[2], persistent=True)
+            persistent.append(expert)
         earlier = _as_trajectories(feasible_sets[e], "feasible", k, T, m)
         if earlier is not None:
             ok = np.atleast_1d(robustness(phis[e], earlier[0])) > 0
             if ok.any():
-                buf.add(earlier[0][ok], scaler.to_unit(earlier[1][ok]), earlier[2][ok],
-                        persistent=True)
+                persistent.append(tuple(x[ok] for x in earlier))
+        held = sum(len(p[0]) for p in persistent)
+        capacity = max(min(cfg.buffer_size // T, held + N * batches_max + 1), 4 * N)
+        buf = TrajectoryBuffer(capacity, T, k, m, phis[e], cfg.alpha, cfg.upsilon, cfg.delay,
+                               cfg.time_feature, cfg.batch_size, seeds[e], cfg.demo_ratio, n_q)
+        for s_, a_, r_ in persistent:
+            buf.add(s_, scaler.to_unit(a_), r_, persistent=True)
         bufs.append(buf)
     agent = SACLag(cfg, D, m, seeds)
     batch_rows = [tuple(x[e] for x in agent.batch) for e in range(E)]
