@@ -1,22 +1,23 @@
 """Logic-CRL under the true GT1 constraint on Navigation-GT1: VR / REW against env steps, per seed.
 
 The ceiling of ILCL's policy player: a round of the game can do no better than Logic-CRL trained
-under the ground truth itself.  For each seed: ``train`` with ``CRLConfig()`` defaults (the
-paper-budget settings of a round, except ``total_steps``) and the demonstrations in the replay,
-scored under GT every ``--every`` env steps on ``--n-eval`` deterministic train-split episodes
-(the checkpoint is the live policy, not a best-so-far).  Seeds run as parallel processes
-(``--workers``).  Prints a line per checkpoint, the mean over seeds per checkpoint, and writes
-the table to ``benchmarks/results/crl_navigation.md``.
+under the ground truth itself.  The seeds are trained as one ensemble (``train(...,
+seed=[0, 1, 2])``, one member per seed in one process) with ``CRLConfig()`` defaults (the
+paper-budget settings of a round, except ``total_steps``) and the demonstrations in the replay;
+every member is scored under GT every ``--every`` env steps on ``--n-eval`` deterministic
+train-split episodes (the checkpoint is the live policy, not a best-so-far).  Prints a line per
+checkpoint, the mean over seeds per checkpoint, and writes the table to
+``benchmarks/results/crl_navigation.md``.
 
     python benchmarks/crl_navigation.py [--steps 120000] [--every 20000] [--seeds 0 1 2]
-        [--n-eval 200] [--workers 2]
+        [--n-eval 200]
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -34,26 +35,28 @@ NEEDS: list[str] = []
 WRITES: list[str] = ["benchmarks/results/crl_navigation.md"]
 
 
-def curve(seed: int, steps: int, every: int, n_eval: int) -> list[dict]:
-    """Checkpoints [{step, vr, rew, tr, seconds}] of one Logic-CRL training under GT."""
+def curves(seeds: list[int], steps: int, every: int, n_eval: int) -> tuple[list, float]:
+    """Checkpoints [{step, vr, rew, tr, seconds}] per seed of one Logic-CRL ensemble under GT,
+    and the wall time of the training."""
     spec = get_task(TASK)
     phi, demos = spec.gt_formula(), load_demos(TASK)
-    marks, out, t0 = list(range(every, steps + 1, every)), [], time.perf_counter()
+    marks, out, t0 = list(range(every, steps + 1, every)), [[] for _ in seeds], time.perf_counter()
 
-    def checkpoint(stats):
-        if marks and stats["step"] >= marks[0]:
+    def checkpoint(members):
+        if marks and members[0]["step"] >= marks[0]:
             marks.pop(0)
-            ro = stats["policy"].sample(n_eval, seed=10_000)
-            m = evaluate(phi, ro.states, ro.rewards, demos.rewards, lower_rewards(TASK))
-            out.append({"step": int(stats["step"]), "vr": m.vr, "rew": m.rew, "tr": m.tr,
-                        "seconds": time.perf_counter() - t0})
-            print(f"seed {seed} step {stats['step']:7d}: VR {m.vr:5.1f}%  REW {m.rew:.3f}  "
-                  f"TR {m.tr:.4f}  ({out[-1]['seconds']:.0f}s)", flush=True)
+            for seed, stats, curve in zip(seeds, members, out):
+                ro = stats["policy"].sample(n_eval, seed=10_000)
+                m = evaluate(phi, ro.states, ro.rewards, demos.rewards, lower_rewards(TASK))
+                curve.append({"step": int(stats["step"]), "vr": m.vr, "rew": m.rew, "tr": m.tr,
+                              "seconds": time.perf_counter() - t0})
+                print(f"seed {seed} step {stats['step']:7d}: VR {m.vr:5.1f}%  REW {m.rew:.3f}  "
+                      f"TR {m.tr:.4f}  ({curve[-1]['seconds']:.0f}s)", flush=True)
         return False
 
     train(spec.env_id, phi, CRLConfig(total_steps=steps, progress=False), demos=demos,
-          seed=seed, callback=checkpoint)
-    return out
+          seed=list(seeds), callback=checkpoint)
+    return out, time.perf_counter() - t0
 
 
 def main():
@@ -62,14 +65,11 @@ def main():
     ap.add_argument("--every", type=int, default=20_000, help="env steps between checkpoints")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--n-eval", type=int, default=200, help="episodes per checkpoint")
-    ap.add_argument("--workers", type=int, default=2, help="seeds trained at once")
     args = ap.parse_args()
     if not 0 < args.every <= args.steps:
         ap.error(f"--every must be in (0, --steps], got {args.every}")
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        curves = list(pool.map(curve, args.seeds, [args.steps] * len(args.seeds),
-                               [args.every] * len(args.seeds), [args.n_eval] * len(args.seeds)))
-    steps = [c["step"] for c in curves[0]]
+    per_seed, wall = curves(args.seeds, args.steps, args.every, args.n_eval)
+    steps = [c["step"] for c in per_seed[0]]
     default = CRLConfig().total_steps
     lines = [f"# Logic-CRL under GT on {TASK}", "",
              f"Written by `python benchmarks/crl_navigation.py --steps {args.steps} --every "
@@ -81,14 +81,15 @@ def main():
              "|---:|" + "---|" * (len(args.seeds) + 1)]
     print("mean over seeds:")
     for i, step in enumerate(steps):
-        vr = np.mean([c[i]["vr"] for c in curves])
-        rew = np.mean([c[i]["rew"] for c in curves])
-        cells = [f"{c[i]['vr']:.1f} / {c[i]['rew']:.3f}" for c in curves]
+        vr = np.mean([c[i]["vr"] for c in per_seed])
+        rew = np.mean([c[i]["rew"] for c in per_seed])
+        cells = [f"{c[i]['vr']:.1f} / {c[i]['rew']:.3f}" for c in per_seed]
         lines.append(f"| {step} | " + " | ".join(cells) + f" | **{vr:.1f} / {rew:.3f}** |")
         print(f"  step {step:7d}: VR {vr:5.1f}%  REW {rew:.3f}")
-    wall = max(c[-1]["seconds"] for c in curves)
-    lines += ["", f"Wall time of the slowest seed: {wall:.0f} s ({args.workers} processes on a "
-              f"shared machine).", ""]
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=RESULTS.parents[2],
+                            capture_output=True, text=True).stdout.strip() or "unknown"
+    lines += ["", f"Wall time {wall:.0f} s (the {len(args.seeds)} seeds as one ensemble in one "
+              f"process, checkpoints included; commit {commit}; a shared 2-core machine).", ""]
     RESULTS.write_text("\n".join(lines))
     print(f"wrote {RESULTS}")
 
