@@ -170,8 +170,10 @@ def render(data: dict, command: str, keep: str = "") -> str:
         paper_f = pretty(parse(p["formula"], names=get_task(task).feature_names),
                          get_task(task).feature_names)
         lines += [f"## {task}", "", f"GT: `{entry['gt']}`. Seeds: "
-                  f"{', '.join(str(r['seed']) for r in recs)}; "
-                  f"{len(recs[0]['test_per_env'])} test environments.", "",
+                  f"{', '.join(str(r['seed']) for r in recs)}; train scores on "
+                  f"{recs[0]['selected']['train']['n']} deterministic episodes per round; "
+                  f"{len(recs[0]['test_per_env'])} test environments of "
+                  f"{recs[0]['selected']['test']['n']} episodes in all.", "",
                   "| row | constraint | VR % | REW | TR | test VR % | test REW |",
                   "|---|---|---:|---:|---:|---:|---:|",
                   _metric_row("paper (Table I)", cell(paper_f),
@@ -179,7 +181,9 @@ def render(data: dict, command: str, keep: str = "") -> str:
                   _metric_row(f"ours, {ORACLE_LABEL}",
                               f"{cell(o['formula_unicode'])} (seed {o['seed']}, round "
                               f"{o['round']})",
-                              {k: f"{o['train'][k]:.4g}" for k in ("vr", "rew", "tr")}),
+                              {"vr": f"{o['train']['vr']:.1f}",
+                               "rew": f"{o['train']['rew']:.3f}",
+                               "tr": f"{o['train']['tr']:.2g}"}),
                   _metric_row("ours, Eq. (13)", formulas, sel), "",
                   "Acceptance: " + "; ".join(
                       f"{a['target']}: {'met' if a['met'] else '**NOT met**'}"
@@ -247,6 +251,7 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
 
     def done(task: str, record: dict) -> None:
+        record.update(commit=commit(), command=command)
         recs = [r for r in data["tasks"].get(task, {}).get("seeds", [])
                 if r["seed"] != record["seed"]] + [record]
         data["tasks"][task] = task_entry(task, recs)
