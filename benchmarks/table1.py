@@ -49,6 +49,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 # Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
 NEEDS: list[str] = []
 WRITES: list[str] = ["benchmarks/results/table1.md", "benchmarks/results/table1.json",
+                     "benchmarks/results/table1_quick.md", "benchmarks/results/table1_quick.json",
                      "runs/[quick/]<task>/<seed>/"]
 
 PAPER = {
