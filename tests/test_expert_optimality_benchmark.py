@@ -52,3 +52,30 @@ def test_optimum_replays_as_a_gt_path_at_least_as_good_as_the_planner(bench, sce
     assert rho > 0                                                 # the env's own states obey GT
     assert ret >= float(np.sum(tr.rewards)) - 1e-6                 # never worse than its start
     assert np.isclose(ret, bench._return_and_grad(layout, actions.ravel())[0])  # model == env
+
+
+def test_wiping_episodes_start_where_the_learner_samples_do(bench):
+    from ilcl_lite.ilcl import expert_returns
+
+    states, ret = bench.wiping_episodes(bench.WipingExpert(), 12)   # 12 > 10 envs: resets go on
+    assert states.shape == (12, 51, 9) and ret.shape == (12,)
+    np.testing.assert_array_equal(expert_returns("wiping", states[:, 0], seed=bench.EVAL_SEED,
+                                                 num_envs=bench.SAMPLER_ENVS), ret)
+
+
+def test_coordinate_search_keeps_the_robustness_margin(bench, monkeypatch):
+    shipped = {k: v for k, v in bench.WipingExpert().settings().items() if k in bench.WIPING_GRID}
+    low = bench.wiping_score(dict(shipped, f_target=1.55), 4)       # pays more, breaks GT
+    start = bench.wiping_score(shipped, 4)
+    assert low["mean"] > start["mean"] and low["rho_min"] <= 0 < start["rho_min"]
+    monkeypatch.setattr(bench, "WIPING_GRID", {"f_target": (1.55, 1.75, 1.9)})
+    found, score, evaluated = bench.coordinate_search(shipped, 4, margin=0.0)
+    assert found == shipped and score["mean"] == start["mean"] and evaluated == 3
+
+
+def test_wiping_expert_settings_are_checked(bench):
+    assert bench.WipingExpert(f_target=1.8).settings()["f_target"] == 1.8
+    with pytest.raises(ValueError, match="unknown WipingExpert settings \\['speed'\\]"):
+        bench.WipingExpert(speed=1.0)
+    with pytest.raises(ValueError, match="v_wipe must be finite and >= 0"):
+        bench.WipingExpert(v_wipe=-1.0)
