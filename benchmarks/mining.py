@@ -34,7 +34,7 @@ TASKS = {  # task -> state dimensions the trees may use (the constraint-related 
     "wiping": list(range(9)),
 }
 N_TREES = 40
-FULL = MiningConfig(n_random=40, basis_dims=3, max_generations=3, progress=False)
+FULL = MiningConfig.paper(n_random=40, basis_dims=3, max_generations=3, progress=False)
 # Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
 NEEDS: list[str] = []
 WRITES: list[str] = []
@@ -44,7 +44,7 @@ def side_by_side(task: str, dims: list[int]) -> None:
     experts, learners = load_demos(task).states, load_unconstrained(task).states
     data = MiningData(experts, learners)
     rng = np.random.default_rng(0)
-    population = _initial_population(np.array(dims), (), MiningConfig(n_random=50), rng)
+    population = _initial_population(np.array(dims), (), MiningConfig.paper(n_random=50), rng)
     trees = [population[i] for i in rng.choice(len(population), N_TREES, replace=False)]
     rows = {}
     for name, fit in (("monotone", fit_monotone), ("dual_annealing", fit_dual_annealing)):
@@ -77,7 +77,7 @@ def workers() -> None:
     experts, learners = load_demos("wiping").states, load_unconstrained("wiping").states
     times = {}
     for n in (1, 2):
-        config = MiningConfig(max_generations=0, n_workers=n, progress=False)
+        config = MiningConfig.paper(max_generations=0, n_workers=n, progress=False)
         start = time.perf_counter()
         result = mine(experts, learners, config=config, seed=0)
         times[n] = time.perf_counter() - start

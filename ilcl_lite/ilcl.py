@@ -113,8 +113,10 @@ class ILCLConfig:
     dims: str | tuple[int, ...] = "gt"
     """State dimensions mining may use: "gt" (the GT constraint's features), "all" or indices."""
     mining: MiningConfig = field(
-        default_factory=lambda: MiningConfig(expert_margin=EXPERT_MARGIN, progress=False))
-    """GA-TL-Mining per round (thresholds keep ``EXPERT_MARGIN`` robustness on the demos)."""
+        default_factory=lambda: MiningConfig.paper(expert_margin=EXPERT_MARGIN, progress=False))
+    """GA-TL-Mining per round: the paper's (5 generations, the Eq. (9) winner, thresholds as
+    fitted, keeping ``EXPERT_MARGIN`` robustness on the demos); ``MiningConfig()`` is the
+    anytime search with exact small trees."""
     crl: CRLConfig = field(default_factory=lambda: CRLConfig(progress=False))
     """Logic-CRL per round (and, with the multiplier off, for ``pi_1``)."""
     reward_only_steps: int = 30_000
@@ -700,7 +702,7 @@ def load_result(out_dir) -> ILCLResult:
 
 def _config_from_json(d: dict) -> ILCLConfig:
     d = dict(d)
-    d["mining"] = MiningConfig(**d["mining"])
+    d["mining"] = replace(ILCLConfig().mining, **d["mining"])   # fields it lacks: as default
     d["crl"] = CRLConfig(**d["crl"])
     d["transfer_crl"] = CRLConfig(**d["transfer_crl"])
     d["dims"] = d["dims"] if isinstance(d["dims"], str) else tuple(d["dims"])

@@ -165,10 +165,11 @@ for label, op, parent in (("mutation-R    ", mutation_r, a), ("mutation-A    ", 
 # parent selection by the size-regularised fitness of Eq. (9) and offspring. It returns the tree
 # ranked first by Eq. (9), so a small tree that rejects almost every learner trajectory beats a
 # large one that rejects them all through an artefact of the data. It stops when that tree accepts
-# every expert and rejects every learner trajectory, or at the generation cap.
+# every expert and rejects every learner trajectory, or at the generation cap. This is the
+# paper's search, `MiningConfig.paper()`; section 6 runs the package's default beside it.
 
 # %%
-config = MiningConfig(n_random=n_random, max_generations=max_generations)
+config = MiningConfig.paper(n_random=n_random, max_generations=max_generations)
 result = mine(experts, learners, names=names, dims=dims, config=config, seed=seed)
 print("mined:", result)
 print("text: ", result.text)
@@ -189,7 +190,25 @@ ax.set(xlabel="generation", ylabel="Eq. (6) fitness", ylim=(0, 1.05))
 ax.legend()
 
 # %% [markdown]
-# ## 6. What was learned
+# ## 6. The default search: exact small trees, anytime stopping, readable thresholds
+# `MiningConfig()` first searches every small tree exactly (by truth tables where the features
+# take few values, here by fitting every shape of up to 3 nodes), seeds the GA with the best, runs
+# generations until the best tree (highest Eq. (6) fitness, then fewest nodes) stops improving,
+# and returns the smallest tree of highest fitness with each threshold moved midway into the gap
+# the data leave (the paper's returns the Eq. (9) winner with thresholds a hair from the data).
+
+# %%
+anytime = mine(experts, learners, names=names, dims=dims, seed=seed,
+               config=MiningConfig(n_random=n_random, max_generations=max_generations))
+print("paper's GA:    ", result)
+print("default search:", anytime)
+report = anytime.report
+print(f"searched: {report.exact_trees} trees exactly ({report.exact_method}, complete up to "
+      f"{report.exact_complete_size} nodes), {report.generations} GA generations, "
+      f"{report.trees_fitted} shapes fitted, {report.seconds:.1f}s; stopped: {report.stopped}")
+
+# %% [markdown]
+# ## 7. What was learned
 # The first round separates the demonstrations from *straight-to-goal* behaviour, so a simple
 # formula is enough; it is usually not GT1 yet. In ILCL the next policy is trained under this
 # constraint, its trajectories join the learner set, and mining runs again (notebook 06).

@@ -46,11 +46,11 @@ def test_enumerate_shapes_rejects_bad_bounds():
 def test_exact_search_finds_a_planted_until_and_stops_at_its_size():
     planted = parse("s0 > 0.5 U s1 > 0.5")
     experts, learners = boolean_sample(str(planted), 2, seed=0)
-    found = exact_search(fit_shapes(MiningData(experts, learners)), [0, 1], 4)
+    found, complete = exact_search(fit_shapes(MiningData(experts, learners)), [0, 1], 4)
     shape, best = found[0]
     assert best.fitness == 1.0 and shape_key(best.formula) == shape_key(planted)
     assert 0.5 < best.formula.params[1] <= 1.0                 # s1 > c separates 0 from 1
-    assert max(s.size for s, _ in found) == 3                  # size 4 was never fitted
+    assert max(s.size for s, _ in found) == 3 == complete     # size 4 was never fitted
     fitness = [r.fitness for _, r in found]
     assert fitness == sorted(fitness, reverse=True)
     assert all(temporally_consistent(s) and s.n_params for s, _ in found)
@@ -58,9 +58,9 @@ def test_exact_search_finds_a_planted_until_and_stops_at_its_size():
 
 def test_exact_search_without_stopping_goes_to_the_bound():
     experts, learners = boolean_sample("s0 > 0.5 U s1 > 0.5", 2, seed=0)
-    found = exact_search(fit_shapes(MiningData(experts, learners)), [0], 3,
-                         stop_at_perfect=False)
-    assert max(s.size for s, _ in found) == 3
+    found, complete = exact_search(fit_shapes(MiningData(experts, learners)), [0], 3,
+                                     stop_at_perfect=False)
+    assert max(s.size for s, _ in found) == 3 == complete
     assert all(s.max_index == 0 for s, _ in found)
 
 
@@ -69,19 +69,20 @@ def test_exact_size_is_validated():
         MiningConfig(exact_size=-1)
     with pytest.raises(ValueError, match="exact_size"):
         MiningConfig(exact_size=16)                     # larger than max_size
-    assert MiningConfig().exact_size == 0
+    assert MiningConfig.paper().exact_size == 0
 
 
 def test_mine_with_exact_size_separates_what_the_default_misses():
-    """``p U X q`` (4 nodes) on seed 0: the default GA ends below fitness 1 with a 9-node tree;
-    the exact search finds the 4-node separator before any generation (same in
-    benchmarks/results/mining_patterns.md)."""
+    """``p U X q`` (4 nodes) on seed 0: the paper's GA ends below fitness 1 with a 9-node tree;
+    the exact search by fitted shapes finds the 4-node separator before any generation."""
     text = "s0 > 0.5 U X s1 > 0.5"
     experts, learners = boolean_sample(text, 2, seed=0)
-    missed = mine(experts, learners, config=MiningConfig(progress=False), seed=0)
-    found = mine(experts, learners, config=MiningConfig(progress=False, exact_size=4), seed=0)
+    missed = mine(experts, learners, config=MiningConfig.paper(progress=False), seed=0)
+    found = mine(experts, learners, seed=0,
+                 config=MiningConfig.paper(progress=False, exact_size=4, exact_method="shapes",
+                                           exact_shapes=500))
     assert missed.fitness < 1.0
     assert found.fitness == 1.0 and found.formula.size == 4 and len(found.history) == 1
     assert shape_key(found.formula) == shape_key(parse(text))
-    exact = exact_search(fit_shapes(MiningData(experts, learners)), [0, 1], 4)
+    exact, _ = exact_search(fit_shapes(MiningData(experts, learners)), [0, 1], 4)
     assert found.history[0].evaluations >= sum(r.evaluations for _, r in exact)   # counted

@@ -1,5 +1,7 @@
 """GA-TL-Mining: fitness, threshold fitting, genetic operators, and mining planted formulas."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -15,8 +17,9 @@ from ilcl_lite.mining import (MiningConfig, MiningData, basis_trees, crossover,
 from ilcl_lite.mining.operators import node_paths
 from ilcl_lite.mining.thresholds import prune_constant_atoms
 from ilcl_lite.task_specs import get_task
+from test_enumeration import boolean_sample
 
-SMALL = MiningConfig(n_random=50, max_generations=5, progress=False)
+SMALL = MiningConfig.paper(n_random=50, max_generations=5, progress=False)   # the paper's GA
 
 
 def walks(rng, n, T=15, k=3):
@@ -201,11 +204,6 @@ PLANTED = [
     "G s2 < 0.65",
     "s0 < 0.55 U s1 > 0.75",
     "s0 > 0.25 R s2 < 0.85",
-    pytest.param("s0 < 0.55 U (s1 > 0.35 R s2 < 0.75)", marks=pytest.mark.xfail(
-        strict=False, reason="a search-budget gap, measured over seeds 0-5: at this budget the "
-        "GA finds the nested 5-node tree in 2 of 6 seeds (3 of 6 when mine returned the highest "
-        "Eq. 6 fitness instead of the Eq. 9 argmax); with N_R = 200 and 10 generations in 2 of "
-        "3 (seed 1 returns a 0.99 5-node tree over larger perfect ones)")),
 ]
 
 
@@ -236,7 +234,7 @@ def test_mining_is_deterministic_and_reports_history(grid_traces):
     truth = parse("G s0 < 0.85 & F s1 < 0.15")
     ok = robustness(truth, grid_traces) > 0
     experts, learners = grid_traces[ok][:100], grid_traces[~ok][:200]
-    config = MiningConfig(n_random=30, max_generations=2, progress=False)
+    config = MiningConfig.paper(n_random=30, max_generations=2, progress=False)
     first = mine(experts, learners, config=config, seed=7)
     second = mine(experts, learners, config=config, seed=7)
     assert first.formula == second.formula and first.fitness == second.fitness
@@ -261,8 +259,8 @@ def test_mining_returns_the_eq7_argmax_not_the_largest_fitness(grid_traces):
     experts, learners = plain[:200], np.concatenate([grid_traces[~ok][:196], odd[:4]])
     artefact = parse("(s0 < 0 U s1 > 0) & X s2 < 0")
     results = {zeta: mine(experts, learners, seed=0, seed_formulas=[artefact],
-                          config=MiningConfig(n_random=10, max_generations=0, zeta=zeta,
-                                              progress=False))
+                          config=MiningConfig.paper(n_random=10, max_generations=0, zeta=zeta,
+                                                    progress=False))
                for zeta in (0.0, 0.5)}
     assert results[0.0].fitness == 1.0 and results[0.0].formula.size == 6
     assert results[0.5].fitness == pytest.approx(0.98) and results[0.5].formula.size == 3
@@ -273,10 +271,9 @@ def test_mining_in_two_processes_gives_the_same_result(grid_traces):
     truth = parse("s0 < 0.55 U s1 > 0.75")
     ok = robustness(truth, grid_traces) > 0
     experts, learners = grid_traces[ok][:60], grid_traces[~ok][:100]
-    config = MiningConfig(n_random=20, max_generations=1, progress=False)
+    config = MiningConfig.paper(n_random=20, max_generations=1, exact_size=3, progress=False)
     serial = mine(experts, learners, config=config, seed=3)
-    parallel = mine(experts, learners, config=MiningConfig(n_random=20, max_generations=1,
-                                                           progress=False, n_workers=2), seed=3)
+    parallel = mine(experts, learners, config=replace(config, n_workers=2), seed=3)
     assert serial.formula == parallel.formula
     assert [g.best_fitness for g in serial.history] == [g.best_fitness for g in parallel.history]
 
@@ -285,7 +282,7 @@ def test_seed_formulas_join_the_population(grid_traces):
     truth = parse("F (s0 > 0.75 & X s1 < 0.25)")
     ok = robustness(truth, grid_traces) > 0
     experts, learners = grid_traces[ok][:100], grid_traces[~ok][:200]
-    config = MiningConfig(n_random=10, max_generations=0, progress=False)
+    config = MiningConfig.paper(n_random=10, max_generations=0, progress=False)
     plain = mine(experts, learners, config=config, seed=0)
     seeded = mine(experts, learners, config=config, seed=0,
                   seed_formulas=[parse("F (s0 > 0 & X s1 < 0)")])
@@ -304,3 +301,81 @@ def test_mine_rejects_bad_input():
         mine(good, good, dims=[5])
     with pytest.raises(ValueError, match="fit_method"):
         MiningConfig(fit_method="grid")
+
+
+# ------------------------------------------------------------------------------------------
+# the default search: exact small trees, anytime stopping, smallest best tree, readable numbers
+# ------------------------------------------------------------------------------------------
+NESTED = "s0 < 0.55 U (s1 > 0.35 R s2 < 0.75)"
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_default_mining_recovers_the_nested_planted_formula(seed, grid_traces):
+    """The paper's GA found this 5-node tree on 2 of these 6 seeds (an xfail until the anytime
+    search): the default recovers it, or an equivalent one, on held-out traces every time."""
+    truth = parse(NESTED)
+    ok = robustness(truth, grid_traces) > 0
+    experts, learners = grid_traces[ok][:100], grid_traces[~ok][:100]
+    result = mine(experts, learners, config=MiningConfig(progress=False), seed=seed)
+    assert result.fitness == 1.0, str(result)
+    assert (robustness(result.formula, grid_traces[ok][100:]) > 0).all(), str(result)
+    assert (robustness(result.formula, grid_traces[~ok][100:]) <= 0).all(), str(result)
+    assert result.report.stopped and result.report.evaluations == result.evaluations > 0
+
+
+def test_default_returns_the_smallest_of_highest_fitness(grid_traces):
+    """Where the paper's Eq. (9) argmax trades fitness for size (the test above: the 3-node
+    tree at 0.98 over the 6-node artefact at 1.0), the default returns the perfect tree."""
+    truth = parse("s0 < 0.55 U s1 > 0.75")
+    ok = robustness(truth, grid_traces) > 0
+    high = grid_traces[:, 1, 2] > 0.95
+    plain, odd = grid_traces[ok & ~high], grid_traces[ok & high]
+    experts, learners = plain[:200], np.concatenate([grid_traces[~ok][:196], odd[:4]])
+    artefact = parse("(s0 < 0 U s1 > 0) & X s2 < 0")
+    config = MiningConfig(n_random=10, max_generations=0, zeta=0.5, exact_size=0,
+                          progress=False)
+    result = mine(experts, learners, seed=0, seed_formulas=[artefact], config=config)
+    assert result.fitness == 1.0 and result.formula.size == 6
+    sizes = [r.formula.size for r in result.population if r.fitness == 1.0]
+    assert result.formula.size == min(sizes) and result.population[0].formula == result.formula
+
+
+def test_anytime_stopping_rules(grid_traces):
+    ok = robustness(parse(NESTED), grid_traces) > 0
+    experts, learners = grid_traces[ok][:60], grid_traces[~ok][:60]
+    contradictory = np.concatenate([learners, experts[:5]])     # no tree separates these
+    config = MiningConfig(n_random=20, exact_size=0, patience=2, progress=False)
+    stale = mine(experts, contradictory, config=config, seed=0)
+    assert stale.fitness < 1.0 and "for 2 generations" in stale.report.stopped
+    keys = [(g.selected_fitness, -g.selected_size) for g in stale.history]
+    assert keys[-1] == keys[-3] > keys[-4] if len(keys) > 3 else keys[-1] == keys[-3]
+    assert stale.report.generations == len(stale.history) - 1 < config.max_generations
+    budget = mine(experts, contradictory, config=replace(config, evaluations=1), seed=0)
+    assert "evaluations" in budget.report.stopped and len(budget.history) == 1
+    capped = mine(experts, contradictory, config=replace(config, patience=None,
+                                                         max_generations=1), seed=0)
+    assert "max_generations = 1" in capped.report.stopped and len(capped.history) == 2
+
+
+def test_exact_search_proves_a_smallest_separator_without_the_ga():
+    experts, learners = boolean_sample("G (s0 < 0.5 | F s1 > 0.5)", 2, seed=0)
+    result = mine(experts, learners, config=MiningConfig(progress=False), seed=0)
+    assert result.fitness == 1.0 and result.formula.size == 5
+    assert result.report.exact_method == "signatures" and result.report.generations == 0
+    assert result.report.exact_complete_size == 4 and result.history == []
+    assert sorted(result.formula.params) == [0.5, 0.5]          # midway between 0 and 1
+    with pytest.raises(ValueError, match="exact_method"):
+        rng = np.random.default_rng(0)
+        mine(rng.random((5, 4, 2)), rng.random((5, 4, 2)),
+             config=MiningConfig(exact_method="signatures", progress=False))
+
+
+def test_mining_config_validates_the_anytime_fields():
+    for bad in (dict(patience=0), dict(evaluations=0), dict(seconds=0.0), dict(returns="best"),
+                dict(thresholds="round"), dict(exact_method="sat"), dict(exact_tables=0),
+                dict(exact_levels=1)):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            MiningConfig(**bad)
+    paper = MiningConfig.paper(n_random=7)
+    assert (paper.max_generations, paper.patience, paper.exact_size, paper.returns,
+            paper.thresholds, paper.n_random) == (5, None, 0, "regularized", "tight", 7)

@@ -13,7 +13,9 @@ rule, ``operators.temporally_consistent``) are candidates for a constraint.
 (``fit``: a batch fitter such as the GA's, or ``fit_shapes(data)``: the monotone fit of
 ``thresholds.py``, seeded per shape as in the GA) and returns them ranked by fitness, then size.
 It stops after the first size that holds a perfect separator (fitness 1): every larger tree is
-worse by size. ``MiningConfig.exact_size`` seeds the GA's initial population with the best.
+worse by size; or when its budget of shapes is spent. This is the exact search of
+``MiningConfig.exact_size`` on data with continuous features; on discrete features the
+truth-table search of ``signatures.py`` reaches larger trees in the same time.
 
 Choice pinned here: placeholder thresholds are all 0, so ``A & A`` collapses to ``A`` even where
 the two copies of ``A`` would get different thresholds; such trees are left to the GA.
@@ -95,19 +97,31 @@ def fit_shapes(data: MiningData, seed: int = 0, restarts: int = 32) -> Fitter:
 
 
 def exact_search(fit: Fitter, dims: Sequence[int], max_size: int, *,
-                 stop_at_perfect: bool = True) -> list[tuple[Formula, FitResult]]:
+                 stop_at_perfect: bool = True, budget: int | None = None,
+                 chunk: int = 64) -> tuple[list[tuple[Formula, FitResult]], int]:
     """Fit every temporally consistent shape of at most ``max_size`` nodes over ``dims``, one
     size at a time (after the first size with a perfect separator, none larger when
-    ``stop_at_perfect``). Returns (shape, fitted tree) pairs ranked by fitness (highest first),
-    then the fitted tree's size, then enumeration order."""
+    ``stop_at_perfect``), ``chunk`` shapes per call of ``fit``, at most ``budget`` shapes
+    (None: no limit). Returns the (shape, fitted tree) pairs
+    ranked by fitness (highest first), then the fitted tree's size, then enumeration order; and
+    the largest size whose shapes were all fitted."""
     found: list[tuple[Formula, FitResult]] = []
+    complete = 0
     for level in enumerate_shapes(dims, max_size):
         shapes = [phi for phi in level if phi.n_params and temporally_consistent(phi)]
-        results = fit(shapes)
-        found += zip(shapes, results)
-        logger.info("exact search: %d trees of %d nodes fitted", len(shapes), level[0].size)
-        if stop_at_perfect and any(r.fitness >= 1.0 for r in results):
+        for start in range(0, len(shapes), chunk):
+            part = shapes[start:start + chunk]
+            if budget is not None and len(found) + len(part) > budget:
+                return _ranked(found), complete
+            found += zip(part, fit(part))
+        complete = level[0].size
+        logger.info("exact search: %d trees of %d nodes fitted", len(shapes), complete)
+        if stop_at_perfect and any(r.fitness >= 1.0 for _, r in found):
             break
+    return _ranked(found), complete
+
+
+def _ranked(found: list[tuple[Formula, FitResult]]) -> list[tuple[Formula, FitResult]]:
     order = sorted(range(len(found)),
                    key=lambda i: (-found[i][1].fitness, found[i][1].formula.size, i))
     return [found[i] for i in order]

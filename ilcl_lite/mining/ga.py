@@ -12,9 +12,24 @@
 
 Every tree's thresholds are fitted to the data (``thresholds.py``) before it is scored by
 Eq. (6); atoms that end up constant on the data are then replaced by true/false and the tree
-simplified (same fitness, smaller tree). Mining stops when the tree ranked first by Eq. (9)
-accepts every expert and rejects every learner trajectory, or after ``max_generations``
-offspring generations (the paper's cap: 5, 4 for wiping).
+simplified (same fitness, smaller tree).
+
+Two configurations. ``MiningConfig.paper()`` is the paper's search: the steps above, stopping
+when the tree ranked first by Eq. (9) accepts every expert and rejects every learner trajectory
+or after ``max_generations`` offspring generations (the paper's cap: 5, 4 for wiping), and
+returning that tree with its thresholds as fitted. ``MiningConfig()`` (the default) is anytime:
+
+- before step 1, an exact search of every tree of up to ``exact_size`` nodes (by truth tables,
+  ``signatures.py``, where the features take few values; else by fitting every shape,
+  ``enumeration.py``) within a budget of work; its best trees join the initial population, and
+  when it finds a perfect separator with every smaller tree searched, that is the answer and the
+  GA does not run;
+- the GA stops when the best tree known (highest Eq. (6) fitness, then fewest nodes) has not
+  improved for ``patience`` generations, or a time / evaluation budget is spent;
+- it returns the smallest tree of highest Eq. (6) fitness ever evaluated (then the largest
+  robustness margin on the data), with each threshold moved to the middle of the gap the data
+  leave around it (``thresholds.readable_thresholds``). ``mine``'s ``report`` says what was
+  searched and why it stopped.
 
 Choices the paper leaves open, pinned here: population size N = N_B + N_R with N_R = 200;
 N_p = 64 parents; tournaments of 3; the ``n_elite`` = 8 best trees survive unchanged into
@@ -22,14 +37,15 @@ the next generation (the other N - 8 are offspring); zeta = 0.01; trees of at mo
 ``benchmarks/diagnostics/size_penalty.py`` measures what this zeta costs on Navigation-GT1:
 conjoining GT's ``G pR_dist > 0.2`` to the mined formula raises Eq. (6) in half of the rounds
 2-5, but by so little that it would win Eq. (9) only at zeta < 0.0004; at zeta 0.003 or 0.001
-round 3 returns other band and timing formulas, not GT.  The returned formula is the tree of highest
-*regularised* fitness (Eq. 9) in the last generation (ties: higher Eq. 6 fitness, then the
-smaller tree, then the earlier one), the same ranking that picks parents and elites.
-Returning the highest Eq. (6) fitness instead undoes the paper's "penalizing large tree
-sizes, encouraging the discovery of simpler constraints": on Navigation-GT1 round 2 it
-returned the 6-node artefact
+round 3 returns other band and timing formulas, not GT. In the paper's configuration the
+returned formula is the tree of highest *regularised* fitness (Eq. 9) in the last generation
+(ties: higher Eq. 6 fitness, then the smaller tree, then the earlier one), the same ranking that
+picks parents and elites. Returning the highest Eq. (6) fitness instead (the default) undoes the
+paper's "penalizing large tree sizes, encouraging the discovery of simpler constraints" where
+a larger tree separates through an artefact: on Navigation-GT1 round 2 it returned the 6-node
 ``(pG_dist > 0.0596 & X pR_dist > 0.258) U pB_dist > 0.749`` (fitness 1.0) over the 3-node
-``pB_dist > 0.27 U pG_dist < 0.06`` (fitness 0.985, the GT constraint's own fitness there).
+``pB_dist > 0.27 U pG_dist < 0.06`` (fitness 0.985, the GT constraint's own fitness there);
+the ILCL game uses the paper's configuration until measurements on all four tasks decide.
 A tree's thresholds are fitted with a generator seeded by (seed, its canonical shape), so
 results do not depend on evaluation order or on the number of worker processes.
 """
@@ -48,12 +64,13 @@ from tqdm.auto import tqdm
 
 from ..logic import Formula, pretty, simplify, to_text
 from .enumeration import exact_search
+from .signatures import signature_search
 from .fitness import regularized_fitness
 from .operators import (basis_trees, crossover, mutation_a, mutation_r, random_tree, shape_key,
                         temporally_consistent)
-from .thresholds import FitResult, MiningData, fit_shape
+from .thresholds import FitResult, MiningData, fit_shape, readable_thresholds
 
-__all__ = ["MiningConfig", "MiningResult", "Generation", "mine"]
+__all__ = ["MiningConfig", "MiningResult", "SearchReport", "Generation", "mine"]
 logger = logging.getLogger(__name__)
 
 
@@ -61,8 +78,27 @@ logger = logging.getLogger(__name__)
 class MiningConfig:
     """Hyper-parameters of GA-TL-Mining; defaults follow the paper where it gives values."""
 
-    max_generations: int = 5
-    """Offspring generations after the initial population (paper: 5; 4 for wiping)."""
+    max_generations: int = 50
+    """Offspring generations after the initial population at most (paper: 5; 4 for wiping)."""
+    patience: int | None = 3
+    """Anytime stopping: stop when the best tree known (highest Eq. (6) fitness, then fewest
+    nodes) has not improved for this many generations -- with a perfect separator known: no
+    smaller one appeared -- or at once when the exact search proves it smallest. None: the
+    paper's rule (stop when the tree ranked first by Eq. (9) separates, or after
+    ``max_generations``)."""
+    seconds: float | None = None
+    """Wall-time budget of the GA (None: none), checked after each generation; results then
+    depend on the machine's speed (``evaluations`` does not)."""
+    evaluations: int | None = None
+    """Budget of robustness evaluations (None: none); checked after each generation."""
+    returns: str = "smallest"
+    """'smallest': the smallest tree among those of highest Eq. (6) fitness ever evaluated
+    (then the largest robustness margin on the data); 'regularized': the tree ranked first by
+    Eq. (9) in the last generation (the paper's)."""
+    thresholds: str = "midway"
+    """'midway': each threshold of the returned tree moved to the middle of the interval over
+    which it classifies every trace the same, at the fewest significant digits
+    (``thresholds.readable_thresholds``); 'tight': as fitted (the paper's)."""
     n_random: int = 200
     """N_R: random trees in the initial population."""
     basis_dims: int | None = None
@@ -94,11 +130,32 @@ class MiningConfig:
     """Processes that fit thresholds in parallel (1: in this process)."""
     progress: bool = True
     """Show a tqdm bar over generations."""
-    exact_size: int = 0
-    """Opt-in exact search (``enumeration.py``): fit every shape of at most this many nodes
-    (cheapest first, up to the first size with a perfect separator) and let the best of them,
-    fitness > 0, replace up to ``n_random`` random trees of the initial population; its
-    evaluations and seconds count in the history. 0: off (the paper's initial population)."""
+    exact_size: int = 8
+    """Exact search of small trees before the GA, up to this many nodes (0: off, the paper's
+    initial population): by truth tables (``signatures.py``) where every mining feature takes
+    at most ``exact_levels`` values on the data, else by fitting every shape
+    (``enumeration.py``); sizes grow until one holds a perfect separator or the budget
+    (``exact_tables`` / ``exact_shapes``) is spent. Its best trees of fitness > 0 replace random
+    trees of the initial population. Budgets count work, not seconds, so results do not depend
+    on the machine's speed."""
+    exact_method: str = "auto"
+    """'auto' (truth tables where the features are discrete, else fitted shapes),
+    'signatures' (truth tables; an error on continuous features) or 'shapes' (fitted shapes)."""
+    exact_tables: int = 4_000_000
+    """Truth tables the search by truth tables may compute (a few seconds on one core)."""
+    exact_shapes: int = 200
+    """Shapes the search by fitted shapes may fit (every tree of up to 3 nodes over 3
+    features is 138, of up to 4 nodes 978)."""
+    exact_levels: int = 4
+    """Features with at most this many distinct values on the data count as discrete."""
+
+    @classmethod
+    def paper(cls, **changes) -> "MiningConfig":
+        """The paper's GA-TL-Mining: 5 generations, no exact search, the Eq. (9) winner, thresholds
+        as fitted; ``changes`` override fields."""
+        literal = dict(max_generations=5, patience=None, exact_size=0, returns="regularized",
+                       thresholds="tight")
+        return cls(**{**literal, **changes})
 
     def __post_init__(self):
         positive = ("max_generations", "n_parents", "tournament_size", "max_size", "n_workers",
@@ -119,6 +176,24 @@ class MiningConfig:
             raise ValueError(f"MiningConfig.random_stop must be in [0, 1], got {self.random_stop}")
         if self.basis_dims is not None and self.basis_dims < 1:
             raise ValueError(f"MiningConfig.basis_dims must be >= 1 or None, got {self.basis_dims}")
+        for name, allowed in (("returns", ("smallest", "regularized")),
+                              ("exact_method", ("auto", "signatures", "shapes")),
+                              ("thresholds", ("midway", "tight"))):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"MiningConfig.{name} must be one of {allowed}, got "
+                                 f"{getattr(self, name)!r}")
+        for name in ("patience", "evaluations"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                      or value < 1):
+                raise ValueError(f"MiningConfig.{name} must be a positive int or None, got "
+                                 f"{value!r}")
+        if self.seconds is not None and not self.seconds > 0:
+            raise ValueError(f"MiningConfig.seconds must be > 0 or None, got {self.seconds}")
+        if self.exact_tables < 1 or self.exact_shapes < 1 or self.exact_levels < 2:
+            raise ValueError(f"MiningConfig.exact_tables and exact_shapes must be >= 1 and "
+                             f"exact_levels >= 2, got {self.exact_tables}, {self.exact_shapes} "
+                             f"and {self.exact_levels}")
         if self.fit_method not in ("monotone", "dual_annealing"):
             raise ValueError(f"MiningConfig.fit_method must be 'monotone' or 'dual_annealing', "
                              f"got {self.fit_method!r}")
@@ -144,6 +219,26 @@ class Generation:
     selected_formula: Formula
 
 
+@dataclass(frozen=True)
+class SearchReport:
+    """What one ``mine`` call searched, and why it stopped."""
+
+    exact_method: str
+    """'signatures', 'shapes' or 'off' (``MiningConfig.exact_method``)."""
+    exact_trees: int
+    """Trees the exact search evaluated (truth tables or fitted shapes)."""
+    exact_complete_size: int
+    """Every tree of at most this many nodes was searched exactly (0: none)."""
+    generations: int
+    """Offspring generations of the GA run after the initial population."""
+    trees_fitted: int
+    """Distinct tree shapes whose thresholds were fitted (GA and shape search)."""
+    evaluations: int
+    seconds: float
+    stopped: str
+    """Why the search stopped, in words."""
+
+
 @dataclass
 class MiningResult:
     """The outcome of ``mine``: the formula ranked first by Eq. (9), its Eq. (6) fitness, and the
@@ -155,6 +250,8 @@ class MiningResult:
     names: Sequence[str] | None = None
     population: list[FitResult] = field(default_factory=list)
     """The last generation, ranked by Eq. (9) (the returned formula first)."""
+    report: SearchReport | None = None
+    """What was searched and why it stopped."""
 
     @property
     def text(self) -> str:
@@ -163,7 +260,8 @@ class MiningResult:
 
     @property
     def evaluations(self) -> int:
-        return self.history[-1].evaluations
+        """Robustness evaluations spent (threshold vector x trajectory)."""
+        return self.report.evaluations if self.report else self.history[-1].evaluations
 
     def __str__(self) -> str:
         return f"{pretty(self.formula, self.names)}  (fitness {self.fitness:.3f})"
@@ -312,6 +410,124 @@ def _check_states(name: str, states) -> np.ndarray:
     return array.astype(float, copy=False)
 
 
+def _exact_stage(fitter: _Fitter, dims: np.ndarray, config: MiningConfig):
+    """The exact search of small trees: (its trees ranked best first, method, trees evaluated,
+    largest size searched completely)."""
+    if not config.exact_size:
+        return [], "off", 0, 0
+    if config.exact_method != "shapes":
+        found = signature_search(fitter.data, dims, config.exact_size, config.exact_tables,
+                                 config.exact_levels, keep=max(config.n_random, 1))
+        if found is not None:
+            results, complete, trees = found
+            for result in results:
+                fitter.cache.setdefault(shape_key(result.formula), result)
+            return results, "signatures", trees, complete
+        if config.exact_method == "signatures":
+            raise ValueError(f"MiningConfig.exact_method='signatures' needs every mining feature "
+                             f"to take at most exact_levels={config.exact_levels} values on the "
+                             f"data; use exact_method='auto' or 'shapes'")
+    ranked, complete = exact_search(fitter.fit, dims, config.exact_size,
+                                    budget=config.exact_shapes)
+    return [result for _, result in ranked], "shapes", len(ranked), complete
+
+
+def _best_key(result: FitResult) -> tuple[float, int]:
+    """Highest Eq. (6) fitness, then fewest nodes (``returns='smallest'``)."""
+    return (-result.fitness, result.formula.size)
+
+
+def _margin(phi: Formula, data: MiningData) -> float:
+    """The smallest robustness of an accepted expert or a rejected learner's negated one."""
+    _, rho_e, rho_l = data.evaluate(phi, phi.params[None])
+    return float(min(rho_e.min(), (-rho_l[rho_l <= 0]).min(initial=np.inf)))
+
+
+def _smallest_best(results, data: MiningData, config: MiningConfig, ties: int = 16) -> Formula:
+    """The smallest tree of highest fitness among ``results`` (then the largest margin on the
+    data, among the first ``ties`` such trees), simplified, thresholds as ``config`` says."""
+    results = sorted(results, key=_best_key)
+    tied = [r.formula for r in results[:ties] if _best_key(r) == _best_key(results[0])]
+    if config.thresholds == "midway":
+        tied = [readable_thresholds(phi, data) for phi in tied]
+    return max(tied, key=lambda phi: _margin(phi, data)) if len(tied) > 1 else tied[0]
+
+
+def _stop(config: MiningConfig, generation: int, selected: FitResult, stale: int,
+          best: FitResult, complete: int, elapsed: float, evaluations: int) -> str | None:
+    """Why the search stops after ``generation`` (None: it goes on)."""
+    if config.patience is None and selected.fitness >= 1.0:
+        return "the tree ranked first by Eq. (9) separates the data"
+    if config.patience is not None and _proven(best, complete):
+        return _PROVEN.format(size=best.formula.size, complete=complete)
+    if config.patience is not None and stale >= config.patience:
+        return f"no fitter or smaller best tree for {config.patience} generations"
+    if config.seconds is not None and elapsed >= config.seconds:
+        return f"the time budget of {config.seconds} s is spent"
+    if config.evaluations is not None and evaluations >= config.evaluations:
+        return f"the budget of {config.evaluations} evaluations is spent"
+    if generation == config.max_generations:
+        return f"max_generations = {config.max_generations} reached"
+    return None
+
+
+_PROVEN = ("a perfect separator of {size} nodes, and the exact search covered every tree of "
+           "up to {complete} nodes")
+
+
+def _proven(best: FitResult, complete: int) -> bool:
+    """No smaller tree can separate: ``best`` is perfect and one node above what the exact
+    search covered completely."""
+    return best.fitness >= 1.0 and best.formula.size <= complete + 1
+
+
+def _evolve(fitter: _Fitter, dims: np.ndarray, config: MiningConfig, rng: np.random.Generator,
+            seed_formulas: Sequence[Formula], exact: list[FitResult], complete: int,
+            history: list[Generation], started: float):
+    """The GA (module docstring) from an initial population holding the exact search's best
+    trees; appends to ``history``. Returns (last generation ranked by Eq. (9), the tree
+    selected by ``config.returns``, why it stopped)."""
+    population = _initial_population(dims, seed_formulas, config, rng,
+                                     [r.formula for r in exact if r.fitness > 0])
+    seen = {shape_key(phi) for phi in population} | {shape_key(r.formula) for r in exact}
+    results = _unique(fitter.fit(population))
+    best_so_far, stale = None, 0
+    bar = tqdm(total=config.max_generations + 1, desc="GA-TL-Mining",
+               disable=not config.progress, leave=False)
+    for generation in range(config.max_generations + 1):
+        fitnesses = np.array([r.fitness for r in results])
+        sizes = np.array([r.formula.size for r in results])
+        regularized = regularized_fitness(fitnesses, sizes, config.zeta)           # Eq. (9)
+        order = sorted(range(len(results)),
+                       key=lambda i: (-regularized[i], -fitnesses[i], sizes[i], i))
+        best = min(fitter.cache.values(), key=_best_key)
+        improved = best_so_far is None or _best_key(best) < _best_key(best_so_far)
+        best_so_far, stale = (best, 0) if improved else (best_so_far, stale + 1)
+        selected = results[order[0]] if config.returns == "regularized" else best
+        history.append(Generation(
+            index=generation, best_fitness=float(fitnesses.max()),
+            mean_fitness=float(fitnesses.mean()), selected_fitness=float(selected.fitness),
+            selected_size=selected.formula.size, mean_size=float(sizes.mean()),
+            unique_formulas=len(results), evaluations=fitter.evaluations,
+            seconds=time.perf_counter() - started, selected_formula=selected.formula))
+        bar.update()
+        bar.set_postfix(fitness=f"{selected.fitness:.3f}", size=selected.formula.size)
+        logger.info("generation %d: selected %.3f %s (best %.3f)", generation,
+                    selected.fitness, selected.formula, fitnesses.max())
+        stopped = _stop(config, generation, results[order[0]], stale, best, complete,
+                        time.perf_counter() - started, fitter.evaluations)
+        if stopped:
+            break
+        parents = [results[i].formula for i in order[:config.n_parents]]
+        parent_scores = regularized[order[:config.n_parents]]
+        elite = [results[i] for i in order[:config.n_elite]]
+        children = _offspring(parents, parent_scores, len(results) - len(elite), seen, dims,
+                              config, rng)
+        results = _unique(elite + fitter.fit(children))
+    bar.close()
+    return [results[i] for i in order], selected, stopped
+
+
 def mine(expert_states, learner_states, *, names: Sequence[str] | None = None,
          config: MiningConfig | None = None, seed: int = 0,
          seed_formulas: Sequence[Formula] = (), dims: Sequence[int] | None = None) -> MiningResult:
@@ -335,42 +551,30 @@ def mine(expert_states, learner_states, *, names: Sequence[str] | None = None,
 
     fitter = _Fitter(experts, learners, config, seed)
     try:
-        exact = exact_search(fitter.fit, dims, config.exact_size) if config.exact_size else []
-        best = [shape for shape, result in exact if result.fitness > 0]
-        population = _initial_population(dims, seed_formulas, config, rng, best)
-        seen = {shape_key(phi) for phi in population} | {shape for shape, _ in exact}
-        results = _unique(fitter.fit(population))
+        exact, method, exact_trees, complete = _exact_stage(fitter, dims, config)
         history: list[Generation] = []
-        bar = tqdm(total=config.max_generations + 1, desc="GA-TL-Mining",
-                   disable=not config.progress, leave=False)
-        for generation in range(config.max_generations + 1):
-            fitnesses = np.array([r.fitness for r in results])
-            sizes = np.array([r.formula.size for r in results])
-            regularized = regularized_fitness(fitnesses, sizes, config.zeta)       # Eq. (9)
-            order = sorted(range(len(results)),
-                           key=lambda i: (-regularized[i], -fitnesses[i], sizes[i], i))
-            selected = results[order[0]]
-            history.append(Generation(
-                index=generation, best_fitness=float(fitnesses.max()),
-                mean_fitness=float(fitnesses.mean()), selected_fitness=float(selected.fitness),
-                selected_size=selected.formula.size, mean_size=float(sizes.mean()),
-                unique_formulas=len(results), evaluations=fitter.evaluations,
-                seconds=time.perf_counter() - started, selected_formula=selected.formula))
-            bar.update()
-            bar.set_postfix(fitness=f"{selected.fitness:.3f}", size=selected.formula.size)
-            logger.info("generation %d: selected %.3f %s (best %.3f)", generation,
-                        selected.fitness, selected.formula, fitnesses.max())
-            if selected.fitness >= 1.0 or generation == config.max_generations:
-                break
-            parents = [results[i].formula for i in order[:config.n_parents]]
-            parent_scores = regularized[order[:config.n_parents]]
-            elite = [results[i] for i in order[:config.n_elite]]
-            children = _offspring(parents, parent_scores, len(results) - len(elite), seen, dims,
-                                  config, rng)
-            results = _unique(elite + fitter.fit(children))
-        bar.close()
+        if config.patience is not None and exact and _proven(exact[0], complete):
+            stopped = _PROVEN.format(size=exact[0].formula.size, complete=complete)
+            population, selected = list(exact), exact[0]
+        else:
+            population, selected, stopped = _evolve(fitter, dims, config, rng, seed_formulas,
+                                                    exact, complete, history, started)
+        if config.returns == "smallest":
+            formula = _smallest_best(fitter.cache.values(), fitter.data, config)
+        else:
+            formula = selected.formula
+            if config.thresholds == "midway":
+                formula = readable_thresholds(formula, fitter.data)
+        fitness = float(fitter.data.evaluate(formula, formula.params[None])[0][0])
+        population = [FitResult(formula, fitness, selected.evaluations)] + [
+            r for r in population if shape_key(r.formula) != shape_key(formula)]
+        report = SearchReport(
+            exact_method=method, exact_trees=exact_trees, exact_complete_size=complete,
+            generations=max(len(history) - 1, 0), trees_fitted=len(fitter.cache),
+            evaluations=fitter.evaluations, seconds=time.perf_counter() - started,
+            stopped=stopped)
     finally:
         fitter.close()
-    population = [results[i] for i in order]
-    return MiningResult(formula=selected.formula, fitness=float(selected.fitness), history=history,
-                        names=names, population=population)
+    logger.info("mining stopped: %s", stopped)
+    return MiningResult(formula=formula, fitness=fitness, history=history, names=names,
+                        population=population, report=report)

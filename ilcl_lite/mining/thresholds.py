@@ -291,3 +291,64 @@ def fit_shape(phi: Formula, data: MiningData, seed: int, method: str = "monotone
     if pruned is not fit.formula and temporally_consistent(pruned):
         fit = replace(fit, formula=pruned)
     return fit
+
+
+def _classification(phi: Formula, data: MiningData, params: np.ndarray):
+    """Which experts and learners ``phi`` accepts at each threshold vector (K, n):
+    (K, N_E) and (K, N_L) booleans."""
+    return (robustness(phi, data.experts, params=params) > 0,
+            robustness(phi, data.learners, params=params) > 0)
+
+
+def _short_number(lo: float, hi: float) -> float:
+    """The number of fewest significant digits in the middle half of [lo, hi] (its middle when
+    no shorter one is)."""
+    middle, quarter = (lo + hi) / 2, (hi - lo) / 4
+    for digits in range(1, 17):
+        value = float(f"{middle:.{digits}g}")
+        if abs(value - middle) <= quarter:
+            return value
+    return middle
+
+
+def readable_thresholds(phi: Formula, data: MiningData, probes: int = 48) -> Formula:
+    """``phi`` with each threshold, one at a time in pre-order, moved to the middle of the
+    interval over which ``phi`` accepts and rejects every expert and learner trace as it does
+    now, at the fewest significant digits that stay in the middle half of that interval.
+
+    Acceptance is monotone in each threshold, so the interval is found by bisection on both
+    sides (``probes`` steps each; an interval reaching past the data ends at the data's extreme
+    value). On a boolean-like feature this is the midpoint between its two values; on a
+    continuous one it is midway between the tightest expert value and the nearest learner value
+    the atom must cut (the max-margin rule). Classification of every trace is unchanged."""
+    _check(phi, data)
+    params = np.array(phi.params, dtype=float)
+    if params.size == 0:
+        return phi
+    accepted = _classification(phi, data, params[None])
+
+    def unchanged(points: np.ndarray, j: int) -> np.ndarray:
+        grid = np.repeat(params[None], len(points), axis=0)
+        grid[:, j] = points
+        experts, learners = _classification(phi, data, grid)
+        return (experts == accepted[0]).all(axis=1) & (learners == accepted[1]).all(axis=1)
+
+    for j, atom in enumerate(phi.atoms):
+        i = atom.index
+        inner = np.array([params[j], params[j]])                     # classification as now
+        outer = np.array([data.feature_min[i], data.feature_max[i]])
+        if not unchanged(inner, j).all():
+            continue                                                  # on a flip point
+        keeps = unchanged(outer, j)
+        for _ in range(probes):
+            middle = (inner + outer) / 2
+            same = unchanged(middle, j)
+            inner = np.where(same, middle, inner)
+            outer = np.where(same, outer, middle)
+        lo = outer[0] if not keeps[0] else data.feature_min[i]
+        hi = outer[1] if not keeps[1] else data.feature_max[i]
+        if hi > lo:
+            candidate = _short_number(lo, hi)
+            if unchanged(np.array([candidate]), j)[0]:
+                params[j] = candidate
+    return phi.with_params(params)
