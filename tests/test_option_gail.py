@@ -1,5 +1,6 @@
 """Option-GAIL (ilcl_lite.baselines.option_gail) and option-PPO (ilcl_lite.rl.option_ppo)."""
 
+import dataclasses
 import json
 import math
 
@@ -7,8 +8,12 @@ import numpy as np
 import pytest
 import torch
 
-from ilcl_lite.baselines.option_gail import (OptionDiscriminator, OptionGAILConfig, Transitions,
-                                             learn)
+from ilcl_lite.baselines.common import make_config
+from ilcl_lite.baselines.hier_airl import PRESETS as HA_PRESETS
+from ilcl_lite.baselines.hier_airl import HierAIRLConfig
+from ilcl_lite.baselines.option_gail import (PRESETS, OptionDiscriminator, OptionGAILConfig,
+                                             Transitions, learn)
+from ilcl_lite.rl.option_ppo import OptionPPOConfig
 from ilcl_lite.rl.options import OptionPolicy
 
 from test_options import one_thread  # noqa: F401  (autouse fixture)
@@ -62,6 +67,27 @@ def test_config_checks():
         OptionGAILConfig(inference="soft")
     with pytest.raises(ValueError, match="unknown OptionGAILConfig fields"):
         learn("navigation-gt1", config={"n_opts": 3})
+
+
+def test_config_nests_the_option_ppo_config():
+    """The option-PPO settings live in cfg.ppo: merged with the preset's, in JSON, refused flat."""
+    cfg = make_config(OptionGAILConfig, {"ppo": {"update_epochs": 3}, "disc_epochs": 4},
+                      "quick", PRESETS)
+    assert isinstance(cfg.ppo, OptionPPOConfig)
+    assert (cfg.ppo.minibatch_size, cfg.ppo.update_epochs, cfg.disc_epochs) == (200, 3, 4)
+    assert cfg.ppo.ent_coef_option == 1e-2 and cfg.n_options == cfg.ppo.n_options == 4
+    run = cfg.ppo_config(1234, progress=False)
+    assert (run.total_steps, run.update_epochs, run.progress) == (1234, 3, False)
+    assert cfg.ppo.total_steps != 1234                                   # cfg is not changed
+    assert OptionGAILConfig(**json.loads(json.dumps(dataclasses.asdict(cfg)))) == cfg
+    ha = make_config(HierAIRLConfig, None, "paper", HA_PRESETS)
+    assert (ha.ppo.minibatch_size, ha.ppo.ent_coef_option) == (256, 1e-4)
+    with pytest.raises(ValueError, match=r"minibatch_size is a setting of its 'ppo' config"):
+        make_config(OptionGAILConfig, {"minibatch_size": 100}, "quick", PRESETS)
+    with pytest.raises(ValueError, match=r"unknown OptionPPOConfig fields in .*ppo: mb"):
+        make_config(OptionGAILConfig, {"ppo": {"mb": 1}}, "quick", PRESETS)
+    with pytest.raises(TypeError, match="OptionPPOConfig"):
+        OptionGAILConfig(ppo=3)
 
 
 def test_option_gail_quick_end_to_end_navigation_gt1():

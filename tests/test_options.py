@@ -124,6 +124,29 @@ def test_option_policy_shapes_and_probabilities():
     assert torch.allclose(freq, lt[0, 4].exp(), atol=0.03)
 
 
+def test_ppo_terms_is_the_three_ensembles_in_one_pass():
+    """option-PPO's fused pass equals log_trans / log_prob_action / values, gradients too."""
+    torch.manual_seed(0)
+    pol = OptionPolicy(obs_dim=5, act_dim=3, n_options=4, hidden=(16, 8))
+    with torch.no_grad():
+        for p in pol.parameters():                             # non-trivial biases, log_std
+            p.add_(0.3 * torch.randn_like(p))
+    obs, y = torch.randn(9, 5), torch.randn(9, 3)
+    prev, c = torch.tensor([4, 0, 1, 2, 3, 4, 0, 1, 2]), torch.tensor([0, 1, 2, 3, 0, 1, 2, 3, 0])
+    lt, lp, v = pol.ppo_terms(obs, prev, c, y)
+    ref = (pol.log_trans(obs)[torch.arange(9), prev], pol.log_prob_action(obs, c, y),
+           pol.values(obs))
+    for got, want in zip((lt, lp, v), ref):
+        assert got.shape == want.shape and torch.allclose(got, want, atol=1e-5)
+    grads = []
+    for terms in ((lt, lp, v), ref):
+        loss = sum((w * t).sum() for w, t in zip((0.3, -1.0, 0.7), terms))
+        grads.append(torch.autograd.grad(loss, list(pol.parameters())))
+    for g_fused, g_ref in zip(*grads):
+        assert torch.allclose(g_fused, g_ref, atol=1e-5)
+    assert any(g.abs().sum() > 0 for g in grads[0])
+
+
 def test_bad_inputs_raise():
     pol = OptionPolicy(obs_dim=3, act_dim=2, n_options=2)
     with pytest.raises(ValueError, match="obs must have shape"):

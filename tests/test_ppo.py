@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from ilcl_lite.rl.ppo import PPOConfig, RunningNorm, compute_gae, train
+from ilcl_lite.rl.ppo import FlatAdam, PPOConfig, RunningNorm, compute_gae, train
 
 ENV = "ilcl_lite/Navigation-GT1-v0"
 LIMIT = 2.5
@@ -126,3 +126,62 @@ def test_hooks_reach_the_learner():
     with pytest.raises(ValueError, match="transition hook"):
         train(ENV, PPOConfig(total_steps=100, num_envs=2, progress=False),
               cost_fn=lambda s, a, s2: np.zeros(3))
+
+
+def _two_nets():
+    torch.manual_seed(0)
+    return (torch.nn.Sequential(torch.nn.Linear(3, 8), torch.nn.Tanh(), torch.nn.Linear(8, 2)),
+            torch.nn.Linear(3, 1))
+
+
+def test_flat_adam_is_torch_adam_on_one_buffer():
+    """Two learning rates, weight decay, grad clipping and a parameter without a gradient: the
+    same parameters as torch.optim.Adam(fused=True) after clip_grad_norm_."""
+    x = torch.randn(16, 3)
+    (a1, b1), (a2, b2) = _two_nets(), _two_nets()
+    extra1, extra2 = torch.nn.Parameter(torch.ones(2)), torch.nn.Parameter(torch.ones(2))
+    ref = torch.optim.Adam([{"params": list(a1.parameters()) + [extra1], "lr": 1e-2},
+                            {"params": list(b1.parameters()), "lr": 3e-3}],
+                           weight_decay=1e-3, eps=1e-5, fused=True)
+    flat = FlatAdam([(list(a2.parameters()) + [extra2], 1e-2), (list(b2.parameters()), 3e-3)],
+                    weight_decay=1e-3, eps=1e-5)
+    for _ in range(25):
+        for a, b, opt in ((a1, b1, ref), (a2, b2, flat)):
+            loss = 5.0 * a(x).square().sum() + b(x).sum()
+            opt.zero_grad()
+            loss.backward()
+            if opt is ref:
+                torch.nn.utils.clip_grad_norm_(list(a1.parameters()) + list(b1.parameters()),
+                                               0.5)
+                opt.step()
+            else:
+                opt.step(max_grad_norm=0.5)
+    p1 = list(a1.parameters()) + list(b1.parameters()) + [extra1]
+    p2 = list(a2.parameters()) + list(b2.parameters()) + [extra2]
+    for p, q in zip(p1, p2):
+        assert torch.allclose(p, q, atol=1e-6)
+    assert not torch.allclose(p1[0], _two_nets()[0][0].weight)        # it did train
+    # a parameter without a gradient is left alone (no weight decay either), as in torch
+    assert torch.equal(extra2.detach(), torch.ones(2)) and torch.equal(extra1, extra2)
+    # the parameters are views of the flat buffer: an in-place update elsewhere reaches it
+    with torch.no_grad():
+        b2.bias.fill_(7.0)
+    assert float(flat.flat[-1]) == 7.0
+    with pytest.raises(ValueError, match="distinct"):
+        FlatAdam([(list(b2.parameters()), 1e-3), (list(b2.parameters()), 1e-3)])
+
+
+def test_flat_adam_anneals_like_setting_the_group_lr():
+    x = torch.randn(8, 3)
+    (a1, _), (a2, _) = _two_nets(), _two_nets()
+    ref = torch.optim.Adam(a1.parameters(), lr=1e-2, eps=1e-5, fused=True)
+    flat = FlatAdam([(list(a2.parameters()), 1e-2)], eps=1e-5)
+    for it in range(10):
+        ref.param_groups[0]["lr"] = 1e-2 * (1.0 - it / 10)
+        flat.lr_scale = 1.0 - it / 10
+        for net, opt in ((a1, ref), (a2, flat)):
+            opt.zero_grad()
+            net(x).square().sum().backward()
+            opt.step()
+    for p, q in zip(a1.parameters(), a2.parameters()):
+        assert torch.allclose(p, q, atol=1e-7)

@@ -92,7 +92,11 @@ def mlp(in_dim: int, out_dim: int, hidden: Sequence[int] = (64, 64),
 def make_config(cls, config, budget: str, presets: dict[str, dict]):
     """An instance of dataclass ``cls``: the ``presets[budget]`` overrides, then ``config``.
 
-    ``config`` is None, a dict of field overrides, or an instance of ``cls`` (used as is).
+    ``config`` is None, a dict of field overrides, or an instance of ``cls`` (used as is).  A
+    field holding a nested config dataclass (``ppo``) takes a dict of *its* fields, merged
+    into the default nested config (preset first, then ``config``); a key of a nested config
+    given at the top level (the flat layout of older versions) is refused with the nested
+    spelling.
     """
     check_budget(budget)
     if isinstance(config, cls):
@@ -100,11 +104,31 @@ def make_config(cls, config, budget: str, presets: dict[str, dict]):
     if config is not None and not isinstance(config, dict):
         raise TypeError(f"config must be None, a dict or a {cls.__name__}, "
                         f"got {type(config).__name__}")
+    default = cls()
+    nested = {f.name: getattr(default, f.name) for f in dataclasses.fields(cls)
+              if dataclasses.is_dataclass(getattr(default, f.name))}
+    overrides: dict = {}
+    for layer in (presets.get(budget, {}), config or {}):
+        for key, value in layer.items():
+            if key in nested and isinstance(value, dict):
+                value = {**overrides.get(key, {}), **value}
+            overrides[key] = value
     fields = {f.name for f in dataclasses.fields(cls)}
-    overrides = {**presets.get(budget, {}), **(config or {})}
     unknown = sorted(set(overrides) - fields)
+    for key in unknown:
+        for name, sub in nested.items():
+            if key in {f.name for f in dataclasses.fields(sub)}:
+                raise ValueError(f"{cls.__name__}.{key} is a setting of its {name!r} config "
+                                 f"now: pass {{{name!r}: {{{key!r}: ...}}}}")
     if unknown:
         raise ValueError(f"unknown {cls.__name__} fields: {', '.join(unknown)}")
+    for name, sub in nested.items():
+        if isinstance(overrides.get(name), dict):
+            bad = sorted(set(overrides[name]) - {f.name for f in dataclasses.fields(sub)})
+            if bad:
+                raise ValueError(f"unknown {type(sub).__name__} fields in {cls.__name__}."
+                                 f"{name}: {', '.join(bad)}")
+            overrides[name] = dataclasses.replace(sub, **overrides[name])
     return cls(**overrides)
 
 

@@ -41,7 +41,7 @@ Choices where the paper/code are silent or that we changed, pinned here:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import torch
 import torch.nn as nn
@@ -49,6 +49,7 @@ import torch.nn.functional as F
 
 from .common import make_config
 from .option_gail import OptionDiscriminator, OptionGAILConfig, Transitions, adversarial_learn
+from ..rl.option_ppo import OptionPPOConfig
 from ..rl.options import OptionPolicy
 from ..task_specs import TaskSpec, get_task
 
@@ -61,10 +62,10 @@ class HierAIRLConfig(OptionGAILConfig):
 
     total_steps: int = 8_192_000
     """Env steps of adversarial training (paper: 2000 epochs x 4096)."""
-    minibatch_size: int = 256
-    """PPO minibatch (transitions)."""
-    ent_coef_option: float = 1e-4
-    """Entropy bonus of pi_H."""
+    ppo: OptionPPOConfig = field(default_factory=lambda: OptionPPOConfig(
+        minibatch_size=256, ent_coef_option=1e-4))
+    """Option-PPO of the policy: Option-GAIL's with the code's minibatch 256 and option
+    entropy 1e-4."""
     disc_weight_decay: float = 3e-5
     """Discriminator Adam weight decay."""
     disc_minibatch: int = 256
@@ -91,9 +92,9 @@ class HierAIRLConfig(OptionGAILConfig):
     """alpha: weight of the directed-information bonus log q in the reward."""
 
 
-PRESETS = {"quick": {"total_steps": 8000, "fresh_steps": 8000, "minibatch_size": 200,
-                     "update_epochs": 5, "disc_epochs": 2, "disc_minibatch": 200,
-                     "disc_every": 2, "posterior_steps": 5},
+PRESETS = {"quick": {"total_steps": 8000, "fresh_steps": 8000,
+                     "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 2,
+                     "disc_minibatch": 200, "disc_every": 2, "posterior_steps": 5},
            "paper": {}}
 """Budget presets (``common.make_config``): ``quick`` for CI, ``paper`` the code's counts."""
 
@@ -134,17 +135,24 @@ class HierAIRLDiscriminator(OptionDiscriminator):
             log_pi = net.log_prob_option(obs, prev, c) + net.log_prob_action(obs, c, y)
         return f - log_pi
 
-    def loss(self, sample: tuple, expert: tuple, net: OptionPolicy) -> torch.Tensor:
-        """AIRL BCE (expert 1, policy 0) plus the gradient penalty, one minibatch."""
-        x, a, obs, y, prev, c = (torch.cat([s, e]) for s, e in zip(sample, expert))
+    def columns(self, tr: Transitions, net: OptionPolicy) -> tuple[torch.Tensor, ...]:
+        """``(inputs [x, a], heads, log pi_H(c | s, c') + log pi_L(a | s, c))``, flat: the
+        policy is fixed while the discriminator trains, so its log-probabilities are too."""
+        x, a, obs, y, prev, c = tr.flat()
+        with torch.no_grad():
+            log_pi = net.log_prob_option(obs, prev, c) + net.log_prob_action(obs, c, y)
+        return torch.cat([x, a], dim=-1), prev * self.K + c, log_pi
+
+    def loss(self, sample: tuple, expert: tuple) -> torch.Tensor:
+        """AIRL BCE (expert 1, policy 0) plus the gradient penalty on ``f``'s gradient in
+        ``(x, a)``, one minibatch (slices of :meth:`columns`)."""
+        inp, head, log_pi = (torch.cat([s, e]) for s, e in zip(sample, expert))
         target = torch.cat([torch.zeros(len(sample[0])), torch.ones(len(expert[0]))])
-        bce = F.binary_cross_entropy_with_logits(self.airl_logit(x, a, obs, y, prev, c, net),
-                                                 target)
-        xg, ag = x.detach().requires_grad_(), a.detach().requires_grad_()
-        gx, ga = torch.autograd.grad(self.logits(xg, ag, prev, c).sum(), [xg, ag],
-                                     create_graph=True)
-        norm = (gx.square().sum(-1) + ga.square().sum(-1)).sqrt()
-        return bce + self.cfg.gp_weight * (norm - 1.0).square().mean()
+        inp = inp.detach().requires_grad_()
+        f = self.head_logits(inp, head)
+        bce = F.binary_cross_entropy_with_logits(f - log_pi, target)
+        (g,) = torch.autograd.grad(f.sum(), [inp], create_graph=True)
+        return bce + self.cfg.gp_weight * (g.square().sum(-1).sqrt() - 1.0).square().mean()
 
     def update(self, sample: Transitions, expert: Transitions, net: OptionPolicy,
                gen: torch.Generator) -> float:

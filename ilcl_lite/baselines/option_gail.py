@@ -32,6 +32,13 @@ Choices where the paper/code are silent, pinned here:
 - **Budgets**: ``paper`` is the code's count, 4000 epochs of 4096 transitions (``n_epoch`` of
   ``option_gail_learn.py``): ``16_384_000`` env steps (days on 2 cores; run it with a
   ``time_limit``); ``quick`` (CI) is 30 iterations of 16 episodes, 2 discriminator passes each.
+- **Config**: :class:`OptionGAILConfig` holds the discriminator's settings and nests the
+  policy learner's as ``ppo`` (an ``OptionPPOConfig``): ``config={"ppo": {"minibatch_size":
+  200}}``; the flat keys of older versions (``minibatch_size``, ``n_options``, ...) are refused
+  with that spelling.
+- **Speed**: the discriminator's inputs ``[x, a]``, heads ``c' K + c`` (and Hier-AIRL's policy
+  log-probabilities, fixed while it trains) are built once per update, not per minibatch; its
+  Adam is ``rl.ppo.FlatAdam`` (one fused kernel over one flat buffer).
 - **Transfer** (``train_fresh``): a fresh option policy trained by option-PPO in the new
   environment on the frozen discriminator's reward (no demonstrations there).
 - **Learned cost** (``constraint_fn``): none -- the learned reward is a function of
@@ -43,7 +50,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
@@ -53,6 +60,7 @@ import torch.nn.functional as F
 
 from ..rl.option_ppo import OptionBatch, OptionPPOConfig, OptionPPOPolicy
 from ..rl.option_ppo import train as option_ppo_train
+from ..rl.ppo import FlatAdam
 from ..task_specs import TaskSpec, get_task
 from .common import (constraint_features, expert_data, finish, make_config, mlp, reward_features,
                      torch_threads)
@@ -71,23 +79,12 @@ class OptionGAILConfig:
     total_steps: int = 16_384_000
     """Env steps of adversarial training (paper: 4000 epochs x 4096)."""
     time_limit: float | None = None
-    """Stop training after this many seconds (None: no limit)."""
-    num_envs: int = 16
-    """Episodes per iteration (one per env)."""
-    n_options: int = 4
-    """Number of options K."""
-    hidden: tuple[int, ...] = (64, 64)
-    """Hidden widths of pi_H, pi_L and V(s, c)."""
-    lr_policy: float = 3e-4
-    """Adam learning rate of pi_L and the critic."""
-    lr_option: float = 3e-4
-    """Adam learning rate of pi_H."""
-    minibatch_size: int = 64
-    """PPO minibatch (transitions)."""
-    update_epochs: int = 10
-    """PPO passes per iteration."""
-    ent_coef_option: float = 1e-2
-    """Entropy bonus of pi_H."""
+    """Stop training (and each fresh policy's training) after this many seconds (None: no
+    limit)."""
+    ppo: OptionPPOConfig = field(default_factory=OptionPPOConfig)
+    """Option-PPO of the policy (its defaults are Option-GAIL's code); its ``total_steps``,
+    ``time_limit`` and ``progress`` are set by the method, its ``torch_threads`` covers the
+    whole of ``learn`` (scoring included)."""
     disc_hidden: tuple[int, ...] = (256, 256)
     """Hidden widths of the discriminator (ReLU)."""
     disc_lr: float = 1e-3
@@ -106,8 +103,6 @@ class OptionGAILConfig:
     """Expert option inference: "viterbi" (hard EM) or "posterior" (forward-backward)."""
     fresh_steps: int = 16_384_000
     """Env steps of option-PPO for a fresh policy on the frozen reward (transfer)."""
-    torch_threads: int | None = 1
-    """torch intra-op threads during training (None: as is)."""
 
     def __post_init__(self):
         if self.inference not in INFERENCE:
@@ -116,20 +111,26 @@ class OptionGAILConfig:
                      "fresh_steps"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        self.hidden = tuple(int(h) for h in self.hidden)
+        if isinstance(self.ppo, dict):                  # from JSON (dataclasses.asdict)
+            self.ppo = OptionPPOConfig(**self.ppo)
+        if not isinstance(self.ppo, OptionPPOConfig):
+            raise TypeError(f"ppo must be an OptionPPOConfig, got {type(self.ppo).__name__}")
         self.disc_hidden = tuple(int(h) for h in self.disc_hidden)
+
+    @property
+    def n_options(self) -> int:
+        """Number of options K (``ppo.n_options``)."""
+        return self.ppo.n_options
 
     def ppo_config(self, total_steps: int, progress: bool) -> OptionPPOConfig:
         """The option-PPO config of these settings for ``total_steps`` env steps."""
-        fields = {f.name for f in dataclasses.fields(OptionPPOConfig)}
-        shared = {k: v for k, v in dataclasses.asdict(self).items() if k in fields}
-        return OptionPPOConfig(**{**shared, "total_steps": int(total_steps),
-                                  "progress": progress})
+        return dataclasses.replace(self.ppo, total_steps=int(total_steps),
+                                   time_limit=self.time_limit, progress=progress)
 
 
-PRESETS = {"quick": {"total_steps": 12_000, "fresh_steps": 12_000, "minibatch_size": 200,
-                     "update_epochs": 5, "disc_epochs": 2, "disc_minibatch": 200,
-                     "disc_inner_steps": 1},
+PRESETS = {"quick": {"total_steps": 12_000, "fresh_steps": 12_000,
+                     "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 2,
+                     "disc_minibatch": 200, "disc_inner_steps": 1},
            "paper": {}}
 """Budget presets (``common.make_config``): ``quick`` for CI, ``paper`` the code's counts."""
 
@@ -184,28 +185,35 @@ class OptionDiscriminator(nn.Module):
         self.K = int(n_options)
         self.cfg = cfg
         self.net = mlp(feat_dim + act_dim, self.K * (self.K + 1), cfg.disc_hidden, nn.ReLU)
-        self.opt = torch.optim.Adam(self.net.parameters(), lr=cfg.disc_lr,
-                                    weight_decay=cfg.disc_weight_decay)
+        self.opt = FlatAdam([(list(self.net.parameters()), cfg.disc_lr)],
+                            weight_decay=cfg.disc_weight_decay)
+
+    def head_logits(self, inp: torch.Tensor, head: torch.Tensor) -> torch.Tensor:
+        """Logits (B,) of inputs ``[x, a]`` (B, f+m) at heads ``c' K + c`` (B,)."""
+        return self.net(inp).gather(1, head[:, None])[:, 0]
 
     def logits(self, x, a, prev, c) -> torch.Tensor:
         """The ``(c', c)`` head of the network: (B,)."""
-        out = self.net(torch.cat([x, a], dim=-1)).view(-1, self.K + 1, self.K)
-        return out[torch.arange(len(out)), prev, c]
+        return self.head_logits(torch.cat([x, a], dim=-1), prev * self.K + c)
 
-    def loss(self, sample: tuple, expert: tuple, net: OptionPolicy) -> torch.Tensor:
-        """BCE of one minibatch: ``sample``/``expert`` are flat ``Transitions`` slices."""
-        xs, as_, _, _, ps, cs = sample
-        xe, ae, _, _, pe, ce = expert
-        d = self.logits(torch.cat([xs, xe]), torch.cat([as_, ae]), torch.cat([ps, pe]),
-                        torch.cat([cs, ce]))
-        target = torch.cat([torch.ones(len(xs)), torch.zeros(len(xe))])
-        return F.binary_cross_entropy_with_logits(d, target)
+    def columns(self, tr: Transitions, net: OptionPolicy) -> tuple[torch.Tensor, ...]:
+        """What :meth:`loss` reads of each transition, flat: ``(inputs [x, a] (n, f+m),
+        heads c' K + c (n,))``; computed once per :meth:`update`."""
+        x, a, _, _, prev, c = tr.flat()
+        return torch.cat([x, a], dim=-1), prev * self.K + c
+
+    def loss(self, sample: tuple, expert: tuple) -> torch.Tensor:
+        """BCE of one minibatch (label 1 policy, 0 expert): ``sample``/``expert`` are slices of
+        :meth:`columns`."""
+        inp, head = (torch.cat([s, e]) for s, e in zip(sample, expert))
+        target = torch.cat([torch.ones(len(sample[0])), torch.zeros(len(expert[0]))])
+        return F.binary_cross_entropy_with_logits(self.head_logits(inp, head), target)
 
     def update(self, sample: Transitions, expert: Transitions, net: OptionPolicy,
                gen: torch.Generator) -> float:
         """``disc_epochs`` passes over the sample's transitions (minibatches paired with random
         expert transitions, ``disc_inner_steps`` Adam steps each); the last minibatch loss."""
-        s, e = sample.flat(), expert.flat()
+        s, e = self.columns(sample, net), self.columns(expert, net)
         n_s, n_e = len(s[0]), len(e[0])
         loss = torch.zeros(())
         self.train()
@@ -214,8 +222,8 @@ class OptionDiscriminator(nn.Module):
                 j = torch.randint(n_e, (len(idx),), generator=gen)
                 mb_s, mb_e = tuple(t[idx] for t in s), tuple(t[j] for t in e)
                 for _ in range(self.cfg.disc_inner_steps):
-                    loss = self.loss(mb_s, mb_e, net)
-                    self.opt.zero_grad(set_to_none=True)
+                    loss = self.loss(mb_s, mb_e)
+                    self.opt.zero_grad()
                     loss.backward()
                     self.opt.step()
         self.eval()
@@ -250,9 +258,9 @@ def adversarial_learn(method: str, task: str | TaskSpec, budget: str, seed: int,
     """The shared Option-GAIL / Hier-AIRL loop; returns the :class:`MethodResult`.
 
     ``make_disc(feat_dim, act_dim)`` builds the method's discriminator.  Runs with
-    ``cfg.torch_threads`` torch threads (scoring included; small networks on a shared CPU).
+    ``cfg.ppo.torch_threads`` torch threads (scoring included; small networks on a shared CPU).
     """
-    with torch_threads(cfg.torch_threads):
+    with torch_threads(cfg.ppo.torch_threads):
         return _adversarial_learn(method, get_task(task), budget, seed, cfg, progress,
                                   make_disc)
 

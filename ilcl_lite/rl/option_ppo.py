@@ -1,8 +1,9 @@
 """Option-PPO: PPO over both levels of a one-step option policy (Option-GAIL / Hier-AIRL).
 
-One algorithm, top to bottom (CleanRL layout, on the shared pieces of ``ilcl_lite.rl.ppo``:
-``compute_gae``, ``RunningNorm``, the episode runner, the vector env): the config, the
-:class:`OptionPPOPolicy` (sample), the :class:`OptionBatch` of an iteration, and :func:`train`.
+One algorithm, top to bottom (CleanRL layout, on ``compute_gae``, ``RunningNorm`` and
+``FlatAdam`` of ``ilcl_lite.rl.ppo`` and the rollout layer ``ilcl_lite.rl.rollout``): the
+config, the :class:`OptionPPOPolicy` (sample), the :class:`OptionBatch` of an iteration, and
+:func:`train`, a flat loop (reset, per step act / ``runner.step``, ``reward_fn``, update).
 The networks are ``ilcl_lite.rl.options.OptionPolicy`` (``pi_H``, ``pi_L``, ``V(s, c)``).
 
 The update is Option-GAIL's ``OptionPPO._step_elem`` (code ``id9502/Option-GAIL``,
@@ -31,9 +32,10 @@ Choices where the codes are silent or that we changed, pinned here:
   both levels on the Monte-Carlo return).
 - **One step per minibatch.**  The codes step the high level, then the low level, each with its
   own Adam over its level and the shared critic (rebuilt every PPO call); we sum the two
-  levels' losses and take one backward and one fused Adam step (param groups with the two
-  learning rates; the levels share no parameters but the critic), kept across iterations --
-  half the cost on CPU.
+  levels' losses and take one backward and one Adam step (``FlatAdam``: ``Adam(fused=True)``
+  on one flat buffer, a slice per learning rate; the levels share no parameters but the
+  critic), kept across iterations -- half the cost on CPU.  The minibatch's three ensembles
+  run as one (``OptionPolicy.ppo_terms``), and both levels' GAE in one pass.
 - **Actions** in normalised units, env action ``scale * clip(y, -1, 1) + bias``; the log-density
   is that of the unclipped ``y``.
 - The reward PPO maximises comes from ``reward_fn(batch, policy) -> (N, T)``, called once per
@@ -56,7 +58,8 @@ from tqdm.auto import tqdm
 
 from .episodes import Episodes
 from .options import OptionPolicy
-from .ppo import EpisodeRunner, RunningNorm, compute_gae, make_vector_env, sampling_runner
+from .ppo import FlatAdam, RunningNorm, _box, compute_gae
+from .rollout import ActionScaler, EpisodeRunner, make_vector_env, sampling_runner, torch_threads
 
 __all__ = ["OptionPPOConfig", "OptionPPOPolicy", "OptionBatch", "OptionTrajectories", "train"]
 
@@ -143,8 +146,7 @@ class OptionPPOPolicy:
         self.norm = norm
         self.state_dim = int(state_dim)
         self.time_feature = bool(time_feature)
-        low, high = np.asarray(low, dtype=np.float32), np.asarray(high, dtype=np.float32)
-        self.scale, self.bias = (high - low) / 2, (high + low) / 2
+        self.scaler = ActionScaler(_box(low, high))
         self.env_id = env_id
         self.env_kwargs = dict(env_kwargs or {})
         self.config = dict(config or {})
@@ -176,11 +178,11 @@ class OptionPPOPolicy:
 
     def normalize_actions(self, actions: np.ndarray) -> np.ndarray:
         """Env actions (..., m) -> normalised actions in [-1, 1] (clipped), float32."""
-        return np.clip((np.asarray(actions) - self.bias) / self.scale, -1.0, 1.0).astype(np.float32)
+        return self.scaler.to_unit(actions).astype(np.float32)
 
     def to_env(self, y: np.ndarray) -> np.ndarray:
         """Normalised actions (..., m) -> env actions ``scale * clip(y, -1, 1) + bias``."""
-        return (np.clip(y, -1.0, 1.0) * self.scale + self.bias).astype(float)
+        return self.scaler.to_env(y)
 
     def sample(self, n: int, seed: int = 0, deterministic: bool = True,
                env_id: str | None = None, num_envs: int = 10,
@@ -192,17 +194,16 @@ class OptionPPOPolicy:
         gen = torch.Generator().manual_seed(int(seed))
         parts = []
         for b in range(math.ceil(n / runner.N)):
-            opts = np.full((runner.N, runner.T + 1), self.K, dtype=np.int64)
-
-            def act(history, t):
-                obs = self.step_inputs(history[:, t], t, runner.T)
-                c, y = self.net.act(obs, torch.from_numpy(opts[:, t]), deterministic, gen)
-                opts[:, t + 1] = c.numpy()
-                return self.to_env(y.numpy())
-
-            s, a, r = runner.run(act, seed=seed if b == 0 else None)[:3]
-            parts.append((s.copy(), a.copy(), r.copy(), opts))
-        runner.venv.close()
+            opts = torch.full((runner.N, runner.T + 1), self.K, dtype=torch.long)
+            runner.reset(seed if b == 0 else None)
+            for t in range(runner.T):
+                obs = self.step_inputs(runner.states[:, t], t, runner.T)
+                c, y = self.net.act(obs, opts[:, t], deterministic, gen)
+                opts[:, t + 1] = c
+                runner.step(t, self.to_env(y))
+            parts.append((runner.states.copy(), runner.actions.copy(), runner.rewards.copy(),
+                          opts.numpy()))
+        runner.close()
         s, a, r, c = (np.concatenate(x)[:n] for x in zip(*parts))
         return OptionTrajectories(s, a, r, c)
 
@@ -243,58 +244,51 @@ def train(env_id: str, reward_fn: RewardFn, config: OptionPPOConfig | None = Non
     config = config or OptionPPOConfig()
     if not isinstance(config, OptionPPOConfig):
         raise TypeError(f"config must be an OptionPPOConfig, got {type(config).__name__}")
-    old_threads = torch.get_num_threads()
-    if config.torch_threads:
-        torch.set_num_threads(config.torch_threads)
-    try:
+    with torch_threads(config.torch_threads):
         return _train(env_id, reward_fn, config, seed, dict(env_kwargs or {}), callback)
-    finally:
-        torch.set_num_threads(old_threads)
 
 
 def _clipped_losses(logp, old_logp, adv, v, old_v, ret, clip):
-    """Clipped surrogate and clipped value loss of one level (all (B,))."""
-    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+    """Clipped surrogates and clipped value losses of the levels (the columns; all (B, L)),
+    each level's loss a mean over the minibatch, summed over the levels: ``(pg, vf)``."""
+    adv = (adv - adv.mean(0)) / (adv.std(0) + 1e-8)
     ratio = (logp - old_logp).clamp_max(15.0).exp()
-    pg = -torch.min(adv * ratio, adv * ratio.clamp(1.0 - clip, 1.0 + clip)).mean()
+    pg = -torch.min(adv * ratio, adv * ratio.clamp(1.0 - clip, 1.0 + clip)).mean(0).sum()
     v_clip = old_v + (v - old_v).clamp(-clip, clip)
-    vf = torch.max((v - ret).square(), (v_clip - ret).square()).mean()
+    vf = torch.max((v - ret).square(), (v_clip - ret).square()).mean(0).sum()
     return pg, vf
 
 
 def _train(env_id, reward_fn, cfg: OptionPPOConfig, seed, env_kwargs, callback):
     torch.manual_seed(seed)
     np.random.seed(seed)
-    venv = make_vector_env(env_id, cfg.num_envs, **env_kwargs)
-    runner = EpisodeRunner(venv)
+    runner = EpisodeRunner(make_vector_env(env_id, cfg.num_envs, **env_kwargs))
     N, T, k, m = runner.N, runner.T, runner.k, runner.m
-    space = venv.single_action_space
-    low, high = space.low.astype(np.float32), space.high.astype(np.float32)
-    if not (np.isfinite(low).all() and np.isfinite(high).all()):
+    if runner.scaler is None:
+        runner.close()
         raise ValueError("option-PPO here needs a bounded Box action space")
     K = cfg.n_options
     norm = RunningNorm(k, enabled=cfg.obs_norm)
     D = k + int(cfg.time_feature)
     net = OptionPolicy(D, m, K, cfg.hidden)
-    policy = OptionPPOPolicy(net, norm, k, cfg.time_feature, low, high, env_id, env_kwargs)
-    opt = torch.optim.Adam([
-        {"params": list(net.high.parameters()), "lr": cfg.lr_option},
-        {"params": list(net.low.parameters()) + [net.log_std], "lr": cfg.lr_policy},
-        {"params": list(net.critic.parameters()), "lr": cfg.lr_policy},
-    ], weight_decay=cfg.weight_decay, eps=1e-5, fused=True)
+    policy = OptionPPOPolicy(net, norm, k, cfg.time_feature, runner.scaler.low,
+                             runner.scaler.high, env_id, env_kwargs)
+    opt = FlatAdam([(list(net.high.parameters()), cfg.lr_option),
+                    (list(net.low.parameters()) + [net.log_std], cfg.lr_policy),
+                    (list(net.critic.parameters()), cfg.lr_policy)],
+                   eps=1e-5, weight_decay=cfg.weight_decay)
     gen = torch.Generator().manual_seed(int(seed))
 
     batch = N * T
     n_iters = max(1, math.ceil(cfg.total_steps / batch))
     y_b = torch.zeros(N, T, m)
     opt_b = torch.full((N, T + 1), K, dtype=torch.long)
+    dones = torch.zeros(T, 2 * N)
+    dones[-1] = 1.0                             # the last step is terminal (time feature)
+    # columns of a transition's row: inputs, action, pi_H(. | s, c'), then per level (H, L)
+    # the old log-probability, advantage, old value and return
+    widths = [D, m, K, 2, 2, 2, 2]
     hist: dict[str, list] = {key: [] for key in ("step", "time", "return", "train_return")}
-
-    def act(history, t):
-        c, y = net.act(policy.step_inputs(history[:, t], t, T), opt_b[:, t], generator=gen)
-        opt_b[:, t + 1] = c
-        y_b[:, t] = y
-        return policy.to_env(y.numpy())
 
     t0 = time.perf_counter()
     steps = 0
@@ -303,8 +297,16 @@ def _train(env_id, reward_fn, cfg: OptionPPOConfig, seed, env_kwargs, callback):
         if cfg.time_limit is not None and time.perf_counter() - t0 > cfg.time_limit:
             log.info("time limit %.0fs reached after %d steps", cfg.time_limit, steps)
             break
+        # collect one episode per env
         net.eval()
-        s, _, r_env, _ = runner.run(act, seed=seed if it == 0 else None)
+        runner.reset(seed if it == 0 else None)
+        s = runner.states
+        for t in range(T):
+            c, y = net.act(policy.step_inputs(s[:, t], t, T), opt_b[:, t], generator=gen)
+            opt_b[:, t + 1] = c
+            y_b[:, t] = y
+            runner.step(t, policy.to_env(y))
+        r_env = runner.rewards
         steps += batch
         norm.update(s)
         data = OptionBatch(s.copy(), policy.inputs(s), y_b.clone(), opt_b.clone(), r_env.copy())
@@ -315,51 +317,45 @@ def _train(env_id, reward_fn, cfg: OptionPPOConfig, seed, env_kwargs, callback):
 
         # flatten (inputs re-normalised with the updated statistics, as the demos see them)
         o = data.obs[:, :T].reshape(batch, D)
-        c_prev, c = data.options[:, :T].reshape(batch), data.options[:, 1:].reshape(batch)
+        opts = torch.stack([data.options[:, :T].reshape(batch),
+                            data.options[:, 1:].reshape(batch)], 1)     # (B, 2): c', c
         y = data.y.reshape(batch, m)
         with torch.no_grad():
-            v_all = net.values(o)                                     # (B, K)
-            lt = net.log_trans(o)[torch.arange(batch), c_prev]        # (B, K)
-            v_hi = (v_all * lt.exp()).sum(-1)
-            v_lo = v_all.gather(1, c[:, None])[:, 0]
-            old_lp_hi = lt.gather(1, c[:, None])[:, 0]
-            old_lp_lo = net.log_prob_action(o, c, y)
-            old_pc = lt.exp()
-        # advantages (time-major); the last step is terminal with the time feature
+            lt, old_lp_lo, v_all = net.ppo_terms(o, opts[:, 0], opts[:, 1], y)
+            old_pc = lt.exp()                                         # pi_H(. | s, c')
+            v_hi = (v_all * old_pc).sum(-1)                           # V_H = sum_c pi_H V
+            v_lo = v_all.gather(1, opts[:, 1:])[:, 0]                 # V_L = V(s, c)
+            old_lp_hi = lt.gather(1, opts[:, 1:])[:, 0]
+        # advantages of both levels in one time-major GAE pass (columns: H then L)
         rew = torch.as_tensor(r.T)
-        dones = torch.zeros(T, N)
-        dones[-1] = 1.0
-        zeros = torch.zeros(N)
-        adv_hi, ret_hi = compute_gae(rew, v_hi.reshape(N, T).T, zeros, dones, cfg.gamma,
-                                     cfg.gae_lambda)
-        adv_lo, ret_lo = compute_gae(rew, v_lo.reshape(N, T).T, zeros, dones, cfg.gamma,
-                                     cfg.gae_lambda)
-        adv_hi, ret_hi, adv_lo, ret_lo = (x.T.reshape(batch) for x in
-                                          (adv_hi, ret_hi, adv_lo, ret_lo))
+        adv, ret = compute_gae(torch.cat([rew, rew], 1),
+                               torch.cat([v_hi.reshape(N, T).T, v_lo.reshape(N, T).T], 1),
+                               torch.zeros(2 * N), dones, cfg.gamma, cfg.gae_lambda)
+        adv, ret = (x.reshape(T, 2, N).permute(2, 0, 1).reshape(batch, 2) for x in (adv, ret))
+        rows = torch.cat([o, y, old_pc, torch.stack([old_lp_hi, old_lp_lo], 1), adv,
+                          torch.stack([v_hi, v_lo], 1), ret], 1)
 
         net.train()
         for _ in range(cfg.update_epochs):
             perm = torch.randperm(batch)
-            for idx in perm.split(cfg.minibatch_size):
-                if len(idx) < 2:
+            shuffled, shuffled_opts = rows[perm], opts[perm]
+            for start in range(0, batch, cfg.minibatch_size):
+                ob, yb, pc, old_lp, ab, old_v, rb = \
+                    shuffled[start:start + cfg.minibatch_size].split(widths, 1)
+                if len(ob) < 2:
                     continue
-                ob = o[idx]
-                v_c = net.values(ob)                                  # (b, K)
-                # high level: pi_H(c | s, c') with A_H, value V_H = sum_c pi_H V(s, c)
-                lp, ent = net.option_log_prob_entropy(ob, c_prev[idx], c[idx])
-                pg_hi, vf_hi = _clipped_losses(lp, old_lp_hi[idx], adv_hi[idx],
-                                               (v_c * old_pc[idx]).sum(-1), v_hi[idx],
-                                               ret_hi[idx], cfg.clip_coef)
+                cp, cb = shuffled_opts[start:start + cfg.minibatch_size].unbind(1)
+                lt, lp_lo, v_c = net.ppo_terms(ob, cp, cb, yb)
+                # high level: pi_H(c | s, c') with A_H, value V_H = sum_c pi_H V(s, c);
                 # low level: pi_L(a | s, c) with A_L, value V_L = V(s, c)
-                lp = net.log_prob_action(ob, c[idx], y[idx])
-                pg_lo, vf_lo = _clipped_losses(lp, old_lp_lo[idx], adv_lo[idx],
-                                               v_c.gather(1, c[idx, None])[:, 0], v_lo[idx],
-                                               ret_lo[idx], cfg.clip_coef)
-                loss = (pg_hi + pg_lo + cfg.vf_coef * (vf_hi + vf_lo)
-                        - cfg.ent_coef_option * ent.mean())
+                lp = torch.stack([lt.gather(1, cb[:, None])[:, 0], lp_lo], 1)
+                v = torch.stack([(v_c * pc).sum(-1), v_c.gather(1, cb[:, None])[:, 0]], 1)
+                pg, vf = _clipped_losses(lp, old_lp, ab, v, old_v, rb, cfg.clip_coef)
+                ent = -(lt.exp() * lt).sum(-1)
+                loss = pg + cfg.vf_coef * vf - cfg.ent_coef_option * ent.mean()
                 if cfg.ent_coef_policy:
-                    loss = loss - cfg.ent_coef_policy * net.action_entropy(c[idx]).mean()
-                opt.zero_grad(set_to_none=True)
+                    loss = loss - cfg.ent_coef_policy * net.action_entropy(cb).mean()
+                opt.zero_grad()
                 loss.backward()
                 opt.step()
         net.eval()
@@ -374,7 +370,7 @@ def _train(env_id, reward_fn, cfg: OptionPPOConfig, seed, env_kwargs, callback):
             log.info("stopped by the callback after %d steps", steps)
             break
     bar.close()
-    venv.close()
+    runner.close()
     log.info("option-PPO: %d env steps in %.1fs", steps, time.perf_counter() - t0)
     policy.config = dataclasses.asdict(cfg)
     policy.history = {key: np.asarray(v) for key, v in hist.items()}

@@ -153,6 +153,35 @@ class OptionPolicy(nn.Module):
         """V(s, c) for every option: (B, K)."""
         return self.critic(self._check(obs))[..., 0].T
 
+    # -- the PPO update's pass -----------------------------------------------------------
+    def ppo_terms(self, obs: torch.Tensor, prev: torch.Tensor, c: torch.Tensor,
+                  actions: torch.Tensor):
+        """What option-PPO needs of a minibatch, in one pass over the three ensembles:
+        ``(log pi_H(. | s, c') (B, K), log pi_L(a | s, c) (B,), V(s, .) (B, K))``.
+
+        obs (B, D), prev (B,) in 0..K, c (B,) in 0..K-1, actions (B, m).  Equal to
+        ``log_trans(obs)[arange, prev]``, ``log_prob_action(obs, c, actions)`` and
+        ``values(obs)``: the hidden layers of ``pi_H``, ``pi_L`` and ``V`` run as one batched
+        ensemble (members side by side), and only the rows and options asked for are
+        normalised and scored.
+        """
+        B = len(self._check(obs))
+        nets = (self.high, self.low, self.critic)
+        sizes = [n.n for n in nets]
+        h = obs.unsqueeze(0).expand(sum(sizes), -1, -1)
+        for i in range(len(self.high.weights) - 1):
+            h = torch.baddbmm(torch.cat([n.biases[i] for n in nets]), h,
+                              torch.cat([n.weights[i] for n in nets])).relu()
+        hi, lo, v = (torch.baddbmm(n.biases[-1], x, n.weights[-1])
+                     for n, x in zip(nets, h.split(sizes)))
+        rows = torch.arange(B)
+        log_trans = hi.transpose(0, 1)[rows, prev].log_softmax(-1)    # (B, K)
+        mean = lo.transpose(0, 1)[rows, c].clamp(-MEAN_BOUND, MEAN_BOUND)
+        log_std = self.log_stds()[c]
+        z = (actions - mean) * torch.exp(-log_std)
+        log_prob = (-0.5 * z.square() - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+        return log_trans, log_prob, v[..., 0].T
+
     # -- acting --------------------------------------------------------------------------
     @torch.no_grad()
     def act(self, obs: torch.Tensor, prev: torch.Tensor, deterministic: bool = False,

@@ -2,7 +2,9 @@
 
 One algorithm, top to bottom, laid out as CleanRL's ``ppo_continuous_action.py`` (Huang et al.
 2022): the config, :func:`compute_gae`, the networks (``Actor``, ``Critic``), the running
-observation normaliser, the :class:`PPOPolicy` (sample), the episode runner, and :func:`train`.
+observation normaliser, the :class:`PPOPolicy` (sample), :class:`FlatAdam`, and :func:`train`:
+a flat loop (reset, then per step act / ``runner.step``, then the update) on the rollout layer
+``ilcl_lite.rl.rollout`` (vector env, episode runner, action scaler, thread guard).
 
 - **PPO** (Schulman et al. 2017): clipped surrogate ``min(r A, clip(r, 1 +- eps) A)``, GAE(lambda)
   advantages (Schulman et al. 2016), ``update_epochs`` passes of minibatches, value loss with
@@ -45,7 +47,8 @@ Choices the originals leave open or that differ between them, pinned here:
   weighs the two on the same scale whatever the horizon and the size of the cost.
   ``cost_adv_norm=False`` only centres the cost advantage (lambda then acts in cost units).
 - **One fused update**: actor, reward critic and cost critic are updated by one loss
-  (``pg + vf_coef (v_R + v_C) - ent_coef H``), one backward and one fused Adam step per
+  (``pg + vf_coef (v_R + v_C) - ent_coef H``), one backward and one :class:`FlatAdam` step
+  (``Adam(fused=True)`` after ``clip_grad_norm_``, on one flat parameter buffer) per
   minibatch.
 """
 
@@ -58,7 +61,6 @@ import time
 from dataclasses import dataclass
 from typing import Any, Callable
 
-import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn as nn
@@ -66,9 +68,10 @@ from tqdm.auto import tqdm
 
 from .episodes import Episodes
 from .lagrange import make_lagrange
+from .rollout import ActionScaler, EpisodeRunner, make_vector_env, sampling_runner, torch_threads
 
 __all__ = ["PPOConfig", "compute_gae", "Actor", "Critic", "RunningNorm", "PPOPolicy",
-           "Trajectories", "train", "make_vector_env", "horizon_of"]
+           "Trajectories", "FlatAdam", "gaussian_log_prob", "train"]
 
 log = logging.getLogger(__name__)
 
@@ -214,16 +217,39 @@ class Actor(nn.Module):
         super().__init__()
         self.mean = _trunk(obs_dim, hidden, act_dim, 0.01)
         self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
-        low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
-        self.scale, self.bias = (high - low) / 2, (high + low) / 2      # float64: exact bounds
+        self.scaler = ActionScaler(_box(low, high))
+        self.scale, self.bias = self.scaler.scale, self.scaler.bias     # float64: exact bounds
         self.act_dim = act_dim
 
     def dist(self, obs):
         return torch.distributions.Normal(self.mean(obs), self.log_std.exp())
 
+    def log_prob(self, obs, y) -> torch.Tensor:
+        """log-density (B,) of normalised actions y (B, m) (the Normal's, summed over m)."""
+        return gaussian_log_prob(y, self.mean(obs), self.log_std)
+
     def to_env(self, y: torch.Tensor) -> np.ndarray:
         """Env actions (B, m) float64 of normalised actions y: ``scale * clip(y, -1, 1) + bias``."""
-        return np.clip(y.detach().numpy().astype(float), -1.0, 1.0) * self.scale + self.bias
+        return self.scaler.to_env(y)
+
+
+def _box(low, high):
+    """The ``gymnasium.spaces.Box`` of bounds (m,) (what :class:`ActionScaler` reads)."""
+    import gymnasium as gym
+
+    low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+    return gym.spaces.Box(low, high, dtype=np.float64)
+
+
+_HALF_LOG_2PI = math.log(math.sqrt(2 * math.pi))
+
+
+def gaussian_log_prob(y: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor):
+    """Diagonal Gaussian log-density summed over the last axis: y, mean (B, m), log_std (m,)
+    or (B, m) -> (B,); ``Normal(mean, exp(log_std)).log_prob(y).sum(-1)`` op for op, without
+    the distribution object."""
+    std = log_std.exp()
+    return (-((y - mean) ** 2) / (2 * std ** 2) - std.log() - _HALF_LOG_2PI).sum(-1)
 
 
 class Critic(nn.Module):
@@ -328,81 +354,82 @@ class PPOPolicy:
         gen = torch.Generator().manual_seed(int(seed))
         parts = []
         for b in range(math.ceil(n / runner.N)):
-            s, a, r = runner.run(lambda h, t: self.act(self.inputs(h, t, runner.T),
-                                                       deterministic, gen),
-                                 seed=seed if b == 0 else None)[:3]
-            parts.append((s.copy(), a.copy(), r.copy()))
-        runner.venv.close()
+            ep = runner.run(lambda h, t: self.act(self.inputs(h, t, runner.T), deterministic,
+                                                  gen), seed=seed if b == 0 else None)
+            parts.append((ep.states.copy(), ep.actions.copy(), ep.rewards.copy()))
+        runner.close()
         s, a, r = (np.concatenate(x)[:n] for x in zip(*parts))
         c = np.zeros_like(r) if self.cost_fn is None else _transition_map(self.cost_fn, s, a)
         return Trajectories(s, a, r, c)
 
 
-# -- rollouts ----------------------------------------------------------------------------
-def make_vector_env(env_id: str, num_envs: int, **env_kwargs) -> gym.vector.SyncVectorEnv:
-    """``SyncVectorEnv`` of ``num_envs`` copies with autoreset disabled (we reset every T)."""
-    from ..envs import register_envs
+# -- training ----------------------------------------------------------------------------
+class FlatAdam:
+    """``torch.optim.Adam(fused=True)`` (L2 ``weight_decay`` added to the gradient) over
+    parameter groups moved into one flat buffer, so a step is one fused kernel call per
+    learning rate however many tensors the networks have (on tiny CPU networks the per-tensor
+    work of ``torch.optim`` is a large part of an update).
 
-    register_envs()
-    fns = [lambda: gym.make(env_id, **env_kwargs) for _ in range(num_envs)]
-    return gym.vector.SyncVectorEnv(fns, autoreset_mode=gym.vector.AutoresetMode.DISABLED)
+    ``groups``: ``[(params, lr), ...]``.  Each parameter becomes a view of ``self.flat`` (P,)
+    (in-place updates by anyone reach it); :meth:`step` gathers the ``.grad`` of every
+    parameter into one (P,) gradient (a parameter without one is left as it is, as torch
+    does), optionally clips its global norm as ``nn.utils.clip_grad_norm_`` does, and runs
+    ``torch._fused_adam_`` (the kernel of ``Adam(fused=True)``) on each learning rate's
+    slice.  ``lr_scale`` multiplies every group's learning rate (linear annealing).
+    """
 
+    def __init__(self, groups, eps: float = 1e-8, weight_decay: float = 0.0,
+                 betas: tuple[float, float] = (0.9, 0.999)):
+        self.params = [p for ps, _ in groups for p in ps]
+        if not self.params or len({id(p) for p in self.params}) != len(self.params):
+            raise ValueError("FlatAdam needs distinct parameters")
+        self.sizes = [p.numel() for p in self.params]
+        self.flat = torch.cat([p.detach().reshape(-1) for p in self.params])
+        for p, view in zip(self.params, self.flat.split(self.sizes)):
+            p.data = view.view_as(p)
+        self.segments: list[list] = []                  # [lr, start, stop], equal lrs merged
+        start = 0
+        for ps, lr in groups:
+            stop = start + sum(p.numel() for p in ps)
+            if self.segments and self.segments[-1][0] == float(lr):
+                self.segments[-1][2] = stop
+            elif stop > start:
+                self.segments.append([float(lr), start, stop])
+            start = stop
+        self.eps, self.weight_decay = float(eps), float(weight_decay)
+        self.beta1, self.beta2 = (float(b) for b in betas)
+        self.m, self.v = torch.zeros_like(self.flat), torch.zeros_like(self.flat)
+        self.t = torch.zeros(())
+        self.lr_scale = 1.0
 
-def horizon_of(env) -> int:
-    """The fixed horizon T of an env (``unwrapped.horizon`` or ``spec.max_episode_steps``)."""
-    T = getattr(env.unwrapped, "horizon", None)
-    if T is None and env.spec is not None:
-        T = env.spec.max_episode_steps
-    if not T:
-        raise ValueError("PPO here needs a fixed-horizon env: no `horizon` attribute and no "
-                         "spec.max_episode_steps")
-    return int(T)
+    def zero_grad(self) -> None:
+        for p in self.params:
+            p.grad = None
 
-
-def sampling_runner(env_id: str, n: int, num_envs: int, state_dim: int,
-                    **env_kwargs) -> "EpisodeRunner":
-    """An :class:`EpisodeRunner` over ``min(num_envs, n)`` envs for sampling ``n`` episodes of a
-    policy with ``state_dim`` inputs (checked against the env); close ``runner.venv`` after."""
-    if n < 1:
-        raise ValueError(f"n must be >= 1, got {n}")
-    venv = make_vector_env(env_id, min(num_envs, n), **env_kwargs)
-    if venv.single_observation_space.shape[0] != state_dim:
-        raise ValueError(f"env has state dim {venv.single_observation_space.shape[0]}, "
-                         f"the policy {state_dim}")
-    return EpisodeRunner(venv)
-
-
-class EpisodeRunner:
-    """Steps a SyncVectorEnv through whole fixed-horizon episodes into preallocated arrays."""
-
-    def __init__(self, venv):
-        self.venv = venv
-        self.N = venv.num_envs
-        self.T = horizon_of(venv.envs[0])
-        self.k = venv.single_observation_space.shape[0]
-        self.m = venv.single_action_space.shape[0]
-        self.states = np.zeros((self.N, self.T + 1, self.k))
-        self.actions = np.zeros((self.N, self.T, self.m))
-        self.rewards = np.zeros((self.N, self.T))
-
-    def run(self, act: Callable[[np.ndarray, int], Any], seed: int | None = None):
-        """One episode per env; ``act(history (N, T+1, k), t)`` -> env actions (N, m) or
-        ``(actions, record)``; returns states, actions, rewards and the records (list of T)."""
-        obs, _ = self.venv.reset(seed=seed)
-        self.states[:, 0] = obs
-        records = []
-        for t in range(self.T):
-            out = act(self.states, t)
-            a, rec = out if isinstance(out, tuple) else (out, None)
-            records.append(rec)
-            self.actions[:, t] = a
-            obs, r, term, trunc, _ = self.venv.step(a)
-            if np.any(term) or (t < self.T - 1 and np.any(trunc)):
-                raise ValueError(f"PPO here needs fixed-horizon episodes of T={self.T} steps; "
-                                 f"an env ended at step {t + 1}")
-            self.rewards[:, t] = r
-            self.states[:, t + 1] = obs
-        return self.states, self.actions, self.rewards, records
+    @torch.no_grad()
+    def step(self, max_grad_norm: float | None = None) -> None:
+        grads = [p.grad for p in self.params]
+        skipped = []                # torch.optim leaves a parameter without a gradient alone
+        if any(g is None for g in grads):
+            for i, p in enumerate(self.params):
+                if grads[i] is None:
+                    grads[i] = torch.zeros_like(p)
+                    a = sum(self.sizes[:i])
+                    sl = slice(a, a + self.sizes[i])
+                    skipped.append((sl, self.flat[sl].clone(), self.m[sl].clone(),
+                                    self.v[sl].clone()))
+        g = torch.cat([x.reshape(-1) for x in grads])
+        if max_grad_norm is not None:                   # nn.utils.clip_grad_norm_'s order
+            norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
+            g.mul_((max_grad_norm / (norm + 1e-6)).clamp_(max=1.0))
+        self.t += 1
+        for lr, a, b in self.segments:
+            torch._fused_adam_([self.flat[a:b]], [g[a:b]], [self.m[a:b]], [self.v[a:b]], [],
+                               [self.t], amsgrad=False, lr=lr * self.lr_scale,
+                               beta1=self.beta1, beta2=self.beta2,
+                               weight_decay=self.weight_decay, eps=self.eps, maximize=False)
+        for sl, p0, m0, v0 in skipped:
+            self.flat[sl], self.m[sl], self.v[sl] = p0, m0, v0
 
 
 def _transition_map(fn, states, actions, rewards=None) -> np.ndarray:
@@ -421,7 +448,6 @@ def _transition_map(fn, states, actions, rewards=None) -> np.ndarray:
     return out.reshape(N, T)
 
 
-# -- training ----------------------------------------------------------------------------
 def train(env_id: str, config: PPOConfig | None = None, seed: int = 0,
           env_kwargs: dict | None = None, cost_fn: CostFn | None = None,
           reward_fn: RewardFn | None = None, obs_fn: ObsFn | None = None,
@@ -448,26 +474,33 @@ def train(env_id: str, config: PPOConfig | None = None, seed: int = 0,
         raise TypeError(f"config must be a PPOConfig, got {type(config).__name__}")
     if config.lagrangian != "none" and cost_fn is None:
         raise ValueError(f"lagrangian={config.lagrangian!r} needs a cost_fn")
-    old_threads = torch.get_num_threads()
-    if config.torch_threads:
-        torch.set_num_threads(config.torch_threads)
-    try:
+    with torch_threads(config.torch_threads):
         return _train(env_id, config, seed, dict(env_kwargs or {}), cost_fn, reward_fn, obs_fn,
                       callback)
-    finally:
-        torch.set_num_threads(old_threads)
+
+
+def _inputs_into(out: torch.Tensor, raw: np.ndarray, states: np.ndarray, t: int, T: int,
+                 norm: RunningNorm, obs_fn, time_feature: bool) -> None:
+    """Fill ``raw`` (N, k+e) with ``[s_t, obs_fn(states, t)]`` and ``out`` (N, D) with the
+    actor inputs ``[norm(raw), t/T]``."""
+    x = states[:, t]
+    if obs_fn is not None:
+        x = np.concatenate([x, np.asarray(obs_fn(states, t), dtype=float)], axis=1)
+    raw[:] = x
+    out[:, : raw.shape[1]] = torch.from_numpy(norm(x))
+    if time_feature:
+        out[:, -1] = t / T
 
 
 def _train(env_id, cfg: PPOConfig, seed, env_kwargs, cost_fn, reward_fn, obs_fn, callback):
     torch.manual_seed(seed)
     np.random.seed(seed)
-    venv = make_vector_env(env_id, cfg.num_envs, **env_kwargs)
-    runner = EpisodeRunner(venv)
+    runner = EpisodeRunner(make_vector_env(env_id, cfg.num_envs, **env_kwargs))
     N, T, k, m = runner.N, runner.T, runner.k, runner.m
-    space = venv.single_action_space
-    low, high = space.low.astype(float), space.high.astype(float)
-    if not (np.isfinite(low).all() and np.isfinite(high).all()):
+    if runner.scaler is None:
+        runner.close()
         raise ValueError("PPO here needs a bounded Box action space")
+    low, high = runner.scaler.low, runner.scaler.high
     constrained = cfg.lagrangian != "none"
 
     # input layout: [s, extra] normalised, then t/T
@@ -476,9 +509,9 @@ def _train(env_id, cfg: PPOConfig, seed, env_kwargs, cost_fn, reward_fn, obs_fn,
     norm = RunningNorm(k + e, enabled=cfg.obs_norm)
     D = k + e + int(cfg.time_feature)
     actor = Actor(D, m, cfg.hidden, cfg.log_std_init, low, high)
-    critic = Critic(D, cfg.hidden, 2 if constrained else 1)
-    params = list(actor.parameters()) + list(critic.parameters())
-    opt = torch.optim.Adam(params, lr=cfg.lr, eps=1e-5, fused=True)
+    n_heads = 2 if constrained else 1
+    critic = Critic(D, cfg.hidden, n_heads)
+    opt = FlatAdam([(list(actor.parameters()) + list(critic.parameters()), cfg.lr)], eps=1e-5)
     policy = PPOPolicy(actor, norm, k, cfg.time_feature, env_id, env_kwargs, obs_fn, cost_fn)
     lagrange = make_lagrange(cfg.lagrangian, cfg.cost_limit, lr=cfg.lambda_lr,
                              init=cfg.lambda_init, kp=cfg.pid_kp, ki=cfg.pid_ki,
@@ -490,27 +523,15 @@ def _train(env_id, cfg: PPOConfig, seed, env_kwargs, cost_fn, reward_fn, obs_fn,
     obs_b = torch.zeros(T + 1, N, D)
     act_b = torch.zeros(T, N, m)
     logp_b = torch.zeros(T, N)
+    dones = torch.zeros(T, N)
+    if cfg.time_feature:
+        dones[-1] = 1.0                                               # t = T is terminal
     batch = N * T
     mb = max(1, batch // cfg.num_minibatches)
+    widths = [D, m, 1, n_heads, n_heads, n_heads]                     # columns of one batch row
     n_iters = max(1, math.ceil(cfg.total_steps / batch))
     hist: dict[str, list] = {key: [] for key in ("step", "time", "return", "train_return",
                                                  "cost", "lambda", "kl")}
-
-    def act(history, t):
-        x = history[:, t]
-        if obs_fn is not None:
-            x = np.concatenate([x, np.asarray(obs_fn(history, t), dtype=float)], axis=1)
-        raw[t] = x
-        o = obs_b[t]
-        o[:, : k + e] = torch.from_numpy(norm(x))
-        if cfg.time_feature:
-            o[:, -1] = t / T
-        with torch.no_grad():
-            d = actor.dist(o)
-            y = d.sample()
-            logp_b[t] = d.log_prob(y).sum(-1)
-        act_b[t] = y
-        return actor.to_env(y)
 
     t0 = time.perf_counter()
     steps = 0
@@ -520,19 +541,23 @@ def _train(env_id, cfg: PPOConfig, seed, env_kwargs, cost_fn, reward_fn, obs_fn,
             log.info("time limit %.0fs reached after %d steps", cfg.time_limit, steps)
             break
         if cfg.anneal_lr:
-            for g in opt.param_groups:
-                g["lr"] = cfg.lr * (1.0 - it / n_iters)
+            opt.lr_scale = 1.0 - it / n_iters
+        # collect one episode per env
         actor.eval()
-        s, a, r_env, _ = runner.run(act, seed=seed if it == 0 else None)
+        runner.reset(seed if it == 0 else None)
+        s = runner.states
+        with torch.no_grad():
+            for t in range(T):
+                _inputs_into(obs_b[t], raw[t], s, t, T, norm, obs_fn, cfg.time_feature)
+                mean = actor.mean(obs_b[t])
+                y = torch.normal(mean, actor.log_std.exp().expand_as(mean))
+                logp_b[t] = gaussian_log_prob(y, mean, actor.log_std)
+                act_b[t] = y
+                runner.step(t, actor.to_env(y))
+        a, r_env = runner.actions, runner.rewards
         steps += batch
         # the final state's inputs (for the bootstrap without the time feature and the norm)
-        x = s[:, T]
-        if obs_fn is not None:
-            x = np.concatenate([x, np.asarray(obs_fn(s, T), dtype=float)], axis=1)
-        raw[T] = x
-        obs_b[T, :, : k + e] = torch.from_numpy(norm(x))
-        if cfg.time_feature:
-            obs_b[T, :, -1] = 1.0
+        _inputs_into(obs_b[T], raw[T], s, T, T, norm, obs_fn, cfg.time_feature)
         norm.update(raw)
 
         r = r_env if reward_fn is None else _transition_map(reward_fn, s, a, r_env)
@@ -542,67 +567,56 @@ def _train(env_id, cfg: PPOConfig, seed, env_kwargs, cost_fn, reward_fn, obs_fn,
             lam = lagrange.update(jc)
 
         # advantages (time-major)
-        rew = torch.as_tensor(r.T, dtype=torch.float32)
-        dones = torch.zeros(T, N)
-        if cfg.time_feature:
-            dones[-1] = 1.0                                           # t = T is terminal
         with torch.no_grad():
             v_all = critic(obs_b.reshape((T + 1) * N, D)).reshape(-1, T + 1, N)
-        adv_r, ret_r = compute_gae(rew, v_all[0, :T], v_all[0, T], dones, cfg.gamma,
-                                   cfg.gae_lambda)
+        adv_r, ret_r = compute_gae(torch.as_tensor(r.T, dtype=torch.float32), v_all[0, :T],
+                                   v_all[0, T], dones, cfg.gamma, cfg.gae_lambda)
         advs, rets = [adv_r], [ret_r]
         if constrained:
-            cost = torch.as_tensor(c.T, dtype=torch.float32)
-            adv_c, ret_c = compute_gae(cost, v_all[1, :T], v_all[1, T], dones, cfg.cost_gamma,
-                                       cfg.cost_gae_lambda)
+            adv_c, ret_c = compute_gae(torch.as_tensor(c.T, dtype=torch.float32), v_all[1, :T],
+                                       v_all[1, T], dones, cfg.cost_gamma, cfg.cost_gae_lambda)
             advs.append(adv_c)
             rets.append(ret_c)
 
-        # flatten
-        b_obs = obs_b[:T].reshape(batch, D)
-        b_act = act_b.reshape(batch, m)
-        b_logp = logp_b.reshape(batch)
-        b_adv = torch.stack(advs).reshape(len(advs), batch)
-        b_ret = torch.stack(rets).reshape(len(rets), batch)
-        b_val = v_all[:, :T].reshape(len(rets), batch)
+        # one row per transition: inputs, action, log-density, advantages, returns, old values
+        rows = torch.cat([obs_b[:T].reshape(batch, D), act_b.reshape(batch, m),
+                          logp_b.reshape(batch, 1), torch.stack(advs, -1).reshape(batch, -1),
+                          torch.stack(rets, -1).reshape(batch, -1),
+                          v_all[:, :T].permute(1, 2, 0).reshape(batch, -1)], 1)
 
-        # PPO update: one loss, one backward, one fused Adam step per minibatch
+        # PPO update: one loss, one backward, one flat Adam step per minibatch
         actor.train()
         approx_kl = 0.0
         for _ in range(cfg.update_epochs):
-            perm = torch.randperm(batch)
+            shuffled = rows[torch.randperm(batch)]
             for start in range(0, batch, mb):
-                idx = perm[start:start + mb]
-                dist = actor.dist(b_obs[idx])
-                newlogp = dist.log_prob(b_act[idx]).sum(-1)
-                logratio = newlogp - b_logp[idx]
+                o, y, logp_old, adv, ret, val = shuffled[start:start + mb].split(widths, 1)
+                logratio = actor.log_prob(o, y) - logp_old[:, 0]
                 ratio = logratio.exp()
-                with torch.no_grad():
-                    approx_kl = float(((ratio - 1) - logratio).mean())
-                ar = b_adv[0, idx]
+                ar = adv[:, 0]
                 ar = (ar - ar.mean()) / (ar.std() + 1e-8)
                 if constrained:                                       # A = (A_R - l A_C)/(1+l)
-                    ac = b_adv[1, idx] - b_adv[1, idx].mean()
+                    ac = adv[:, 1] - adv[:, 1].mean()
                     if cfg.cost_adv_norm:
                         ac = ac / (ac.std() + 1e-8)
                     ar = (ar - lam * ac) / (1.0 + lam)
                 pg = torch.max(-ar * ratio,
                                -ar * ratio.clamp(1 - cfg.clip_coef, 1 + cfg.clip_coef)).mean()
-                v = critic(b_obs[idx])
+                v = critic(o).T                                       # (mb, heads)
                 if cfg.clip_vloss:
-                    v_clip = b_val[:, idx] + (v - b_val[:, idx]).clamp(-cfg.clip_coef,
-                                                                       cfg.clip_coef)
-                    v_loss = 0.5 * torch.max((v - b_ret[:, idx]).square(),
-                                             (v_clip - b_ret[:, idx]).square()).mean(1).sum()
+                    v_clip = val + (v - val).clamp(-cfg.clip_coef, cfg.clip_coef)
+                    v_loss = 0.5 * torch.max((v - ret).square(),
+                                             (v_clip - ret).square()).mean(0).sum()
                 else:
-                    v_loss = 0.5 * (v - b_ret[:, idx]).square().mean(1).sum()
+                    v_loss = 0.5 * (v - ret).square().mean(0).sum()
                 loss = pg + cfg.vf_coef * v_loss
-                if cfg.ent_coef:
-                    loss = loss - cfg.ent_coef * dist.entropy().sum(-1).mean()
-                opt.zero_grad(set_to_none=True)
+                if cfg.ent_coef:                                      # state-independent std
+                    loss = loss - cfg.ent_coef * (0.5 + _HALF_LOG_2PI + actor.log_std).sum()
+                opt.zero_grad()
                 loss.backward()
-                nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
-                opt.step()
+                opt.step(cfg.max_grad_norm)
+            with torch.no_grad():                                     # the last minibatch's
+                approx_kl = float(((ratio - 1) - logratio).mean())
             if cfg.target_kl is not None and approx_kl > cfg.target_kl:
                 break
         actor.eval()
@@ -623,7 +637,7 @@ def _train(env_id, cfg: PPOConfig, seed, env_kwargs, cost_fn, reward_fn, obs_fn,
                 log.info("stopped by the callback after %d steps", steps)
                 break
     bar.close()
-    venv.close()
+    runner.close()
     log.info("PPO: %d env steps in %.1fs", steps, time.perf_counter() - t0)
     policy.config = dataclasses.asdict(cfg)
     policy.history = {key: np.asarray(v) for key, v in hist.items()}
