@@ -3,6 +3,8 @@
 Fast tests only (the navigation training test is tests/test_crl_navigation.py).
 """
 
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -276,3 +278,66 @@ def test_ensemble_callback_and_bad_members():
         train(GT1.env_id, GT1.gt_formula(), CRLConfig(**TINY), seed=[])
     with pytest.raises(ValueError, match="env_kwargs"):
         train(GT1.env_id, GT1.gt_formula(), CRLConfig(**TINY), seed=[0, 1], env_kwargs=[{}])
+
+
+def test_ensemble_member_update_is_the_single_seed_update():
+    """SACLag of one member takes exactly the step of the single-seed SAC-Lag update before
+    ensembles (written out here: nn.Sequential actor, Critics of 3 heads, three fused Adams)."""
+    from ilcl_lite.rl.sac_lagrangian import Actor, SACLag
+
+    cfg = CRLConfig(**TINY)
+    D, m, B = 9, 2, cfg.batch_size
+    agent = SACLag(cfg, D, m, seeds=[0])
+    actor = agent.actor.member(0, range(D), [-1.0, -1.0], [1.0, 1.0])
+    critics, target = Critics(D + m, cfg.hidden, 3), Critics(D + m, cfg.hidden, 3)
+    critics.load_state_dict(agent.critics.state_dict())
+    target.load_state_dict(agent.target.state_dict())
+    cp, tp = list(critics.parameters()), list(target.parameters())
+    c_opt = torch.optim.Adam(cp, lr=cfg.critic_lr, fused=True)
+    a_opt = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, fused=True)
+    log_ent = torch.tensor([math.log(cfg.ent_init)], requires_grad=True)
+    e_opt = torch.optim.Adam([log_ent], lr=cfg.ent_lr, fused=True)
+    lam = 0.7
+    agent.lam = torch.tensor([[lam]])
+
+    def old_update(obs, act, rew, cost, nobs, done):
+        ent = float(log_ent.detach().exp())
+        with torch.no_grad():
+            na, nlogp = actor.sample(nobs)
+            qt = target(torch.cat([nobs, na], 1))
+            y = rew + cfg.gamma * (1 - done) * (torch.minimum(qt[0], qt[1]) - ent * nlogp)
+            yc = cost + cfg.cost_gamma * (1 - done) * qt[2]
+            targets = torch.stack([y, y, yc])
+        q_loss = (critics(torch.cat([obs, act], 1)) - targets).square().mean(1).sum()
+        c_opt.zero_grad()
+        q_loss.backward()
+        c_opt.step()
+        a, logp = actor.sample(obs)
+        qa = critics(torch.cat([obs, a], 1), [p.detach() for p in cp])
+        actor_loss = (ent * logp - torch.minimum(qa[0], qa[1]) + lam * qa[2]).mean()
+        ent_loss = -(log_ent * (logp.detach().mean() - m)).sum()
+        a_opt.zero_grad()
+        e_opt.zero_grad()
+        (actor_loss + ent_loss).backward()
+        a_opt.step()
+        e_opt.step()
+        with torch.no_grad():
+            torch._foreach_lerp_(tp, cp, cfg.tau)
+
+    g = torch.Generator().manual_seed(1)
+    for i in range(3):
+        batch = [torch.rand((1, B, D), generator=g), torch.rand((1, B, m), generator=g) * 2 - 1,
+                 torch.randn((1, B), generator=g), torch.rand((1, B), generator=g),
+                 torch.rand((1, B, D), generator=g), (torch.rand((1, B), generator=g) < 0.1)
+                 .float()]
+        torch.manual_seed(100 + i)                         # the same sampling noise for both
+        agent.update(batch)
+        torch.manual_seed(100 + i)
+        old_update(*(x[0] for x in batch))
+    new = agent.actor.member(0, range(D), [-1.0, -1.0], [1.0, 1.0])
+    for p, q in zip(new.parameters(), actor.parameters()):
+        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-5)
+    for p, q in zip(agent.critic_params + agent.target_params, cp + tp):
+        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-5)
+    torch.testing.assert_close(agent.log_ent, log_ent.detach(), rtol=1e-5, atol=1e-6)
+    assert isinstance(new, Actor)
