@@ -309,10 +309,11 @@ def test_mine_rejects_bad_input():
 NESTED = "s0 < 0.55 U (s1 > 0.35 R s2 < 0.75)"
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(3))
 def test_default_mining_recovers_the_nested_planted_formula(seed, grid_traces):
-    """The paper's GA found this 5-node tree on 2 of these 6 seeds (an xfail until the anytime
-    search): the default recovers it, or an equivalent one, on held-out traces every time."""
+    """The paper's GA found this 5-node tree on 2 of 6 seeds (an xfail until the anytime
+    search): the default recovers it, or one equal on held-out traces (seeds 0-5 in
+    benchmarks/mining_patterns.py; three here for time)."""
     truth = parse(NESTED)
     ok = robustness(truth, grid_traces) > 0
     experts, learners = grid_traces[ok][:100], grid_traces[~ok][:100]

@@ -229,6 +229,8 @@ class SearchReport:
     """Trees the exact search evaluated (truth tables or fitted shapes)."""
     exact_complete_size: int
     """Every tree of at most this many nodes was searched exactly (0: none)."""
+    exact_seconds: float
+    """Wall time of the exact search."""
     generations: int
     """Offspring generations of the GA run after the initial population."""
     trees_fitted: int
@@ -552,6 +554,7 @@ def mine(expert_states, learner_states, *, names: Sequence[str] | None = None,
     fitter = _Fitter(experts, learners, config, seed)
     try:
         exact, method, exact_trees, complete = _exact_stage(fitter, dims, config)
+        exact_seconds = time.perf_counter() - started
         history: list[Generation] = []
         if config.patience is not None and exact and _proven(exact[0], complete):
             stopped = _PROVEN.format(size=exact[0].formula.size, complete=complete)
@@ -570,6 +573,7 @@ def mine(expert_states, learner_states, *, names: Sequence[str] | None = None,
             r for r in population if shape_key(r.formula) != shape_key(formula)]
         report = SearchReport(
             exact_method=method, exact_trees=exact_trees, exact_complete_size=complete,
+            exact_seconds=exact_seconds,
             generations=max(len(history) - 1, 0), trees_fitted=len(fitter.cache),
             evaluations=fitter.evaluations, seconds=time.perf_counter() - started,
             stopped=stopped)
