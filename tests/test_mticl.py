@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 import time
 
@@ -9,7 +11,8 @@ import numpy as np
 import pytest
 import torch
 
-from ilcl_lite.baselines.mticl import (MTICLConfig, ConstraintNet, fit_constraint, learn,
+from ilcl_lite.baselines.common import make_config
+from ilcl_lite.baselines.mticl import (PRESETS, MTICLConfig, ConstraintNet, fit_constraint, learn,
                                        step_cost)
 from ilcl_lite.data import load_demos, load_unconstrained
 
@@ -65,6 +68,18 @@ def test_step_cost_and_bad_input():
         learn("navigation-gt1", config={"roundz": 2})
     with pytest.raises(ValueError, match="rounds"):
         MTICLConfig(rounds=0)
+    with pytest.raises(ValueError, match="num_envs is a setting of its 'ppo' config"):
+        learn("navigation-gt1", config={"num_envs": 4})            # the flat layout of old
+
+
+def test_config_nests_the_ppo_config():
+    cfg = make_config(MTICLConfig, {"ppo": {"lr": 1e-3}}, "quick", PRESETS)
+    assert (cfg.ppo.lr, cfg.ppo.hidden, cfg.ppo.gae_lambda, cfg.ppo.max_grad_norm) == \
+        (1e-3, (64, 64), 0.97, 0.02)
+    run = cfg.ppo_config(4000, cost_limit=1.5)
+    assert (run.total_steps, run.cost_limit, run.lagrangian, run.pid_kd) == (4000, 1.5, "pid",
+                                                                             0.1)
+    assert MTICLConfig(**json.loads(json.dumps(dataclasses.asdict(cfg)))) == cfg
     assert MTICLConfig().limit(3) == pytest.approx(0.07)
     assert MTICLConfig().limit(20) == 0.0
 

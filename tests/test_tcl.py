@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 import time
 
@@ -9,7 +11,10 @@ import numpy as np
 import pytest
 import torch
 
-from ilcl_lite.baselines.tcl import ConstraintReward, PrimaryReward, TCLConfig, airl_logits, learn
+from ilcl_lite.baselines.common import make_config
+from ilcl_lite.baselines.tcl import (PRESETS, ConstraintReward, PrimaryReward, TCLConfig,
+                                     airl_logits, learn)
+from ilcl_lite.rl.ppo import PPOConfig
 from ilcl_lite.data import load_demos
 
 
@@ -36,8 +41,12 @@ def test_shaped_constraint_reward_and_airl_logits_by_hand():
 
 
 def test_config_rejects_bad_values():
-    with pytest.raises(ValueError, match="n_epochs"):
-        TCLConfig(n_epochs=0)
+    with pytest.raises(ValueError, match="batch_size"):
+        TCLConfig(batch_size=0)
+    with pytest.raises(ValueError, match="target_kl"):
+        TCLConfig(ppo=PPOConfig(target_kl=None))
+    with pytest.raises(ValueError, match="hidden is a setting of its 'ppo' config"):
+        learn("navigation-gt1", config={"hidden": (32, 32)})       # the flat layout of old
     with pytest.raises(ValueError, match="unknown TCLConfig fields"):
         learn("navigation-gt1", config={"epochs": 3})
     with pytest.raises(TypeError, match="config must be"):
@@ -53,7 +62,7 @@ def test_tcl_quick_navigation_gt1_end_to_end():
     assert m.n == 50 and all(math.isfinite(v) for v in (m.vr, m.rew, m.tr))
     assert 0.0 <= m.vr <= 100.0 and m.tr >= 0.0
     cfg = TCLConfig(**res.extra["config"])
-    assert len(res.history) == cfg.total_steps // (cfg.num_envs * 25)   # one round per iteration
+    assert len(res.history) == cfg.total_steps // (cfg.ppo.num_envs * 25)   # a round per iter
     assert all(math.isfinite(h["disc_loss"]) and 0 <= h["disc_acc"] <= 1 for h in res.history)
     assert math.isfinite(res.extra["alpha"]) and math.isfinite(res.extra["beta"])
     cost = res.constraint_fn(load_demos("navigation-gt1").states)
@@ -62,3 +71,12 @@ def test_tcl_quick_navigation_gt1_end_to_end():
     tr = res.transfer(variants=1, n=10, progress=False)
     mt = tr["mean"]
     assert mt.n == 10 and all(math.isfinite(v) for v in (mt.vr, mt.rew, mt.tr))
+
+
+def test_config_nests_the_ppo_config():
+    cfg = make_config(TCLConfig, {"ppo": {"lr": 1e-3}}, "quick", PRESETS)
+    assert (cfg.ppo.lr, cfg.ppo.update_epochs, cfg.ppo.ent_coef, cfg.batch_size) == \
+        (1e-3, 5, 1e-2, 100)
+    run = cfg.ppo_config(4000, horizon=25)
+    assert (run.total_steps, run.num_minibatches, run.clip_vloss) == (4000, 4, False)
+    assert TCLConfig(**json.loads(json.dumps(dataclasses.asdict(cfg)))) == cfg

@@ -67,7 +67,7 @@ import copy
 import dataclasses
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -95,24 +95,16 @@ class MTICLConfig:
     iters_per_round: int = 63
     """Most PPO iterations (``num_envs`` episodes each) per round: the original's 50 epochs of
     20000 steps are 1000 of its episodes, i.e. 1000 episodes here."""
-    num_envs: int = 16
-    """Episodes per PPO iteration (``episode_per_collect = 16``)."""
-    hidden: tuple[int, ...] = (128, 128)
-    """Actor / critic hidden widths (``hidden_sizes``)."""
-    lr: float = 3e-4
-    """PPO learning rate."""
-    update_epochs: int = 4
-    """PPO passes per batch (``repeat_per_collect``)."""
-    num_minibatches: int = 1
-    """Minibatches per pass (``batch_size = 512`` >= one iteration's 400 transitions)."""
-    gae_lambda: float = 0.97
-    """GAE lambda of reward and cost (``gae_lambda``)."""
-    vf_coef: float = 0.25
-    """Value-loss weight (``vf_coef``)."""
-    max_grad_norm: float = 0.02
-    """Global gradient-norm clip (``max_grad_norm``)."""
-    pid: tuple[float, float, float] = (0.05, 0.0005, 0.1)
-    """PID gains of the multiplier (``lagrangian_pid``)."""
+    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(
+        num_envs=16, hidden=(128, 128), lr=3e-4, update_epochs=4, num_minibatches=1,
+        gae_lambda=0.97, cost_gae_lambda=0.97, vf_coef=0.25, max_grad_norm=0.02,
+        lagrangian="pid", pid_kp=0.05, pid_ki=0.0005, pid_kd=0.1, torch_threads=1))
+    """PPO-Lagrangian of the policy player, the original's settings: ``episode_per_collect =
+    16`` envs, ``hidden_sizes`` 128x128, lr 3e-4, ``repeat_per_collect = 4`` epochs of one
+    minibatch (``batch_size = 512`` >= one iteration's 400 transitions), ``gae_lambda = 0.97``
+    for reward and cost, ``vf_coef = 0.25``, ``max_grad_norm = 0.02``, the PID gains of
+    ``lagrangian_pid``.  ``total_steps``, ``cost_limit`` and ``progress`` are set per run, the
+    Lagrangian is always the PID one; ``torch_threads`` covers the whole of ``learn``."""
     cost_limit_per_step: float = 0.1
     """Initial limit per step of the horizon (Position: 100 per 1000 steps)."""
     anneal_per_step: float = 0.01
@@ -137,45 +129,37 @@ class MTICLConfig:
     """Re-clone at the start of every round (the original's ``use_bc``), not only the first."""
     transfer_steps: int = 250_000
     """PPO-Lagrangian steps of ``train_fresh`` (the game's total)."""
-    torch_threads: int = 1
-    """torch threads while learning."""
-
     def __post_init__(self):
-        for name in ("rounds", "iters_per_round", "num_envs", "update_epochs",
-                     "num_minibatches", "constraint_steps", "constraint_batch",
-                     "learner_episodes", "bc_batch", "transfer_steps", "torch_threads"):
+        for name in ("rounds", "iters_per_round", "constraint_steps", "constraint_batch",
+                     "learner_episodes", "bc_batch", "transfer_steps"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"MTICLConfig.{name} must be >= 1, got {getattr(self, name)}")
         if self.bc_steps < 0:
             raise ValueError(f"MTICLConfig.bc_steps must be >= 0, got {self.bc_steps}")
         if self.cost_limit_per_step < 0 or self.anneal_per_step < 0:
             raise ValueError("MTICLConfig cost_limit_per_step and anneal_per_step must be >= 0")
-        if len(self.pid) != 3:
-            raise ValueError(f"MTICLConfig.pid must be (kp, ki, kd), got {self.pid}")
-        self.hidden = tuple(int(h) for h in self.hidden)
+        if isinstance(self.ppo, dict):                  # from JSON (dataclasses.asdict)
+            self.ppo = PPOConfig(**self.ppo)
+        if not isinstance(self.ppo, PPOConfig):
+            raise TypeError(f"MTICLConfig.ppo must be a PPOConfig, got {type(self.ppo).__name__}")
         self.constraint_hidden = tuple(int(h) for h in self.constraint_hidden)
 
     def limit(self, k: int) -> float:
         """Annealed limit per step of round k: ``max(limit - k * anneal, 0)``."""
         return max(self.cost_limit_per_step - k * self.anneal_per_step, 0.0)
 
-    def ppo(self, total_steps: int, cost_limit: float = 0.0, progress: bool = False) -> PPOConfig:
-        """The PPO-Lagrangian config of the policy player."""
-        kp, ki, kd = self.pid
-        return PPOConfig(total_steps=int(total_steps), num_envs=self.num_envs, hidden=self.hidden,
-                         lr=self.lr, update_epochs=self.update_epochs,
-                         num_minibatches=self.num_minibatches, gae_lambda=self.gae_lambda,
-                         cost_gae_lambda=self.gae_lambda, vf_coef=self.vf_coef,
-                         max_grad_norm=self.max_grad_norm, lagrangian="pid",
-                         cost_limit=cost_limit, pid_kp=kp, pid_ki=ki, pid_kd=kd,
-                         torch_threads=self.torch_threads, progress=progress)
+    def ppo_config(self, total_steps: int, cost_limit: float = 0.0,
+                   progress: bool = False) -> PPOConfig:
+        """The PPO-Lagrangian config of the policy player for one run."""
+        return dataclasses.replace(self.ppo, total_steps=int(total_steps), lagrangian="pid",
+                                   cost_limit=cost_limit, progress=progress)
 
 
 PRESETS = {
     "paper": {},
-    "quick": {"rounds": 3, "iters_per_round": 8, "hidden": (64, 64), "constraint_steps": 150,
-              "constraint_batch": 1024, "learner_episodes": 16, "bc_steps": 250,
-              "anneal_per_step": 0.05, "transfer_steps": 4_000},
+    "quick": {"rounds": 3, "iters_per_round": 8, "ppo": {"hidden": (64, 64)},
+              "constraint_steps": 150, "constraint_batch": 1024, "learner_episodes": 16,
+              "bc_steps": 250, "anneal_per_step": 0.05, "transfer_steps": 4_000},
 }
 """Budget presets applied before a user's ``config``.  ``paper``: the original's counts (see the
 fields); ``quick`` (CI, well under 40 s): 3 rounds of 8 iterations, smaller nets and fits, the
@@ -378,7 +362,7 @@ def learn(task: str | TaskSpec, budget: str = "quick", seed: int = 0, config=Non
     selects the preset applied first (:data:`PRESETS`).
     """
     cfg = make_config(MTICLConfig, config, budget, PRESETS)
-    with torch_threads(cfg.torch_threads):          # also while scoring: one thread is fastest
+    with torch_threads(cfg.ppo.torch_threads):      # also while scoring: one thread is fastest
         return _learn(get_task(task), cfg, budget, seed, progress)
 
 
@@ -386,8 +370,8 @@ def _learn(spec: TaskSpec, cfg: MTICLConfig, budget: str, seed: int, progress: b
     t_start = time.perf_counter()
     torch.manual_seed(seed)
     game = _Game(spec, cfg, seed)
-    total = (1 + cfg.rounds * cfg.iters_per_round) * cfg.num_envs * game.T
-    policy = ppo_train(spec.env_id, cfg.ppo(total, progress=progress), seed=seed,
+    total = (1 + cfg.rounds * cfg.iters_per_round) * cfg.ppo.num_envs * game.T
+    policy = ppo_train(spec.env_id, cfg.ppo_config(total, progress=progress), seed=seed,
                        cost_fn=game.cost_fn, obs_fn=game.obs_fn, callback=game.callback)
     net, idx = _frozen(game.net), game.idx
     per_step = cfg.limit(cfg.rounds - 1) + game.expert_cost / game.T
@@ -413,7 +397,7 @@ def _learn(spec: TaskSpec, cfg: MTICLConfig, budget: str, seed: int, progress: b
         env = make_task_env(spec.name, **env_kwargs)
         T_new = env.unwrapped.horizon
         env.close()
-        ppo_cfg = cfg.ppo(cfg.transfer_steps, cost_limit=per_step * T_new, progress=False)
+        ppo_cfg = cfg.ppo_config(cfg.transfer_steps, cost_limit=per_step * T_new, progress=False)
         return ppo_train(spec.env_id, ppo_cfg, seed=fresh_seed, env_kwargs=env_kwargs,
                          cost_fn=cost_fn, obs_fn=obs_fn)
 

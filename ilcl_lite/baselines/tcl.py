@@ -74,7 +74,7 @@ import copy
 import dataclasses
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -100,30 +100,18 @@ class TCLConfig:
 
     total_steps: int = 500_000
     """Environment steps of the game (``total_steps: 5e5``)."""
-    num_envs: int = 16
-    """Episodes per round (``n_envs``)."""
-    hidden: tuple[int, ...] = (64, 64)
-    """Hidden widths of the three policies and their critics (SB3 ``MlpPolicy``, tanh)."""
-    lr: float = 3e-4
-    """Adam learning rate of the policies (``gen.lr``)."""
+    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(
+        num_envs=16, hidden=(64, 64), lr=3e-4, update_epochs=40, ent_coef=1e-2, target_kl=0.1,
+        gamma=0.99, gae_lambda=0.95, clip_coef=0.2, clip_vloss=False, vf_coef=0.5,
+        max_grad_norm=0.5, torch_threads=1))
+    """PPO of the total policy, also the settings of pi_p and pi_c (wallfollowing.yaml and SB3
+    defaults): ``n_envs`` 16 episodes per round, ``MlpPolicy`` 64x64 tanh, ``gen.lr``,
+    ``gen.n_epochs`` 40, ``gen.ent_coef`` 1e-2, ``gen.target_kl`` 0.1, SB3's gamma, GAE
+    lambda, clip range (no value clipping), value weight and grad-norm clip.  Its
+    ``total_steps``, ``num_minibatches`` (from ``batch_size``) and ``progress`` are set per run;
+    ``torch_threads`` covers the whole of ``learn``."""
     batch_size: int = 64
-    """PPO minibatch size (``gen.batch_size``)."""
-    n_epochs: int = 40
-    """PPO passes per round (``gen.n_epochs``)."""
-    ent_coef: float = 1e-2
-    """Entropy coefficient (``gen.ent_coef``)."""
-    target_kl: float = 0.1
-    """KL early stop (``gen.target_kl``)."""
-    gamma: float = 0.99
-    """Policy discount (SB3 default)."""
-    gae_lambda: float = 0.95
-    """GAE lambda (SB3 default)."""
-    clip: float = 0.2
-    """Surrogate clip range (SB3 default)."""
-    vf_coef: float = 0.5
-    """Value-loss weight (SB3 default)."""
-    max_grad_norm: float = 0.5
-    """Gradient-norm clip (SB3 default)."""
+    """PPO minibatch size in transitions (``gen.batch_size``)."""
     reward_hidden: tuple[int, ...] = (32, 32)
     """Hidden widths of r_c (``reward_hid_sizes``)."""
     potential_hidden: tuple[int, ...] = (64, 64)
@@ -144,33 +132,34 @@ class TCLConfig:
     """AdamW weight decay (AdamW default)."""
     transfer_steps: int = 500_000
     """PPO steps of ``train_fresh`` under the transferred reward."""
-    torch_threads: int = 1
-    """torch threads while learning."""
 
     def __post_init__(self):
-        for name in ("total_steps", "num_envs", "batch_size", "n_epochs", "demo_batch_size",
-                     "replay_capacity", "transfer_steps", "torch_threads"):
+        for name in ("total_steps", "batch_size", "demo_batch_size", "replay_capacity",
+                     "transfer_steps"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"TCLConfig.{name} must be >= 1, got {getattr(self, name)}")
         if self.disc_updates_per_round < 0:
             raise ValueError("TCLConfig.disc_updates_per_round must be >= 0")
-        for name in ("hidden", "reward_hidden", "potential_hidden", "primary_hidden"):
+        if isinstance(self.ppo, dict):                  # from JSON (dataclasses.asdict)
+            self.ppo = PPOConfig(**self.ppo)
+        if not isinstance(self.ppo, PPOConfig):
+            raise TypeError(f"TCLConfig.ppo must be a PPOConfig, got {type(self.ppo).__name__}")
+        if self.ppo.target_kl is None:
+            raise ValueError("TCLConfig.ppo.target_kl must be set (pi_p and pi_c stop at "
+                             "1.5 target_kl)")
+        for name in ("reward_hidden", "potential_hidden", "primary_hidden"):
             setattr(self, name, tuple(int(h) for h in getattr(self, name)))
 
-    def ppo(self, total_steps: int, horizon: int, progress: bool = False) -> PPOConfig:
-        """The total policy's PPO config."""
-        return PPOConfig(total_steps=int(total_steps), num_envs=self.num_envs, hidden=self.hidden,
-                         lr=self.lr, gamma=self.gamma, gae_lambda=self.gae_lambda,
-                         num_minibatches=max(1, self.num_envs * horizon // self.batch_size),
-                         update_epochs=self.n_epochs, clip_coef=self.clip, clip_vloss=False,
-                         ent_coef=self.ent_coef, vf_coef=self.vf_coef,
-                         max_grad_norm=self.max_grad_norm, target_kl=self.target_kl,
-                         torch_threads=self.torch_threads, progress=progress)
+    def ppo_config(self, total_steps: int, horizon: int, progress: bool = False) -> PPOConfig:
+        """The total policy's PPO config for one run."""
+        return dataclasses.replace(
+            self.ppo, total_steps=int(total_steps), progress=progress,
+            num_minibatches=max(1, self.ppo.num_envs * horizon // self.batch_size))
 
 
 PRESETS = {
     "paper": {},
-    "quick": {"total_steps": 6_000, "n_epochs": 5, "batch_size": 100,
+    "quick": {"total_steps": 6_000, "ppo": {"update_epochs": 5}, "batch_size": 100,
               "transfer_steps": 4_000},
 }
 """Budget presets applied before a user's ``config``.  ``paper``: wallfollowing.yaml's counts;
@@ -265,13 +254,13 @@ class _SidePolicy:
 
     def __init__(self, kind: str, D: int, m: int, cfg: TCLConfig, low, high, log_std_init):
         self.kind, self.cfg = kind, cfg
-        self.actor = Actor(D, m, cfg.hidden, log_std_init, low, high)
-        self.critic = Critic(D, cfg.hidden, 1) if kind == "constraint" else None
+        self.actor = Actor(D, m, cfg.ppo.hidden, log_std_init, low, high)
+        self.critic = Critic(D, cfg.ppo.hidden, 1) if kind == "constraint" else None
         params = list(self.actor.parameters())
         if self.critic is not None:
             params += list(self.critic.parameters())
         self.params = params
-        self.opt = torch.optim.Adam(params, lr=cfg.lr, eps=1e-5)
+        self.opt = torch.optim.Adam(params, lr=cfg.ppo.lr, eps=1e-5)
 
     def update(self, x: torch.Tensor, y: torch.Tensor, logp_total: torch.Tensor,
                rewards: np.ndarray, generator: torch.Generator) -> float:
@@ -285,8 +274,8 @@ class _SidePolicy:
                 v = self.critic(x.reshape(T * N, -1))[0].reshape(T, N)
                 dones = torch.zeros(T, N)
                 dones[-1] = 1.0
-                adv, ret = compute_gae(rew, v, torch.zeros(N), dones, cfg.gamma,
-                                       cfg.gae_lambda)
+                adv, ret = compute_gae(rew, v, torch.zeros(N), dones, cfg.ppo.gamma,
+                                       cfg.ppo.gae_lambda)
             else:                                                         # immediate r_p
                 adv, ret = rew, None
         B = T * N
@@ -294,7 +283,7 @@ class _SidePolicy:
         logp_total, logp_old, adv = logp_total.reshape(B), logp_old.reshape(B), adv.reshape(B)
         ret = None if ret is None else ret.reshape(B)
         loss = torch.tensor(0.0)
-        for _ in range(cfg.n_epochs):
+        for _ in range(cfg.ppo.update_epochs):
             perm = torch.randperm(B, generator=generator)
             stop = False
             for start in range(0, B, cfg.batch_size):
@@ -304,20 +293,21 @@ class _SidePolicy:
                 with torch.no_grad():
                     log_ratio = logp - logp_old[idx]
                     kl = float(((log_ratio.exp() - 1) - log_ratio).mean())
-                if kl > 1.5 * cfg.target_kl:
+                if kl > 1.5 * cfg.ppo.target_kl:
                     stop = True
                     break
                 a = adv[idx]
                 if self.critic is not None:
                     a = (a - a.mean()) / (a.std() + 1e-8)
                 ratio = (logp - logp_total[idx]).exp()
-                pg = -torch.min(a * ratio, a * ratio.clamp(1 - cfg.clip, 1 + cfg.clip)).mean()
-                loss = pg - cfg.ent_coef * dist.entropy().sum(-1).mean()
+                clip = cfg.ppo.clip_coef
+                pg = -torch.min(a * ratio, a * ratio.clamp(1 - clip, 1 + clip)).mean()
+                loss = pg - cfg.ppo.ent_coef * dist.entropy().sum(-1).mean()
                 if self.critic is not None:
-                    loss = loss + cfg.vf_coef * F.mse_loss(self.critic(x[idx])[0], ret[idx])
+                    loss = loss + cfg.ppo.vf_coef * F.mse_loss(self.critic(x[idx])[0], ret[idx])
                 self.opt.zero_grad(set_to_none=True)
                 loss.backward()
-                nn.utils.clip_grad_norm_(self.params, cfg.max_grad_norm)
+                nn.utils.clip_grad_norm_(self.params, cfg.ppo.max_grad_norm)
                 self.opt.step()
             if stop:
                 break
@@ -337,7 +327,7 @@ class _Game:
         env = make_task_env(spec.name)
         self.lo, self.hi = env.action_space.low.astype(float), env.action_space.high.astype(float)
         env.close()
-        self.ppo = cfg.ppo(cfg.total_steps, self.T)
+        self.ppo = cfg.ppo_config(cfg.total_steps, self.T)
         D = self.k + int(self.ppo.time_feature)
         self.side = {kind: _SidePolicy(kind, D, self.m, cfg, self.lo, self.hi,
                                        self.ppo.log_std_init)
@@ -466,7 +456,7 @@ def learn(task: str | TaskSpec, budget: str = "quick", seed: int = 0, config=Non
     selects the preset applied first (:data:`PRESETS`).
     """
     cfg = make_config(TCLConfig, config, budget, PRESETS)
-    with torch_threads(cfg.torch_threads):          # also while scoring: one thread is fastest
+    with torch_threads(cfg.ppo.torch_threads):      # also while scoring: one thread is fastest
         return _learn(get_task(task), cfg, budget, seed, progress)
 
 
@@ -499,7 +489,7 @@ def _learn(spec: TaskSpec, cfg: TCLConfig, budget: str, seed: int, progress: boo
         env = make_task_env(spec.name, **env_kwargs)
         T_new = env.unwrapped.horizon
         env.close()
-        return ppo_train(spec.env_id, cfg.ppo(cfg.transfer_steps, T_new), seed=fresh_seed,
+        return ppo_train(spec.env_id, cfg.ppo_config(cfg.transfer_steps, T_new), seed=fresh_seed,
                          env_kwargs=env_kwargs, reward_fn=transfer_reward)
 
     names = [spec.feature_names[i] for i in cidx]

@@ -71,7 +71,7 @@ from .lagrange import make_lagrange
 from .rollout import ActionScaler, EpisodeRunner, make_vector_env, sampling_runner, torch_threads
 
 __all__ = ["PPOConfig", "compute_gae", "Actor", "Critic", "RunningNorm", "PPOPolicy",
-           "Trajectories", "FlatAdam", "gaussian_log_prob", "train"]
+           "Trajectories", "FlatAdam", "InfoFreeRunner", "gaussian_log_prob", "train"]
 
 log = logging.getLogger(__name__)
 
@@ -182,15 +182,20 @@ def compute_gae(rewards: torch.Tensor, values: torch.Tensor, next_value: torch.T
         raise ValueError(f"compute_gae needs rewards, values, dones (T, N) and next_value (N,), "
                          f"got {tuple(rewards.shape)}, {tuple(values.shape)}, "
                          f"{tuple(dones.shape)}, {tuple(next_value.shape)}")
-    T = rewards.shape[0]
-    adv = torch.zeros_like(rewards)
-    notdone = 1.0 - dones.to(rewards.dtype)
-    last = torch.zeros_like(next_value, dtype=rewards.dtype)
+    # the recursion in numpy (the same float32 ops in the same order: T small steps cost a
+    # tenth of torch's per-op overhead)
+    r, v = rewards.detach().numpy(), values.detach().to(rewards.dtype).numpy()
+    nv_T = next_value.detach().to(rewards.dtype).numpy()
+    notdone = 1.0 - dones.to(rewards.dtype).numpy()
+    T = r.shape[0]
+    adv = np.zeros_like(r)
+    last = np.zeros_like(nv_T)
     for t in reversed(range(T)):
-        nv = next_value if t == T - 1 else values[t + 1]
-        delta = rewards[t] + gamma * notdone[t] * nv - values[t]
+        nv = nv_T if t == T - 1 else v[t + 1]
+        delta = r[t] + gamma * notdone[t] * nv - v[t]
         last = delta + gamma * lam * notdone[t] * last
         adv[t] = last
+    adv = torch.from_numpy(adv)
     return adv, adv + values
 
 
@@ -432,6 +437,26 @@ class FlatAdam:
             self.flat[sl], self.m[sl], self.v[sl] = p0, m0, v0
 
 
+class InfoFreeRunner(EpisodeRunner):
+    """An :class:`~ilcl_lite.rl.rollout.EpisodeRunner` whose :meth:`step` calls each sub-env's
+    ``step`` itself, skipping ``SyncVectorEnv.step``'s merge of the envs' info dicts (close
+    to half of a Navigation vector step; the agents read no infos).  The same envs, wrappers,
+    actions and order, so the same episodes; a product env steps as the base class does.
+    (An adapter here until the rollout layer steps this way.)"""
+
+    def step(self, t: int, actions) -> None:
+        if self.product:
+            return super().step(t, actions)
+        self.actions[:, t] = actions
+        for i, env in enumerate(self.venv.envs):
+            obs, r, term, trunc, _ = env.step(self.actions[i, t])
+            if term or (t < self.T - 1 and trunc):
+                raise ValueError(f"the agents here need fixed-horizon episodes of T={self.T} "
+                                 f"steps; an env ended at step {t + 1}")
+            self.rewards[i, t] = r
+            self.states[i, t + 1] = obs
+
+
 def _transition_map(fn, states, actions, rewards=None) -> np.ndarray:
     """Apply a per-transition hook to all (N, T) transitions at once -> (N, T) float."""
     N, T = actions.shape[:2]
@@ -495,7 +520,7 @@ def _inputs_into(out: torch.Tensor, raw: np.ndarray, states: np.ndarray, t: int,
 def _train(env_id, cfg: PPOConfig, seed, env_kwargs, cost_fn, reward_fn, obs_fn, callback):
     torch.manual_seed(seed)
     np.random.seed(seed)
-    runner = EpisodeRunner(make_vector_env(env_id, cfg.num_envs, **env_kwargs))
+    runner = InfoFreeRunner(make_vector_env(env_id, cfg.num_envs, **env_kwargs))
     N, T, k, m = runner.N, runner.T, runner.k, runner.m
     if runner.scaler is None:
         runner.close()
