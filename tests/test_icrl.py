@@ -99,3 +99,22 @@ def test_icrl_quick_end_to_end():
         learn(TASK, "quick", config={"n_iter": 2})
     with pytest.raises(ValueError, match="budget"):
         learn(TASK, "fast")
+
+
+def test_config_nests_the_ppo_config():
+    """cfg.ppo is a PPOConfig; a dict merges into the preset's (the Lagrangian stays on)."""
+    from ilcl_lite.baselines.common import make_config
+    from ilcl_lite.baselines.icrl import PRESETS
+    from ilcl_lite.rl.ppo import PPOConfig
+
+    cfg = make_config(ICRLConfig, {"ppo": {"target_kl": 0.05}}, "quick", PRESETS)
+    assert isinstance(cfg.ppo, PPOConfig)
+    assert (cfg.ppo.lagrangian, cfg.ppo.lr, cfg.ppo.target_kl) == ("pid", 1e-3, 0.05)
+    run = cfg.ppo_config(4000, progress=False)
+    assert (run.total_steps, run.lagrangian, run.cost_limit) == (4000, "pid", 0.0)
+    import dataclasses
+    import json
+
+    assert ICRLConfig(**json.loads(json.dumps(dataclasses.asdict(cfg)))) == cfg
+    with pytest.raises(ValueError, match="torch_threads is a setting of its 'ppo' config"):
+        make_config(ICRLConfig, {"torch_threads": 2}, "quick", PRESETS)

@@ -95,12 +95,11 @@ class ICRLConfig:
     """Early stop once KL(new||old) exceeds this (``-ctkno``)."""
     transfer_steps: int = 200_000
     """PPO-Lagrangian env steps of a fresh policy under the learned cost (transfer)."""
-    ppo: dict = field(default_factory=lambda: {"lagrangian": "pid", "cost_limit": 0.0,
-                                               "target_kl": 0.01})
-    """PPOConfig overrides of the forward and transfer policies (a given dict replaces the
-    preset's)."""
-    torch_threads: int | None = 1
-    """torch intra-op threads (None: as is)."""
+    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(
+        lagrangian="pid", cost_limit=0.0, target_kl=0.01, torch_threads=1))
+    """PPO-Lagrangian of the forward and transfer policies (a dict of fields merges into
+    these); ``total_steps`` and ``progress`` are set per run, ``torch_threads`` covers the
+    whole of ``learn``."""
 
     def __post_init__(self):
         for name in ("n_iters", "forward_steps", "backward_iters", "transfer_steps"):
@@ -109,10 +108,14 @@ class ICRLConfig:
         if self.cn_reg_coeff < 0 or self.cn_eps <= 0 or self.cn_lr <= 0:
             raise ValueError("cn_reg_coeff must be >= 0, cn_eps and cn_lr > 0")
         self.cn_hidden = tuple(int(h) for h in self.cn_hidden)
+        if isinstance(self.ppo, dict):                  # from JSON (dataclasses.asdict)
+            self.ppo = PPOConfig(**self.ppo)
+        if not isinstance(self.ppo, PPOConfig):
+            raise TypeError(f"ICRLConfig.ppo must be a PPOConfig, got {type(self.ppo).__name__}")
 
     def ppo_config(self, total_steps: int, progress: bool) -> PPOConfig:
-        return PPOConfig(**{"total_steps": total_steps, "progress": progress,
-                            "torch_threads": self.torch_threads, **self.ppo})
+        """The PPO(-Lagrangian) config of one run."""
+        return dataclasses.replace(self.ppo, total_steps=int(total_steps), progress=progress)
 
 
 PRESETS = {
@@ -121,7 +124,7 @@ PRESETS = {
     # steps (T = 50 in the test split; 8k left the fresh policies short of the goals).
     "quick": {"n_iters": 4, "forward_steps": 4_000, "backward_iters": 20,
               "transfer_steps": 20_000,
-              "ppo": {"lagrangian": "pid", "cost_limit": 0.0, "target_kl": 0.01, "lr": 1e-3}},
+              "ppo": {"lr": 1e-3}},
     "paper": {},
 }
 """Budget presets (``quick`` for CI; ``paper``: the defaults above, from the original)."""
@@ -202,7 +205,7 @@ def learn(task: str | TaskSpec, budget: str = "quick", seed: int = 0, config=Non
     spec = get_task(task)
     idx = constraint_features(spec)
     t_start = time.perf_counter()
-    with torch_threads(cfg.torch_threads):
+    with torch_threads(cfg.ppo.torch_threads):
         torch.manual_seed(seed)
         net = FeasibilityNet(len(idx), cfg.cn_hidden)
         opt = torch.optim.Adam(net.parameters(), lr=cfg.cn_lr, eps=1e-5)
