@@ -249,15 +249,21 @@ def test_mining_is_deterministic_and_reports_history(grid_traces):
     assert np.all(np.diff(regularized) <= 0)
 
 
-def test_mining_returns_the_eq7_argmax_not_the_largest_fitness(grid_traces):
-    # four learner trajectories satisfy the planted formula; only a larger tree that also reads
-    # the artefact s2 at t = 1 rejects them.  Eq. (9) trades that tree's size for them.
+@pytest.fixture(scope="module")
+def artefact_data(grid_traces):
+    """Four learner trajectories satisfy ``s0 < 0.55 U s1 > 0.75``; only a larger tree that
+    also reads the artefact s2 at t = 1 rejects them: (experts, learners, that tree's shape)."""
     truth = parse("s0 < 0.55 U s1 > 0.75")
     ok = robustness(truth, grid_traces) > 0
     high = grid_traces[:, 1, 2] > 0.95
     plain, odd = grid_traces[ok & ~high], grid_traces[ok & high]
     experts, learners = plain[:200], np.concatenate([grid_traces[~ok][:196], odd[:4]])
-    artefact = parse("(s0 < 0 U s1 > 0) & X s2 < 0")
+    return experts, learners, parse("(s0 < 0 U s1 > 0) & X s2 < 0")
+
+
+def test_mining_returns_the_eq7_argmax_not_the_largest_fitness(artefact_data):
+    # Eq. (9) trades the artefact tree's size for the four learners only it rejects
+    experts, learners, artefact = artefact_data
     results = {zeta: mine(experts, learners, seed=0, seed_formulas=[artefact],
                           config=MiningConfig.paper(n_random=10, max_generations=0, zeta=zeta,
                                                     progress=False))
@@ -324,15 +330,10 @@ def test_default_mining_recovers_the_nested_planted_formula(seed, grid_traces):
     assert result.report.stopped and result.report.evaluations == result.evaluations > 0
 
 
-def test_default_returns_the_smallest_of_highest_fitness(grid_traces):
+def test_default_returns_the_smallest_of_highest_fitness(artefact_data):
     """Where the paper's Eq. (9) argmax trades fitness for size (the test above: the 3-node
     tree at 0.98 over the 6-node artefact at 1.0), the default returns the perfect tree."""
-    truth = parse("s0 < 0.55 U s1 > 0.75")
-    ok = robustness(truth, grid_traces) > 0
-    high = grid_traces[:, 1, 2] > 0.95
-    plain, odd = grid_traces[ok & ~high], grid_traces[ok & high]
-    experts, learners = plain[:200], np.concatenate([grid_traces[~ok][:196], odd[:4]])
-    artefact = parse("(s0 < 0 U s1 > 0) & X s2 < 0")
+    experts, learners, artefact = artefact_data
     config = MiningConfig(n_random=10, max_generations=0, zeta=0.5, exact_size=0,
                           progress=False)
     result = mine(experts, learners, seed=0, seed_formulas=[artefact], config=config)
