@@ -53,6 +53,23 @@ def test_discriminator_separates_expert_from_untrained_policy():
     assert r.shape == (16, 10) and bool((r >= 0).all())
 
 
+def test_backprop_by_hand_is_autograd():
+    """The discriminator's hand-written backward pass: autograd's loss and gradients."""
+    torch.manual_seed(0)
+    disc = OptionDiscriminator(3, 2, 3, OptionGAILConfig(disc_hidden=(16, 8)))
+    inp, head = torch.randn(40, 5), torch.randint(12, (40,))
+    target = torch.cat([torch.ones(20), torch.zeros(20)])
+    loss = disc.backprop(inp, head, target)
+    by_hand = [p.grad.clone() for p in disc.net.parameters()]
+    disc.opt.zero_grad()
+    ref = disc.loss((inp[:20], head[:20]), (inp[20:], head[20:]))
+    ref.backward()
+    assert torch.allclose(loss, ref.detach())
+    for g, p in zip(by_hand, disc.net.parameters()):
+        assert g.shape == p.shape and torch.allclose(g, p.grad, atol=1e-7)
+    assert all(g.abs().sum() > 0 for g in by_hand)
+
+
 def test_heads_are_per_option_pair():
     torch.manual_seed(0)
     disc = OptionDiscriminator(2, 1, 3, OptionGAILConfig(disc_hidden=(8,)))

@@ -209,22 +209,56 @@ class OptionDiscriminator(nn.Module):
         target = torch.cat([torch.ones(len(sample[0])), torch.zeros(len(expert[0]))])
         return F.binary_cross_entropy_with_logits(self.head_logits(inp, head), target)
 
+    @torch.no_grad()
+    def backprop(self, inp: torch.Tensor, head: torch.Tensor,
+                 target: torch.Tensor) -> torch.Tensor:
+        """The BCE of one minibatch (inputs (B, f+m), heads (B,), labels (B,)) with the
+        gradients of the network's parameters set by hand: the MLP's backward pass written
+        out (ReLU mask, head scatter), what ``loss.backward()`` computes at a fraction of
+        autograd's per-op overhead.  Returns the loss."""
+        layers = [layer for layer in self.net if isinstance(layer, nn.Linear)]
+        acts, h = [inp], inp
+        for i, lin in enumerate(layers):
+            h = torch.addmm(lin.bias, h, lin.weight.t())
+            if i < len(layers) - 1:
+                h = h.relu_()
+            acts.append(h)
+        d = h.gather(1, head[:, None])[:, 0]
+        loss = F.binary_cross_entropy_with_logits(d, target)
+        g = torch.zeros_like(h).scatter_(1, head[:, None],
+                                         ((torch.sigmoid(d) - target) / len(d))[:, None])
+        for i in range(len(layers) - 1, -1, -1):
+            lin, a = layers[i], acts[i]
+            lin.weight.grad, lin.bias.grad = g.t() @ a, g.sum(0)
+            if i:
+                g = (g @ lin.weight).mul_(a > 0)
+        return loss
+
     def update(self, sample: Transitions, expert: Transitions, net: OptionPolicy,
                gen: torch.Generator) -> float:
         """``disc_epochs`` passes over the sample's transitions (minibatches paired with random
-        expert transitions, ``disc_inner_steps`` Adam steps each); the last minibatch loss."""
+        expert transitions, ``disc_inner_steps`` Adam steps each); the last minibatch loss.
+        Option-GAIL's BCE steps through :meth:`backprop`; a subclass with its own
+        :meth:`loss` (Hier-AIRL) through autograd."""
         s, e = self.columns(sample, net), self.columns(expert, net)
         n_s, n_e = len(s[0]), len(e[0])
+        by_hand = type(self).loss is OptionDiscriminator.loss
         loss = torch.zeros(())
         self.train()
         for _ in range(self.cfg.disc_epochs):
             for idx in torch.randperm(n_s, generator=gen).split(self.cfg.disc_minibatch):
                 j = torch.randint(n_e, (len(idx),), generator=gen)
                 mb_s, mb_e = tuple(t[idx] for t in s), tuple(t[j] for t in e)
+                if by_hand:
+                    inp, head = (torch.cat([a, b]) for a, b in zip(mb_s, mb_e))
+                    target = torch.cat([torch.ones(len(idx)), torch.zeros(len(j))])
                 for _ in range(self.cfg.disc_inner_steps):
-                    loss = self.loss(mb_s, mb_e)
-                    self.opt.zero_grad()
-                    loss.backward()
+                    if by_hand:
+                        loss = self.backprop(inp, head, target)
+                    else:
+                        loss = self.loss(mb_s, mb_e)
+                        self.opt.zero_grad()
+                        loss.backward()
                     self.opt.step()
         self.eval()
         return float(loss.detach())
