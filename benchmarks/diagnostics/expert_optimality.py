@@ -219,7 +219,16 @@ def measure(env, seed: int) -> dict:
     return row
 
 
+def head_commit() -> str:
+    """The repository's short HEAD commit, ``+dirty`` if tracked files differ from it."""
+    def git(*cmd):
+        return subprocess.run(["git", *cmd], cwd=REPO, capture_output=True, text=True)
+    commit = git("rev-parse", "--short", "HEAD").stdout.strip() or "unknown"
+    return commit + ("+dirty" if git("diff", "--quiet", "HEAD").returncode else "")
+
+
 def main_navigation(args):
+    t0, commit = time.perf_counter(), head_commit()
     env = gym.make(get_task(TASK).env_id, split="train")
     rows = []
     for seed in tqdm(range(args.layouts), desc="layouts", unit="layout"):
@@ -253,7 +262,7 @@ def main_navigation(args):
     print(summary)
     lines = [f"# Is the {TASK} expert reward-optimal under GT?", "",
              "Written by `python benchmarks/diagnostics/expert_optimality.py "
-             f"--layouts {args.layouts}`. "
+             f"--layouts {args.layouts}` at commit {commit} in {time.perf_counter() - t0:.0f} s. "
              "Returns of the noise-free planner expert, of the box-speed planner "
              "(Chebyshev lengths, walked at the action box's top speed) and of the best "
              f"GT1-satisfying action sequence SLSQP finds from either (margin {MARGIN} on every "
@@ -389,10 +398,7 @@ def crl_under_gt(steps: int, seed: int, n: int) -> list[dict]:
 
 def main_wiping(args):
     t0 = time.perf_counter()
-    def git(*cmd):
-        return subprocess.run(["git", *cmd], cwd=REPO, capture_output=True, text=True)
-    commit = git("rev-parse", "--short", "HEAD").stdout.strip() or "unknown"
-    commit += "+dirty" if git("diff", "--quiet", "HEAD").returncode else ""
+    commit = head_commit()
     shipped = WipingExpert().settings()
     train_settings = {k: shipped[k] for k in WIPING_GRID}
     expert = wiping_score(train_settings, args.episodes)
