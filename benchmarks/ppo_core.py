@@ -14,8 +14,9 @@ clock: rollouts, the discriminator and option inference in ``reward_fn``, the PP
 and -- with ``--before REV`` -- the same code path as of commit ``REV`` (its ``rl/ppo.py``,
 ``rl/option_ppo.py``, ``rl/options.py``, ``baselines/option_gail.py``, ``hier_airl.py``,
 ``common.py`` over a copy of this checkout's package, so envs and data are the same), run in a
-child process interleaved with ours; the ratio after/before (target: >= 1000 env steps/s on a
-quiet machine).  The machine is shared: compare ratios, not absolute numbers.
+child process interleaved with ours; the ratio after/before (target: >= 1000 env steps/s).
+Each rate also per CPU-second of the training process (``time.process_time``), which a loaded
+machine disturbs less.  The machine is shared: compare ratios, not absolute numbers.
 
     python benchmarks/ppo_core.py [--steps 8000] [--repeats 3] [--option-steps 4000]
         [--before 97ffc23] [--skip-sb3] [--skip-options]
@@ -79,14 +80,29 @@ def sb3(steps: int) -> float:
     return rate
 
 
-def option_rate(method: str, steps: int) -> float:
-    """Env steps/s of option-PPO training of ``method`` at its paper settings."""
+def option_rate(method: str, steps: int) -> tuple[float, float]:
+    """``(env steps per second, env steps per CPU-second)`` of option-PPO training of
+    ``method`` at its paper settings (the CPU clock of this process: what a quiet core
+    gives, near enough, on a shared machine)."""
     from ilcl_lite.baselines import hier_airl, option_gail
 
-    mod = option_gail if method == "option-gail" else hier_airl
-    res = mod.learn(TASK, budget="paper", seed=0, config={"total_steps": steps}, progress=False)
+    train, cpu = option_gail.option_ppo_train, []
+
+    def timed(*a, **k):
+        start = time.process_time()
+        out = train(*a, **k)
+        cpu.append(time.process_time() - start)
+        return out
+
+    option_gail.option_ppo_train = timed                 # the first call is the training run
+    try:
+        mod = option_gail if method == "option-gail" else hier_airl
+        res = mod.learn(TASK, budget="paper", seed=0, config={"total_steps": steps},
+                        progress=False)
+    finally:
+        option_gail.option_ppo_train = train
     last = res.history[-1]
-    return float(last["step"] / last["time"])
+    return float(last["step"] / last["time"]), float(last["step"] / cpu[0])
 
 
 def before_tree(rev: str) -> Path:
@@ -101,11 +117,12 @@ def before_tree(rev: str) -> Path:
     return root
 
 
-def option_rate_child(root: Path, method: str, steps: int) -> float:
+def option_rate_child(root: Path, method: str, steps: int) -> tuple[float, float]:
     env = {**os.environ, "PYTHONPATH": str(root), "ILCL_LITE_DATA": str(REPO / "data")}
     out = subprocess.run([sys.executable, __file__, "--child", method, str(steps)], env=env,
                          check=True, capture_output=True, text=True, cwd=root).stdout
-    return float(json.loads(out.strip().splitlines()[-1])["rate"])
+    rec = json.loads(out.strip().splitlines()[-1])
+    return float(rec["rate"]), float(rec["cpu_rate"])
 
 
 def part1(args) -> None:
@@ -136,11 +153,14 @@ def part2(args) -> None:
                 now.append(option_rate(method, args.option_steps))
                 if root is not None:
                     then.append(option_rate_child(root, method, args.option_steps))
-            line = f"  {method:12s} now {max(now):7.1f} env steps/s"
+            best = tuple(max(r[i] for r in now) for i in (0, 1))      # best of each clock
+            line = (f"  {method:12s} now {best[0]:7.1f} env steps/s ({best[1]:6.1f} per "
+                    f"CPU-s)")
             if then:
-                line += (f"   before {max(then):7.1f}   now/before = "
-                         f"{max(now) / max(then):.2f}x")
-            print(line + "   (target >= 1000 on a quiet machine)")
+                old = tuple(max(r[i] for r in then) for i in (0, 1))
+                line += (f"   before {old[0]:7.1f} ({old[1]:6.1f} per CPU-s)   now/before = "
+                         f"{best[0] / old[0]:.2f}x ({best[1] / old[1]:.2f}x per CPU-s)")
+            print(line + "   (target >= 1000)")
     finally:
         if root is not None:
             shutil.rmtree(root, ignore_errors=True)
@@ -149,7 +169,8 @@ def part2(args) -> None:
 def main() -> None:
     if len(sys.argv) == 4 and sys.argv[1] == "--child":
         torch.set_num_threads(1)
-        print(json.dumps({"rate": option_rate(sys.argv[2], int(sys.argv[3]))}))
+        rate, cpu_rate = option_rate(sys.argv[2], int(sys.argv[3]))
+        print(json.dumps({"rate": rate, "cpu_rate": cpu_rate}))
         return
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--steps", type=int, default=8000, help="PPO env steps per run")
