@@ -343,20 +343,25 @@ def test_default_returns_the_smallest_of_highest_fitness(artefact_data):
 
 
 def test_anytime_stopping_rules(grid_traces):
-    ok = robustness(parse(NESTED), grid_traces) > 0
+    ok = robustness(parse("s0 < 0.55 U s1 > 0.75"), grid_traces) > 0
     experts, learners = grid_traces[ok][:60], grid_traces[~ok][:60]
-    contradictory = np.concatenate([learners, experts[:5]])     # no tree separates these
     config = MiningConfig(n_random=20, exact_size=0, patience=2, progress=False)
-    stale = mine(experts, contradictory, config=config, seed=0)
-    assert stale.fitness < 1.0 and "for 2 generations" in stale.report.stopped
-    keys = [(g.selected_fitness, -g.selected_size) for g in stale.history]
-    assert keys[-1] == keys[-3] > keys[-4] if len(keys) > 3 else keys[-1] == keys[-3]
-    assert stale.report.generations == len(stale.history) - 1 < config.max_generations
-    budget = mine(experts, contradictory, config=replace(config, evaluations=1), seed=0)
+    found = mine(experts, learners, config=config, seed=0)
+    assert found.fitness == 1.0 and "for 2 generations" in found.report.stopped
+    perfect = [g.index for g in found.history if g.selected_fitness == 1.0]
+    smallest = min(g.selected_size for g in found.history if g.selected_fitness == 1.0)
+    improved = min(g.index for g in found.history
+                   if g.selected_fitness == 1.0 and g.selected_size == smallest)
+    assert perfect and found.report.generations == improved + 2 == len(found.history) - 1
+    contradictory = np.concatenate([learners, experts[:5]])     # no tree separates these
+    capped = replace(config, max_generations=3)
+    unseparable = mine(experts, contradictory, config=capped, seed=0)
+    assert unseparable.fitness < 1.0 and "max_generations = 3" in unseparable.report.stopped
+    assert len(unseparable.history) == 4                   # patience waits for a separator
+    budget = mine(experts, contradictory, config=replace(capped, evaluations=1), seed=0)
     assert "evaluations" in budget.report.stopped and len(budget.history) == 1
-    capped = mine(experts, contradictory, config=replace(config, patience=None,
-                                                         max_generations=1), seed=0)
-    assert "max_generations = 1" in capped.report.stopped and len(capped.history) == 2
+    paper = mine(experts, contradictory, config=replace(capped, patience=None), seed=0)
+    assert "max_generations = 3" in paper.report.stopped and len(paper.history) == 4
 
 
 def test_exact_search_proves_a_smallest_separator_without_the_ga():

@@ -24,8 +24,8 @@ returning that tree with its thresholds as fitted. ``MiningConfig()`` (the defau
   ``enumeration.py``) within a budget of work; its best trees join the initial population, and
   when it finds a perfect separator with every smaller tree searched, that is the answer and the
   GA does not run;
-- the GA stops when the best tree known (highest Eq. (6) fitness, then fewest nodes) has not
-  improved for ``patience`` generations, or a time / evaluation budget is spent;
+- the GA stops once a perfect separator is known and no smaller one has appeared for
+  ``patience`` generations, or when ``max_generations`` or a time / evaluation budget is spent;
 - it returns the smallest tree of highest Eq. (6) fitness ever evaluated (then the largest
   robustness margin on the data), with each threshold moved to the middle of the gap the data
   leave around it (``thresholds.readable_thresholds``). ``mine``'s ``report`` says what was
@@ -81,11 +81,10 @@ class MiningConfig:
     max_generations: int = 50
     """Offspring generations after the initial population at most (paper: 5; 4 for wiping)."""
     patience: int | None = 3
-    """Anytime stopping: stop when the best tree known (highest Eq. (6) fitness, then fewest
-    nodes) has not improved for this many generations -- with a perfect separator known: no
-    smaller one appeared -- or at once when the exact search proves it smallest. None: the
-    paper's rule (stop when the tree ranked first by Eq. (9) separates, or after
-    ``max_generations``)."""
+    """Anytime stopping: once a perfect separator (fitness 1) is known, stop when no smaller
+    one has appeared for this many generations, or at once when the exact search proves it
+    smallest; without one, run to ``max_generations`` or a budget. None: the paper's rule
+    (stop when the tree ranked first by Eq. (9) separates, or after ``max_generations``)."""
     seconds: float | None = None
     """Wall-time budget of the GA (None: none), checked after each generation; results then
     depend on the machine's speed (``evaluations`` does not)."""
@@ -462,8 +461,8 @@ def _stop(config: MiningConfig, generation: int, selected: FitResult, stale: int
         return "the tree ranked first by Eq. (9) separates the data"
     if config.patience is not None and _proven(best, complete):
         return _PROVEN.format(size=best.formula.size, complete=complete)
-    if config.patience is not None and stale >= config.patience:
-        return f"no fitter or smaller best tree for {config.patience} generations"
+    if config.patience is not None and best.fitness >= 1.0 and stale >= config.patience:
+        return f"no smaller perfect separator for {config.patience} generations"
     if config.seconds is not None and elapsed >= config.seconds:
         return f"the time budget of {config.seconds} s is spent"
     if config.evaluations is not None and evaluations >= config.evaluations:
