@@ -64,3 +64,23 @@ def test_torch_threads_restores():
     with torch_threads(1):
         assert torch.get_num_threads() == 1
     assert torch.get_num_threads() == old
+
+
+def test_runner_steps_what_the_product_vector_env_steps():
+    """Stepping the sub-envs directly and the DFAs in one lookup gives ProductVectorEnv.step's
+    states, rewards and DFA states, over two batches (the second reset unseeded)."""
+    phi = GT1.gt_formula()
+    rng = np.random.default_rng(1)
+    acts = rng.uniform(-0.2, 0.2, (2, 25, 3, 2))                 # some beyond the bounds
+    runner = EpisodeRunner(make_vector_env(GT1.env_id, 3, phi))
+    venv = make_vector_env(GT1.env_id, 3, phi)
+    for b in range(2):
+        runner.reset(seed=7 if b == 0 else None)
+        obs, _ = venv.reset(seed=7 if b == 0 else None)
+        for t in range(runner.T):
+            runner.step(t, acts[b, t])
+            obs, r, *_ = venv.step(acts[b, t])
+            np.testing.assert_array_equal(runner.states[:, t + 1], obs[:, :10])
+            np.testing.assert_array_equal(runner.rewards[:, t], r)
+            np.testing.assert_array_equal(runner.q[:, t + 1], obs[:, 10:].argmax(1))
+    runner.close(), venv.close()

@@ -129,6 +129,10 @@ class EpisodeRunner:
         self.actions = np.zeros((self.N, self.T, self.m))
         self.rewards = np.zeros((self.N, self.T))
         self.q = np.zeros((self.N, self.T + 1), dtype=np.int64) if self.product else None
+        self._envs = base.envs
+        if getattr(venv, "_state_fn", None) is not None:
+            raise ValueError("EpisodeRunner: a product env with a state_fn is not supported "
+                             "(the DFA reads the observation)")
 
     @property
     def dfa(self):
@@ -147,14 +151,24 @@ class EpisodeRunner:
 
     def step(self, t: int, actions) -> None:
         """Step every env with env actions (N, m) at step ``t``; fills ``actions[:, t]``,
-        ``rewards[:, t]`` and ``states[:, t + 1]`` (and ``q[:, t + 1]``)."""
+        ``rewards[:, t]`` and ``states[:, t + 1]`` (and ``q[:, t + 1]``).
+
+        Each sub-env's ``step`` is called directly, skipping ``SyncVectorEnv.step``'s merge of
+        the info dicts (about half of a Navigation vector step; nothing here reads infos), and
+        the DFAs advance in one vectorised lookup as ``ProductVectorEnv`` advances them (its
+        own per-step bookkeeping is skipped; the next ``reset`` restarts it): the same envs,
+        actions and order, so the same episodes.
+        """
         self.actions[:, t] = actions
-        obs, r, term, trunc, _ = self.venv.step(self.actions[:, t])
-        if np.any(term) or (t < self.T - 1 and np.any(trunc)):
-            raise ValueError(f"the agents here need fixed-horizon episodes of T={self.T} steps; "
-                             f"an env ended at step {t + 1}")
-        self.rewards[:, t] = r
-        self._observe(obs, t + 1)
+        for i, env in enumerate(self._envs):
+            obs, r, term, trunc, _ = env.step(self.actions[i, t])
+            if term or (t < self.T - 1 and trunc):
+                raise ValueError(f"the agents here need fixed-horizon episodes of T={self.T} "
+                                 f"steps; an env ended at step {t + 1}")
+            self.rewards[i, t] = r
+            self.states[i, t + 1] = obs
+        if self.product:
+            self.q[:, t + 1] = self.venv.dfa.step(self.q[:, t], self.states[:, t + 1])
 
     def run(self, act: Callable[[np.ndarray, int], np.ndarray], seed: int | None = None,
             per_step: Callable[[int], None] | None = None) -> Episodes:
