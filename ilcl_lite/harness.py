@@ -25,7 +25,6 @@ from __future__ import annotations
 import json
 import math
 import time
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -181,21 +180,12 @@ def lower_rewards(task: str | TaskSpec, split: str = "train", variant: int | Non
     return _lower_rewards(spec, split, variant, tuple(int(s) for s in seeds))
 
 
-@contextmanager
 def torch_threads(n: int | None):
-    """``torch.set_num_threads(n)`` inside the block (``None``/0: unchanged), restored after.
+    """``rl.rollout.torch_threads``: n torch threads inside a ``with`` block (``None``/0:
+    unchanged), restored after; imported when called, so the harness loads without torch."""
+    from .rl.rollout import torch_threads as threads
 
-    Small networks on a shared 2-core CPU: one thread is many times faster than two.
-    """
-    import torch
-
-    old = torch.get_num_threads()
-    if n:
-        torch.set_num_threads(int(n))
-    try:
-        yield
-    finally:
-        torch.set_num_threads(old)
+    return threads(n)
 
 
 def score(policy, task: str | TaskSpec, split: str = "train", variant: int | None = None,
