@@ -185,28 +185,3 @@ def test_flat_adam_anneals_like_setting_the_group_lr():
             opt.step()
     for p, q in zip(a1.parameters(), a2.parameters()):
         assert torch.allclose(p, q, atol=1e-7)
-
-
-def test_info_free_runner_steps_the_same_episodes():
-    """Stepping the sub-envs directly (no info merge) gives the runner's episodes exactly."""
-    from ilcl_lite.rl.ppo import InfoFreeRunner
-    from ilcl_lite.rl.rollout import EpisodeRunner, make_vector_env
-
-    rng = np.random.default_rng(0)
-    acts = rng.uniform(-0.2, 0.2, (2, 25, 3, 2))                 # some beyond the 0.15 bound
-    eps = []
-    for cls in (EpisodeRunner, InfoFreeRunner):
-        runner = cls(make_vector_env(ENV, 3))
-        out = []
-        for b in range(2):
-            runner.reset(seed=5 if b == 0 else None)
-            for t in range(runner.T):
-                runner.step(t, acts[b, t])
-            out.append((runner.states.copy(), runner.actions.copy(), runner.rewards.copy()))
-        runner.close()
-        eps.append(out)
-    for (s0, a0, r0), (s1, a1, r1) in zip(*eps):
-        np.testing.assert_array_equal(s0, s1)
-        np.testing.assert_array_equal(a0, a1)
-        np.testing.assert_array_equal(r0, r1)
-    assert not np.array_equal(eps[0][0][0], eps[0][1][0])          # two different batches

@@ -58,8 +58,8 @@ from tqdm.auto import tqdm
 
 from .episodes import Episodes
 from .options import OptionPolicy
-from .ppo import FlatAdam, InfoFreeRunner, RunningNorm, _box, compute_gae
-from .rollout import ActionScaler, make_vector_env, sampling_runner, torch_threads
+from .ppo import FlatAdam, RunningNorm, _box, compute_gae
+from .rollout import ActionScaler, EpisodeRunner, make_vector_env, sampling_runner, torch_threads
 
 __all__ = ["OptionPPOConfig", "OptionPPOPolicy", "OptionBatch", "OptionTrajectories", "train"]
 
@@ -262,7 +262,7 @@ def _clipped_losses(logp, old_logp, adv, v, old_v, ret, clip):
 def _train(env_id, reward_fn, cfg: OptionPPOConfig, seed, env_kwargs, callback):
     torch.manual_seed(seed)
     np.random.seed(seed)
-    runner = InfoFreeRunner(make_vector_env(env_id, cfg.num_envs, **env_kwargs))
+    runner = EpisodeRunner(make_vector_env(env_id, cfg.num_envs, **env_kwargs))
     N, T, k, m = runner.N, runner.T, runner.k, runner.m
     if runner.scaler is None:
         runner.close()

@@ -71,7 +71,7 @@ from .lagrange import make_lagrange
 from .rollout import ActionScaler, EpisodeRunner, make_vector_env, sampling_runner, torch_threads
 
 __all__ = ["PPOConfig", "compute_gae", "Actor", "Critic", "RunningNorm", "PPOPolicy",
-           "Trajectories", "FlatAdam", "InfoFreeRunner", "gaussian_log_prob", "train"]
+           "Trajectories", "FlatAdam", "gaussian_log_prob", "train"]
 
 log = logging.getLogger(__name__)
 
@@ -437,26 +437,6 @@ class FlatAdam:
             self.flat[sl], self.m[sl], self.v[sl] = p0, m0, v0
 
 
-class InfoFreeRunner(EpisodeRunner):
-    """An :class:`~ilcl_lite.rl.rollout.EpisodeRunner` whose :meth:`step` calls each sub-env's
-    ``step`` itself, skipping ``SyncVectorEnv.step``'s merge of the envs' info dicts (close
-    to half of a Navigation vector step; the agents read no infos).  The same envs, wrappers,
-    actions and order, so the same episodes; a product env steps as the base class does.
-    (An adapter here until the rollout layer steps this way.)"""
-
-    def step(self, t: int, actions) -> None:
-        if self.product:
-            return super().step(t, actions)
-        self.actions[:, t] = actions
-        for i, env in enumerate(self.venv.envs):
-            obs, r, term, trunc, _ = env.step(self.actions[i, t])
-            if term or (t < self.T - 1 and trunc):
-                raise ValueError(f"the agents here need fixed-horizon episodes of T={self.T} "
-                                 f"steps; an env ended at step {t + 1}")
-            self.rewards[i, t] = r
-            self.states[i, t + 1] = obs
-
-
 def _transition_map(fn, states, actions, rewards=None) -> np.ndarray:
     """Apply a per-transition hook to all (N, T) transitions at once -> (N, T) float."""
     N, T = actions.shape[:2]
@@ -520,7 +500,7 @@ def _inputs_into(out: torch.Tensor, raw: np.ndarray, states: np.ndarray, t: int,
 def _train(env_id, cfg: PPOConfig, seed, env_kwargs, cost_fn, reward_fn, obs_fn, callback):
     torch.manual_seed(seed)
     np.random.seed(seed)
-    runner = InfoFreeRunner(make_vector_env(env_id, cfg.num_envs, **env_kwargs))
+    runner = EpisodeRunner(make_vector_env(env_id, cfg.num_envs, **env_kwargs))
     N, T, k, m = runner.N, runner.T, runner.k, runner.m
     if runner.scaler is None:
         runner.close()
