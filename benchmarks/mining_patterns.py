@@ -302,6 +302,8 @@ def main(argv=None) -> None:
     if args.cost_size < 0 or args.nested_seeds < 0:
         parser.error("--cost-size and --nested-seeds must be >= 0")
     started = time.perf_counter()
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,       # the code run
+                            capture_output=True, text=True).stdout.strip() or "unknown"
     configs = {"default": MiningConfig(progress=False),
                "paper": MiningConfig.paper(progress=False)}
     use_scarlet = not args.no_scarlet and scarlet_available()
@@ -364,8 +366,6 @@ def main(argv=None) -> None:
     nested = nested_rows(args.nested_seeds) if args.nested_seeds else []
     tasks = [] if args.no_tasks else task_rows()
     cost = enumeration_cost(args.cost_size) if args.cost_size else []
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
-                            capture_output=True, text=True).stdout.strip() or "unknown"
     wall = time.perf_counter() - started
     command = " ".join([".venv/bin/python", "benchmarks/mining_patterns.py",
                         *(sys.argv[1:] if argv is None else argv)])
