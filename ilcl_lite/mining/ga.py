@@ -448,7 +448,7 @@ def _smallest_best(results, data: MiningData, config: MiningConfig, ties: int = 
     """The smallest tree of highest fitness among ``results`` (then the largest margin on the
     data, among the first ``ties`` such trees), simplified, thresholds as ``config`` says."""
     results = sorted(results, key=_best_key)
-    tied = [r.formula for r in results[:ties] if _best_key(r) == _best_key(results[0])]
+    tied = [simplify(r.formula) for r in results[:ties] if _best_key(r) == _best_key(results[0])]
     if config.thresholds == "midway":
         tied = [readable_thresholds(phi, data) for phi in tied]
     return max(tied, key=lambda phi: _margin(phi, data)) if len(tied) > 1 else tied[0]
