@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..logic import Always, And, Atom, Eventually, Formula, Next, Or, Release, Until
+from .enumeration import COMMUTATIVE
 from .thresholds import FitResult, MiningData
 
 __all__ = ["discrete_levels", "signature_search", "SignatureSearch"]
@@ -98,7 +99,6 @@ def _release(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 UNARY = ((Next, _next), (Eventually, _eventually), (Always, _always))
 BINARY = ((And, np.bitwise_and), (Or, np.bitwise_or), (Until, _until), (Release, _release))
-COMMUTATIVE = (And, Or)
 
 
 @dataclass
