@@ -1,6 +1,7 @@
-"""Shared by the ILCL benchmarks (``table1.py``, ``ilcl_navigation.py``): one seed's run as a
-JSON record (learned and transferred with resume, so an interrupted benchmark continues where it
-stopped) and the markdown tables of the records.
+"""Shared by the ILCL benchmarks (``table1.py``, ``ilcl_navigation.py``): the seeds of a task
+learned in lockstep and transferred as one ensemble, each seed's run as a JSON record (learned
+and transferred with resume, so an interrupted benchmark continues where it stopped), and the
+markdown tables of the records.
 
 A record: ``{"seed", "task", "run", "selected": {"formula", "formula_unicode", "round", "train",
 "test"}, "oracle": {...the same without "test"}, "test_per_env": {variant: metrics}, "rounds":
@@ -19,7 +20,7 @@ import numpy as np
 
 from ilcl_lite.cli import default_out
 from ilcl_lite.harness import transfer_seconds
-from ilcl_lite.ilcl import ORACLE_LABEL, learn, oracle_selection
+from ilcl_lite.ilcl import ORACLE_LABEL, learn, oracle_selection, transfer
 from ilcl_lite.metrics import Metrics
 
 REPO = Path(__file__).resolve().parents[1]
@@ -43,26 +44,41 @@ def run_folder(task: str, seed: int, budget: str, runs: str | Path = "runs") -> 
     return Path(runs) / default_out(task, seed, budget).relative_to("runs")
 
 
+def task_records(task: str, seeds, budget: str, variants: int | None = None,
+                 runs: str | Path = "runs", progress: bool = False) -> list[dict]:
+    """Learn (resume) the seeds of a task in lockstep (``learn(seeds=...)``: one Logic-CRL
+    ensemble per round) and transfer every (seed, test environment) pair as one ensemble
+    (resume per pair); one record per seed, in the order of ``seeds``, each written to its run
+    folder's ``result.json``."""
+    seeds = [int(s) for s in seeds]
+    outs = [run_folder(task, s, budget, runs) for s in seeds]
+    results = learn(task, budget=budget, seeds=seeds, out_dir=outs[0].parent, resume=True,
+                    progress=progress)
+    transfers = transfer(results, variants=variants, out_dir=outs, progress=progress)
+    records = []
+    for result, tr, out in zip(results, transfers, outs):
+        result.write(out)
+        oracle = oracle_selection(result)
+        wall = sum(h["seconds"] for h in result.history) + transfer_seconds(out)
+        records.append({
+            "seed": result.seed, "task": task, "run": str(out),
+            "selected": {"formula": result.constraint,
+                         "formula_unicode": result.extra["formula_unicode"],
+                         "round": result.selected, "train": metrics(result.metrics["train"]),
+                         "test": metrics(tr["mean"])},
+            "oracle": {"formula": oracle.formula,
+                       "formula_unicode": result.history[oracle.round]["formula_unicode"],
+                       "round": oracle.round, "train": metrics(oracle.metrics)},
+            "test_per_env": {str(v): metrics(m) for v, m in tr["per_env"].items()},
+            "rounds": result.history, "wall_s": float(wall)})
+    return records
+
+
 def seed_record(task: str, seed: int, budget: str, variants: int | None = None,
                 runs: str | Path = "runs", progress: bool = False) -> dict:
-    """Learn (resume) and transfer (resume per test environment) one seed; its record."""
-    out = run_folder(task, seed, budget, runs)
-    result = learn(task, budget=budget, seed=seed, out_dir=out, resume=True, progress=progress)
-    tr = result.transfer(variants=variants, out_dir=out, progress=progress)
-    result.write(out)
-    oracle = oracle_selection(result)
-    wall = sum(h["seconds"] for h in result.history) + transfer_seconds(out)
-    return {
-        "seed": seed, "task": task, "run": str(out),
-        "selected": {"formula": result.constraint,
-                     "formula_unicode": result.extra["formula_unicode"],
-                     "round": result.selected, "train": metrics(result.metrics["train"]),
-                     "test": metrics(tr["mean"])},
-        "oracle": {"formula": oracle.formula,
-                   "formula_unicode": result.history[oracle.round]["formula_unicode"],
-                   "round": oracle.round, "train": metrics(oracle.metrics)},
-        "test_per_env": {str(v): metrics(m) for v, m in tr["per_env"].items()},
-        "rounds": result.history, "wall_s": float(wall)}
+    """:func:`task_records` of one seed: learn (resume) and transfer (resume per test
+    environment) it; its record."""
+    return task_records(task, [seed], budget, variants, runs, progress)[0]
 
 
 def oracle_of(records: list[dict]) -> dict:

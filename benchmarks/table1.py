@@ -1,11 +1,13 @@
 """Table I on all four tasks: ILCL's constraint per task and seed beside the paper's row.
 
-For every task and seed: ``ilcl.learn`` at the budget with resume (``runs/[quick/]<task>/<seed>/``)
-and the transfer of the Eq. (13)-selected constraint to the test environments (resumable per
-environment), then the seed's record (``_ilcl.seed_record``) goes into
-``benchmarks/results/table1.json`` and the table is rewritten, as each seed finishes: an
-interrupted benchmark loses no finished seed, and rerunning it resumes the unfinished one.
-``--jobs 2`` runs two (task, seed) cells at a time in worker processes.
+For every task: ``ilcl.learn(seeds=...)`` at the budget with resume, the games of the seeds in
+lockstep (one Logic-CRL ensemble per round; run folders ``runs/[quick/]<task>/<seed>/``), and the
+transfer of each seed's Eq. (13)-selected constraint to the test environments, every (seed,
+environment) pair a member of one ensemble (resumable per pair); then the seeds' records
+(``_ilcl.task_records``) go into ``benchmarks/results/table1.json`` and the table is rewritten,
+as each task finishes: an interrupted benchmark loses no finished round, transfer pair or task,
+and rerunning it resumes where it stopped.  ``--jobs 2`` runs two tasks at a time in worker
+processes (one process per task).
 
 Two selections are reported everywhere: **Eq. (13)** (the expert-action error, the rule a user
 gets: train and test scores) and **oracle (Table I)**, the paper's protocol for its Table I, the
@@ -38,7 +40,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
-from _ilcl import cell, commit, oracle_of, rounds_table, seed_record, spread, transfer_table
+from _ilcl import cell, commit, oracle_of, rounds_table, spread, task_records, transfer_table
 
 from ilcl_lite.data import load_demos
 from ilcl_lite.ilcl import ORACLE_LABEL
@@ -236,7 +238,8 @@ def main(argv=None) -> None:
     ap.add_argument("--budget", default="paper", choices=("quick", "paper"))
     ap.add_argument("--variants", type=int,
                     help="test environments, the first K (default: the budget's; paper: all)")
-    ap.add_argument("--jobs", type=int, default=1, help="(task, seed) cells run at a time")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="tasks run at a time (each one process, its seeds in lockstep)")
     ap.add_argument("--runs", default="runs", help="root of the run folders (default runs)")
     args = ap.parse_args(argv)
     tasks = list(TASKS) if args.tasks == ["all"] else args.tasks
@@ -248,7 +251,6 @@ def main(argv=None) -> None:
     command = "python benchmarks/table1.py " + " ".join(sys.argv[1:] if argv is None else argv)
     json_path, md_path = paths(args.budget)
     data = load(json_path, args.budget)
-    cells = [(t, s) for t in tasks for s in args.seeds]
     t0 = time.perf_counter()
 
     def done(task: str, record: dict) -> None:
@@ -266,15 +268,19 @@ def main(argv=None) -> None:
               f"{o['train']['rew']:.3f} | {record['wall_s'] / 60:.1f} min "
               f"({(time.perf_counter() - t0) / 60:.1f} min so far)", flush=True)
 
+    if len(set(args.seeds)) != len(args.seeds):
+        ap.error(f"--seeds must be distinct, got {' '.join(map(str, args.seeds))}")
     kw = dict(budget=args.budget, variants=args.variants, runs=args.runs)
     if args.jobs == 1:
-        for task, seed in cells:
-            done(task, seed_record(task, seed, **kw))
+        for task in tasks:
+            for record in task_records(task, args.seeds, **kw):
+                done(task, record)
     else:
         with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(seed_record, task, seed, **kw): task for task, seed in cells}
+            futures = {pool.submit(task_records, task, args.seeds, **kw): task for task in tasks}
             for f in as_completed(futures):
-                done(futures[f], f.result())
+                for record in f.result():
+                    done(futures[f], record)
     for task in tasks:
         for a in data["tasks"][task]["acceptance"]:
             print(f"{task}: {a['target']}: {'met' if a['met'] else 'NOT met'}")

@@ -1,8 +1,8 @@
 """``python -m ilcl_lite``: learn a constraint, transfer it, rescore a run.
 
     python -m ilcl_lite learn --task navigation-gt1 [--method ilcl] [--budget quick|paper]
-                              [--seed 0] [--out DIR] [--resume] [--rounds N]
-                              [--no-transfer]
+                              [--seed 0 | --seeds 0 1 2] [--out DIR] [--resume] [--rounds N]
+                              [--set KEY=VALUE ...] [--no-transfer]
     python -m ilcl_lite evaluate DIR [--n 1000] [--split train|test] [--variant K]
 
 ``learn`` writes ``DIR/result.json`` (the learned formula as parseable text with the env's
@@ -14,6 +14,15 @@ feature names, its unicode form, VR / REW / TR per round and after transfer), fi
 crash ``--resume`` continues from the last finished round; ``--resume --rounds N`` continues a
 finished run for more rounds; deleting ``DIR/round_<k>/`` and resuming computes round k and the
 rounds after it again.
+
+``--set KEY=VALUE`` (repeatable) overrides a field of the method's config over the budget's
+preset, dotted into nested configs (``--set crl.total_steps=2000 --set mining.patience=5``), the
+value a JSON-ish literal checked against the field's type; the overrides are recorded in the
+run folder's ``run.json``: a ``--resume`` without ``--set`` continues with them, one with other
+values is refused.  ``--seeds 0 1 2`` (ILCL and ILCL-Delay) plays the games of the seeds in
+lockstep, one Logic-CRL ensemble per round and one for the transfer of every (seed, test
+environment) pair, into the run folders ``<out>/<seed>`` (default
+``runs/[quick/]<task>/[<method>/]<seed>``, those of ``--seed``).
 
 ``evaluate`` rebuilds an ILCL run from its rounds and rescores the selected policy under GT
 (train split by default), writing ``DIR/evaluation.json``.
@@ -30,6 +39,7 @@ import inspect
 import json
 import logging
 import os
+import shlex
 import sys
 from pathlib import Path
 
@@ -63,13 +73,17 @@ def _flags(args) -> dict[str, str]:
 
 def _resume_command(out: Path) -> str:
     """The ``learn ... --resume`` command that continues the ILCL run in ``out``."""
+    from .configs import flat_sets
+
     try:
         meta = json.loads((out / "run.json").read_text())
         flags = (f" --task {meta['task']}" + ("" if meta["method"] == "ilcl" else
                                               f" --method {meta['method']}")
                  + f" --budget {meta['budget']} --seed {meta['seed']}"
-                 + f" --rounds {meta['config']['rounds']}")
-    except (OSError, ValueError, KeyError, TypeError):          # run.json unreadable
+                 + f" --rounds {meta['config']['rounds']}"
+                 + "".join(f" --set {shlex.quote(x)}"
+                           for x in flat_sets(meta.get("overrides") or {})))
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):   # run.json unreadable
         flags = ""
     return f"`python -m ilcl_lite learn{flags} --out {out} --resume`"
 
@@ -110,16 +124,32 @@ def _figures(result, out: Path) -> None:
 
 
 def _learn(args) -> int:
-    from .methods import get_learn
+    from .configs import SetError, parse_sets
+    from .methods import LOCKSTEP, get_config, get_learn
 
     learn = get_learn(args.method)
     spec = get_task(args.task)
-    out = Path(args.out) if args.out else default_out(spec.name, args.seed, args.budget,
-                                                      args.method)
-    kwargs = dict(budget=args.budget, seed=args.seed, progress=not args.quiet)
+    lockstep = args.seeds is not None
+    if lockstep and args.method not in LOCKSTEP:
+        return _error(f"--seeds: method {args.method!r} learns one seed per run; use --seed")
+    seeds = list(args.seeds) if lockstep else [args.seed]
+    if len(set(seeds)) != len(seeds):
+        return _error(f"--seeds must be distinct, got {' '.join(map(str, seeds))}")
+    root = Path(args.out) if args.out else None
+    if lockstep:
+        root = root or default_out(spec.name, 0, args.budget, args.method).parent
+        outs = [root / str(s) for s in seeds]
+    else:
+        outs = [root or default_out(spec.name, args.seed, args.budget, args.method)]
+    kwargs = dict(budget=args.budget, progress=not args.quiet)
+    if lockstep:
+        kwargs.update(seeds=seeds, out_dir=root)
+    else:
+        kwargs.update(seed=args.seed)
     accepts = inspect.signature(learn).parameters
     if "out_dir" in accepts:
-        kwargs.update(out_dir=out, resume=args.resume)
+        kwargs.setdefault("out_dir", outs[0])
+        kwargs.update(resume=args.resume)
     elif args.resume:
         return _error(f"--resume: method {args.method!r} does not write rounds to resume from")
     if args.rounds is not None:
@@ -128,35 +158,107 @@ def _learn(args) -> int:
         if args.rounds < 1:
             return _error(f"--rounds must be >= 1, got {args.rounds}")
         kwargs.update(rounds=args.rounds)
+    cls, presets = get_config(args.method)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        return _error(f"--out {out}: cannot create the run folder ({e.strerror or e})")
-    if not os.access(out, os.W_OK | os.X_OK):
-        return _error(f"--out {out}: the run folder is not writable")
+        overrides = parse_sets(cls, args.set)
+    except SetError as e:
+        return _error(f"--set {e}")
+    if args.resume and not args.set:
+        try:
+            overrides = parse_sets(cls, _recorded_overrides(outs))
+        except SetError as e:
+            return _error(f"--set {e} (recorded in the run folder's run.json)")
+    problem = _bad_sets(args.method, cls, presets, args.budget, overrides)
+    if problem:
+        return _error(problem)
+    if overrides:
+        kwargs.update(config=overrides)
+    for out in outs:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            return _error(f"--out {out}: cannot create the run folder ({e.strerror or e})")
+        if not os.access(out, os.W_OK | os.X_OK):
+            return _error(f"--out {out}: the run folder is not writable")
+    if "out_dir" not in accepts:               # the run folder records the settings
+        (outs[0] / "run.json").write_text(json.dumps(
+            {"method": args.method, "task": spec.name, "budget": args.budget,
+             "seed": args.seed, **({"overrides": overrides} if overrides else {})},
+            indent=2) + "\n")
     try:
-        result = learn(spec, **kwargs)
+        results = learn(spec, **kwargs)
     except KeyboardInterrupt:
-        done = sorted(out.glob("round_*/round.json"))
-        print(f"\ninterrupted: {len(done)} finished round(s) in {out}; continue with --resume",
-              file=sys.stderr)
+        done = sum(len(list(out.glob("round_*/round.json"))) for out in outs)
+        print(f"\ninterrupted: {done} finished round(s) in {', '.join(map(str, outs))}; "
+              f"continue with --resume", file=sys.stderr)
         return 130
-    print(f"{args.method} on {args.task} ({args.budget}, seed {args.seed}): "
-          f"{result.wall_time:.0f}s")
-    if result.constraint is not None:
-        print(f"learned constraint: {result.extra.get('formula_unicode', result.constraint)}")
-    print(f"ground truth:       {spec.gt_constraint}")
-    print(_metrics_line("train split", result.metrics["train"]))
+    results = results if lockstep else [results]
     if not args.no_transfer:
-        tr = result.transfer(progress=not args.quiet, out_dir=out)
-        for v, m in tr["per_env"].items():
-            print(_metrics_line(f"test env {v}", m))
-        print(_metrics_line("test split (mean)", tr["mean"]))
-    out.mkdir(parents=True, exist_ok=True)
-    path = result.write(out)
-    _figures(result, out)
-    print(f"wrote {path}, figures and trajectories.rrd in {out}")
+        if lockstep:
+            from .ilcl import transfer
+
+            transfers = transfer(results, progress=not args.quiet, out_dir=outs)
+        else:
+            transfers = [results[0].transfer(progress=not args.quiet, out_dir=outs[0])]
+    for i, (result, out) in enumerate(zip(results, outs)):
+        print(f"{args.method} on {args.task} ({args.budget}, seed {result.seed}): "
+              f"{result.wall_time:.0f}s" + (f" (seeds {' '.join(map(str, seeds))} in lockstep)"
+                                            if lockstep else ""))
+        if result.constraint is not None:
+            print(f"learned constraint: {result.extra.get('formula_unicode', result.constraint)}")
+        print(f"ground truth:       {spec.gt_constraint}")
+        print(_metrics_line("train split", result.metrics["train"]))
+        if not args.no_transfer:
+            for v, m in transfers[i]["per_env"].items():
+                print(_metrics_line(f"test env {v}", m))
+            print(_metrics_line("test split (mean)", transfers[i]["mean"]))
+        path = result.write(out)
+        _figures(result, out)
+        print(f"wrote {path}, figures and trajectories.rrd in {out}")
     return 0
+
+
+def _recorded_overrides(outs: list[Path]) -> list[str]:
+    """The ``--set`` items the run folders were started with (their run.json ``overrides``),
+    for a ``--resume`` without ``--set`` (none if no folder holds a readable run.json with
+    them, or the folders differ: learn then names the difference)."""
+    from .configs import flat_sets
+
+    held = []
+    for out in outs:
+        try:
+            held.append(json.loads((out / "run.json").read_text()).get("overrides") or {})
+        except (OSError, ValueError, AttributeError):
+            continue                         # no or a damaged run.json: learn names it
+    if not held or any(h != held[0] for h in held):
+        return []                            # learn refuses the folders that differ
+    return flat_sets(held[0]) if isinstance(held[0], dict) else []
+
+
+def _bad_sets(method: str, cls, presets, budget: str, overrides: dict) -> str | None:
+    """The ``error:`` text of ``--set`` overrides the method's config refuses (naming the key
+    whose value alone is refused), or None."""
+    from .configs import flat_sets, make_config, parse_sets
+
+    def build(o):
+        if method in ("ilcl", "ilcl-delay"):
+            from .ilcl import _config
+
+            return _config(o, budget, method)
+        return make_config(cls, o, budget, presets)
+
+    try:
+        build(overrides)
+        return None
+    except (ValueError, TypeError) as e:
+        whole = str(e)
+    items = flat_sets(overrides)
+    for item in items:
+        try:
+            build(parse_sets(cls, [item]))
+        except (ValueError, TypeError) as e:
+            return f"--set {item}: {e}"
+    return f"--set {' '.join(items)}: {whole}"
 
 
 def _evaluate(args) -> int:
@@ -166,6 +268,13 @@ def _evaluate(args) -> int:
     if not (out / "run.json").exists():
         return _error(f"{out} is not an ILCL run folder (no run.json); give the folder "
                       f"an ILCL `learn` wrote (its --out)")
+    try:
+        method = json.loads((out / "run.json").read_text()).get("method", "ilcl")
+    except (OSError, ValueError, AttributeError):
+        method = "ilcl"                          # load_result names the damaged file
+    if method not in ("ilcl", "ilcl-delay"):
+        return _error(f"{out} is a {method} run folder; evaluate rescores the runs of ILCL "
+                      f"(give the folder an ILCL `learn` wrote)")
     if args.n < 1:
         return _error(f"--n must be >= 1, got {args.n}")
     if args.variant is not None and args.split != "test":
@@ -195,12 +304,21 @@ def main(argv=None) -> int:
     lp.add_argument("--task", required=True, choices=sorted(TASKS))
     lp.add_argument("--method", default="ilcl", choices=list(METHODS))
     lp.add_argument("--budget", default="quick", choices=BUDGETS)
-    lp.add_argument("--seed", type=int, default=0)
+    seed = lp.add_mutually_exclusive_group()
+    seed.add_argument("--seed", type=int, default=0)
+    seed.add_argument("--seeds", type=int, nargs="+",
+                      help="ILCL: the games of these seeds in lockstep (one Logic-CRL ensemble "
+                           "per round), run folders <out>/<seed> (default "
+                           "runs/[quick/]<task>/[<method>/])")
     lp.add_argument("--out", help="run folder (default runs/[quick/]<task>/[<method>/]<seed>)")
     lp.add_argument("--resume", action="store_true", help="continue the rounds in the run folder")
     lp.add_argument("--rounds", type=int,
                     help="N rounds of the game (ILCL; default: the budget's); with --resume a "
                          "finished run continues for more")
+    lp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a field of the method's config (repeatable; dotted into "
+                         "nested configs: --set crl.total_steps=2000 --set mining.patience=5); "
+                         "recorded in run.json, a --resume without --set continues with them")
     lp.add_argument("--no-transfer", action="store_true", help="skip the test-split transfer")
     lp.add_argument("--quiet", action="store_true", help="no progress bars")
     ep = sub.add_parser("evaluate", help="rescore the selected policy of an ILCL run")

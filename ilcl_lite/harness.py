@@ -14,7 +14,8 @@ Every method's ``learn(task, budget=..., seed=..., config=None, progress=True)``
   to 0 (:func:`lower_rewards`; formula in ``ilcl_lite.metrics``);
 - :func:`score_transfer` trains a fresh policy in each fixed test environment with a
   method-provided ``train_fresh(env_kwargs, seed) -> policy`` and scores it there; the summary
-  is the mean over environments of VR, REW and TR.
+  is the mean over environments of VR, REW and TR.  :func:`score_transfers` does it for several
+  runs with all (run, environment) pairs trained in one call (ILCL: one Logic-CRL ensemble).
 
 Budgets are named presets (:data:`BUDGETS`): ``quick`` (minutes on 2 cores, what CI and
 ``make demo`` run) and ``paper`` (the paper's counts).
@@ -36,7 +37,7 @@ from .metrics import Metrics, evaluate
 from .task_specs import TaskSpec, get_task
 
 __all__ = ["BUDGETS", "check_budget", "expert_rewards", "lower_rewards", "score",
-           "score_transfer",
+           "score_transfer", "score_transfers", "transfer_seed",
            "mean_metrics", "metrics_json", "read_transfer_record", "transfer_seconds",
            "differing_keys", "claim_run_folder", "adopt_new_defaults", "read_json",
            "RunFolderError", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED"]
@@ -208,6 +209,38 @@ def mean_metrics(items: list[Metrics]) -> Metrics:
                    tr=float(np.mean([m.tr for m in items])), n=int(sum(m.n for m in items)))
 
 
+def _chosen_variants(spec: TaskSpec, variants) -> list[int]:
+    """The test environments of ``variants``: how many (the first k), which, or None (all)."""
+    n_all = n_test_envs(spec)
+    if variants is None:
+        return list(range(n_all))
+    if isinstance(variants, int):
+        if not 1 <= variants <= n_all:
+            raise ValueError(f"variants must be in 1..{n_all} for {spec.name}, got {variants}")
+        return list(range(variants))
+    chosen = [int(v) for v in variants]
+    bad = [v for v in chosen if not 0 <= v < n_all]
+    if bad or not chosen:
+        raise ValueError(f"test variants of {spec.name} are 0..{n_all - 1}, got {variants}")
+    return chosen
+
+
+def transfer_seed(seed: int, variant: int) -> int:
+    """The training seed of the fresh policy of run ``seed`` in test environment ``variant``."""
+    return seed + 1000 * (variant + 1)
+
+
+def _keep_record(out_dir, split: str, v: int, policy, m: Metrics, seed: int, seconds: float,
+                 **extra) -> None:
+    """``transfer/<split>_<v>.json`` (and ``.pt`` if the policy can ``save``) in ``out_dir``."""
+    folder = Path(out_dir) / "transfer"
+    folder.mkdir(parents=True, exist_ok=True)
+    if hasattr(policy, "save"):
+        policy.save(folder / f"{split}_{v}.pt")
+    (folder / f"{split}_{v}.json").write_text(json.dumps(
+        {**metrics_json(m), "seed": seed, "seconds": seconds, **extra}) + "\n")
+
+
 def score_transfer(train_fresh: Callable[[dict, int], Any], task: str | TaskSpec,
                    split: str = "test",
                    variants: int | list[int] | None = None, n: int = 100, seed: int = 0,
@@ -218,43 +251,69 @@ def score_transfer(train_fresh: Callable[[dict, int], Any], task: str | TaskSpec
     which test environments (default: all).  ``out_dir``: keep each finished environment there
     (``transfer/<split>_<v>.json`` and, if the policy has ``save``, ``<split>_<v>.pt``) and skip
     environments already done, so an interrupted transfer resumes.  Returns ``{"per_env":
-    {variant: Metrics}, "mean": Metrics}``.
+    {variant: Metrics}, "mean": Metrics}``.  :func:`score_transfers` trains several runs'
+    environments as one ensemble.
     """
     spec = get_task(task)
-    n_all = n_test_envs(spec)
-    if variants is None:
-        chosen = list(range(n_all))
-    elif isinstance(variants, int):
-        if not 1 <= variants <= n_all:
-            raise ValueError(f"variants must be in 1..{n_all} for {spec.name}, got {variants}")
-        chosen = list(range(variants))
-    else:
-        chosen = [int(v) for v in variants]
-        bad = [v for v in chosen if not 0 <= v < n_all]
-        if bad or not chosen:
-            raise ValueError(f"test variants of {spec.name} are 0..{n_all - 1}, "
-                             f"got {variants}")
+    chosen = _chosen_variants(spec, variants)
     from tqdm.auto import tqdm
 
-    folder = None if out_dir is None else Path(out_dir) / "transfer"
     per_env = {}
     for v in tqdm(chosen, desc=f"transfer {spec.name}", disable=not progress, leave=False):
-        record = None if folder is None else read_transfer_record(out_dir, v, n, seed, split)
+        record = None if out_dir is None else read_transfer_record(out_dir, v, n, seed, split)
         if record is not None:
             per_env[v] = record[0]
             continue
-        kw = {"split": split, "variant": v}
         t0 = time.perf_counter()
-        policy = train_fresh(kw, seed + 1000 * (v + 1))
+        policy = train_fresh({"split": split, "variant": v}, transfer_seed(seed, v))
         per_env[v] = score(policy, spec, split=split, variant=v, n=n)
-        seconds = time.perf_counter() - t0
-        if folder is not None:
-            folder.mkdir(parents=True, exist_ok=True)
-            if hasattr(policy, "save"):
-                policy.save(folder / f"{split}_{v}.pt")
-            (folder / f"{split}_{v}.json").write_text(json.dumps(
-                {**metrics_json(per_env[v]), "seed": seed, "seconds": seconds}) + "\n")
+        if out_dir is not None:
+            _keep_record(out_dir, split, v, policy, per_env[v], seed, time.perf_counter() - t0)
     return {"per_env": per_env, "mean": mean_metrics(list(per_env.values()))}
+
+
+def score_transfers(train_members: Callable[[list[tuple[int, dict, int]]], list],
+                    task: str | TaskSpec, runs, split: str = "test",
+                    variants: int | list[int] | None = None, n: int = 100) -> list[dict]:
+    """:func:`score_transfer` of several runs with every (run, test environment) pair trained
+    in one call, as the members of one ensemble.
+
+    ``runs``: ``(seed, out_dir or None)`` per run; ``train_members(members) -> policies``, one
+    per member ``(run index, env_kwargs, seed)``.  The pairs a run folder already holds a record
+    of are loaded, not trained (an interrupted transfer resumes per pair); every trained pair is
+    scored and kept in its run's folder as :func:`score_transfer` keeps it, its ``seconds`` the
+    ensemble's training time over its members plus its own scoring, ``ensemble`` the number of
+    members.  Returns one ``{"per_env", "mean"}`` per run.
+    """
+    spec = get_task(task)
+    chosen = _chosen_variants(spec, variants)
+    runs = [(int(seed), out) for seed, out in runs]
+    per_env: list[dict] = [{} for _ in runs]
+    todo = []
+    for i, (seed, out) in enumerate(runs):
+        for v in chosen:
+            record = None if out is None else read_transfer_record(out, v, n, seed, split)
+            if record is None:
+                todo.append((i, v))
+            else:
+                per_env[i][v] = record[0]
+    if todo:
+        t0 = time.perf_counter()
+        policies = list(train_members([(i, {"split": split, "variant": v},
+                                        transfer_seed(runs[i][0], v)) for i, v in todo]))
+        if len(policies) != len(todo):
+            raise ValueError(f"train_members returned {len(policies)} policies for "
+                             f"{len(todo)} members")
+        share = (time.perf_counter() - t0) / len(todo)
+        for (i, v), policy in zip(todo, policies):
+            t1 = time.perf_counter()
+            per_env[i][v] = score(policy, spec, split=split, variant=v, n=n)
+            seed, out = runs[i]
+            if out is not None:
+                _keep_record(out, split, v, policy, per_env[i][v], seed,
+                             share + time.perf_counter() - t1, ensemble=len(todo))
+    return [{"per_env": {v: per[v] for v in chosen},
+             "mean": mean_metrics([per[v] for v in chosen])} for per in per_env]
 
 
 def read_transfer_record(out_dir, variant: int, n: int, seed: int,

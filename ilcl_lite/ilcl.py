@@ -18,7 +18,14 @@ rounds (and seeds); it reads GT, so it is printed as "oracle (Table I)" (:data:`
 next to the Eq. (13) choice, never instead of it.
 
 ``transfer(result, task, split="test")`` trains a fresh Logic-CRL policy under the selected
-constraint in each fixed test environment and scores VR / REW / TR against GT there.
+constraint in each fixed test environment and scores VR / REW / TR against GT there; the
+environments (and, for the results of several seeds, every (seed, environment) pair) are the
+members of one Logic-CRL ensemble (``rl.train`` with a list of seeds).
+
+``learn(task, seeds=[0, 1, 2])`` plays the games of the seeds in lockstep: every round mines
+per seed, then one Logic-CRL ensemble trains the round's policies of all seeds (a member per
+seed, its own formula, replay initialisation and round seed), into the same per-seed run
+folders ``learn(seed=s)`` writes.  ``learn(seed=s)`` is the lockstep game of one seed.
 
 Every round is written to ``out_dir`` (``round_<k>/``: ``policy.pt``, ``samples.npz``,
 ``round.json``, written last) as soon as it finishes, so a crash or Ctrl-C loses at most the round
@@ -56,7 +63,12 @@ Choices the paper leaves open, pinned here:
 - Per-round scores (VR / REW / TR under GT) use ``n_eval`` deterministic episodes of the train
   split, the same evaluation the harness applies to every method.
 - Seeds: round k trains with ``seed * 1000 + k`` and mines with ``seed * 1000 + k``; transfer to
-  test environment v trains with ``seed + 1000 (v + 1)``.
+  test environment v trains with ``seed + 1000 (v + 1)``.  In an ensemble the actors' sampling
+  noise is one stream seeded by the first member (``rl.sac_lagrangian``), so a lockstep round
+  of seed s (or a transfer pair) depends on the members it trained with: ``round.json`` records
+  them (``lockstep_seeds``), a transfer record its ``ensemble`` size.  A resumed lockstep run
+  whose seeds stand at different rounds plays the laggards' rounds first, each round with the
+  seeds at that round.
 """
 
 from __future__ import annotations
@@ -74,13 +86,14 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from .configs import make_config, merge
 from .data import load_demos
-from .harness import (MethodResult, RunFolderError, adopt_new_defaults, check_budget,
-                      claim_run_folder, metrics_json, read_json, score)
+from .harness import (MethodResult, RunFolderError, adopt_new_defaults, claim_run_folder,
+                      metrics_json, read_json, score, score_transfers)
 from .logic import TRUE, Formula, parse, pretty, robustness, to_text
 from .metrics import Metrics
 from .mining import MiningConfig, mine
-from .rl import CRLConfig, Policy, train
+from .rl import CRLConfig, PerMember, Policy, train
 from .task_specs import TaskSpec, get_task
 
 __all__ = ["ILCLConfig", "ILCLResult", "Round", "Choice", "learn", "learn_delay", "transfer",
@@ -100,7 +113,8 @@ ORACLE_LABEL = "oracle (Table I)"
 
 @dataclass
 class ILCLConfig:
-    """Hyper-parameters of the two-player game; ``ILCLConfig.preset(budget)`` for the presets."""
+    """Hyper-parameters of the two-player game (defaults: the ``paper`` budget; :data:`PRESETS`
+    and ``configs.make_config`` build a budget's)."""
 
     rounds: int = 5
     """N: alternations of GA-TL-Mining and Logic-CRL after the reward-only policy."""
@@ -142,27 +156,25 @@ class ILCLConfig:
         if isinstance(self.dims, str) and self.dims not in ("gt", "all"):
             raise ValueError(f"ILCLConfig.dims must be 'gt', 'all' or indices, got {self.dims!r}")
 
-    @classmethod
-    def preset(cls, budget: str = "paper", delay: bool = False) -> "ILCLConfig":
-        """``quick`` (a few minutes on 2 cores; CI and ``make demo``) or ``paper``."""
-        check_budget(budget)
-        cfg = cls()
-        if budget == "quick":
-            cfg = replace(cfg, rounds=2, n_learner=40, n_eval=100, select_samples=4,
-                          mining=replace(cfg.mining, n_random=40, max_generations=2),
-                          crl=replace(cfg.crl, total_steps=12_000),
-                          reward_only_steps=6_000,
-                          transfer_crl=replace(cfg.transfer_crl, total_steps=8_000),
-                          transfer_variants=1, n_transfer_eval=50)
-        if delay:
-            cfg = replace(cfg, crl=replace(cfg.crl, delay=True),
-                          transfer_crl=replace(cfg.transfer_crl, delay=True))
-        return cfg
-
     def to_json(self) -> dict:
         out = dataclasses.asdict(self)
         out["dims"] = list(self.dims) if not isinstance(self.dims, str) else self.dims
         return out
+
+
+PRESETS = {
+    "quick": {"rounds": 2, "n_learner": 40, "n_eval": 100, "select_samples": 4,
+              "mining": {"n_random": 40, "max_generations": 2}, "crl": {"total_steps": 12_000},
+              "reward_only_steps": 6_000, "transfer_crl": {"total_steps": 8_000},
+              "transfer_variants": 1, "n_transfer_eval": 50},
+    "paper": {},
+}
+"""Budget presets of ILCL (``configs.make_config``): ``quick`` (a few minutes on 2 cores; CI and
+``make demo``), ``paper`` (the defaults)."""
+DELAY = {"crl": {"delay": True}, "transfer_crl": {"delay": True}}
+"""ILCL-Delay's overrides: the trajectory cost charged at the last step only."""
+DELAY_PRESETS = {budget: merge(p, DELAY) for budget, p in PRESETS.items()}
+"""Budget presets of ILCL-Delay: :data:`PRESETS` with :data:`DELAY`."""
 
 
 @dataclass
@@ -212,10 +224,11 @@ class ILCLResult(MethodResult):
     def transfer(self, split: str = "test", variants=None, n: int | None = None,
                  progress: bool = True, out_dir=None) -> dict:
         """Fresh Logic-CRL policies under the selected constraint in the test environments
-        (default: the config's ``transfer_variants`` and ``n_transfer_eval``), scored there."""
-        cfg = self.config or ILCLConfig()
-        return super().transfer(split, cfg.transfer_variants if variants is None else variants,
-                                cfg.n_transfer_eval if n is None else n, progress, out_dir)
+        (default: the config's ``transfer_variants`` and ``n_transfer_eval``), trained as one
+        ensemble (a member per environment) and scored there (``out_dir``: keep/resume per
+        environment, ``harness.score_transfers``)."""
+        return transfer([self], split=split, variants=variants, n=n, progress=progress,
+                        out_dir=[out_dir])[0]
 
 
 # ---------------------------------------------------------------------------------------
@@ -375,8 +388,10 @@ def mine_round(cfg: ILCLConfig, task: str | TaskSpec, expert_states, learner_sta
                 seed_formulas=list(earlier), dims=_mining_dims(cfg, spec))
 
 
-def _save_round(out: Path, r: Round, samples, reference, names) -> None:
-    """``reference``: the expert's return (N,) from each sample's initial state, or None."""
+def _save_round(out: Path, r: Round, samples, reference, names,
+                lockstep: Sequence[int] = ()) -> None:
+    """``reference``: the expert's return (N,) from each sample's initial state, or None;
+    ``lockstep``: the seeds whose games trained this round as one ensemble."""
     d = out / f"round_{r.k}"
     d.mkdir(parents=True, exist_ok=True)
     r.policy.save(d / "policy.pt")
@@ -387,7 +402,8 @@ def _save_round(out: Path, r: Round, samples, reference, names) -> None:
             "VR": r.metrics.vr, "REW": r.metrics.rew, "TR": r.metrics.tr, "n": r.metrics.n,
             "action_error": r.action_error, "n_learner_total": r.n_learner_total,
             "n_mined": r.n_mined, "n_above_expert": r.n_above_expert,
-            "seconds": r.seconds, "mining_seconds": r.mining_seconds}
+            "seconds": r.seconds, "mining_seconds": r.mining_seconds,
+            "lockstep_seeds": [int(x) for x in lockstep]}
     (d / "round.json").write_text(json.dumps(info, indent=2) + "\n")     # written last: the marker
 
 
@@ -448,84 +464,167 @@ def _recompute_after(out: Path, k: int) -> None:
         (out / f"round_{j}" / "round.json").unlink()
 
 
+def _config(config, budget: str, method: str) -> ILCLConfig:
+    """The config of a run: ``config`` (None, a dict of overrides, an instance) over the
+    method's budget preset (:data:`PRESETS`, ILCL-Delay's :data:`DELAY_PRESETS`)."""
+    cfg = make_config(ILCLConfig, config, budget,
+                      DELAY_PRESETS if method == "ilcl-delay" else PRESETS)
+    if method == "ilcl-delay" and not (cfg.crl.delay and cfg.transfer_crl.delay):
+        raise ValueError("ilcl-delay charges the trajectory cost at the last step: its "
+                         "crl.delay and transfer_crl.delay stay True")
+    return cfg
+
+
+@dataclass
+class _Game:
+    """One seed's game in a lockstep run: its run folder and the rounds played so far."""
+
+    seed: int
+    out: Path | None
+    rounds: list[Round] = field(default_factory=list)
+    learner: list = field(default_factory=list)        # Xi_{1:k}: (states, actions, rewards)
+    reference: list = field(default_factory=list)      # the expert's return per trajectory
+
+    @property
+    def k(self) -> int:
+        """The next round to play."""
+        return len(self.rounds)
+
+
 def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: int = 0,
-          config: ILCLConfig | None = None, progress: bool = True, out_dir=None,
-          resume: bool = False, method: str = "ilcl", rounds: int | None = None) -> ILCLResult:
+          config: ILCLConfig | Mapping | None = None, progress: bool = True, out_dir=None,
+          resume: bool = False, method: str = "ilcl", rounds: int | None = None,
+          seeds: Sequence[int] | None = None) -> ILCLResult | list[ILCLResult]:
     """Run ILCL on ``task``; returns the ``ILCLResult`` (selected constraint, policy, history).
 
-    ``config`` overrides the ``budget`` preset, ``rounds`` (N) the config's.  ``out_dir``: write
-    every finished round there; ``resume``: continue from the rounds already in ``out_dir`` (same
-    settings required, except that a run may continue for more rounds than it was started with;
-    see the module docstring for missing and damaged rounds).  A folder that cannot serve the
-    call raises a :class:`~ilcl_lite.harness.RunFolderError`.
+    ``config``: None, a dict of overrides (nested for ``crl``, ``mining``, ..., what ``--set``
+    builds) or an ``ILCLConfig``, over the ``budget`` preset (:data:`PRESETS`); ``rounds`` (N)
+    overrides the config's.  ``out_dir``: write every finished round there; ``resume``: continue
+    from the rounds already in ``out_dir`` (same settings required, except that a run may
+    continue for more rounds than it was started with; see the module docstring for missing and
+    damaged rounds).  A folder that cannot serve the call raises a
+    :class:`~ilcl_lite.harness.RunFolderError`.
+
+    ``seeds=[0, 1, 2]`` plays the games of all seeds in lockstep: every round mines per seed,
+    then trains one Logic-CRL ensemble (``rl.train`` with one member per seed) for all of them;
+    ``out_dir`` is then the root of the per-seed run folders ``out_dir/<seed>`` (each the folder
+    ``learn(seed=s)`` writes) and a list of results (in the order of ``seeds``) is returned.
+    Seeds that resume at different rounds are brought up one round at a time, the laggards
+    first; seeds at the same round train together.  A member's RL depends on its ensemble (the
+    actors' sampling noise is one stream, ``rl.sac_lagrangian``): round k of seed s in lockstep
+    is not the round of ``learn(seed=s)``; ``round.json`` records the seeds it trained with.
     """
     spec = get_task(task)
-    cfg = config or ILCLConfig.preset(budget, delay=method == "ilcl-delay")
+    cfg = _config(config, budget, method)
     if rounds is not None:
         cfg = replace(cfg, rounds=rounds)
-    names = spec.feature_names
+    many = seeds is not None
+    if many:
+        seeds = [int(s) for s in seeds]
+        if not seeds or len(set(seeds)) != len(seeds):
+            raise ValueError(f"seeds must be distinct and at least one, got {seeds}")
+    else:
+        seeds = [int(seed)]
     demos = load_demos(spec.name)
-    out = Path(out_dir) if out_dir is not None else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        meta = {"method": method, "task": spec.name, "budget": budget, "seed": seed,
-                "config": cfg.to_json(), "demos": demos.fingerprint()}
-        if resume:
-            advice = ("use {out_dir} for this run" if _finished_rounds(out)
-                      else "drop {resume} to start it again, or use {out_dir}")
-            adopt_new_defaults(out, meta, {"config": ILCLConfig().to_json()}, advice)
-            _allow_more_rounds(out, meta)
-            claim_run_folder(out, meta, advice)
-        else:
-            if _finished_rounds(out):
-                raise RunFolderError(f"{out} already holds finished rounds",
-                                     "add {resume} to continue them, or {out_dir} for a new run")
-            (out / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
-    t_start = time.perf_counter()
-    rounds: list[Round] = []
-    learner: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []   # Xi_{1:k}
-    reference: list[np.ndarray | None] = []        # the expert's return from each initial state
-    bar = tqdm(total=cfg.rounds + 1, desc=f"ILCL {spec.name}", disable=not progress,
-               unit="round")
-
-    def finish(r: Round, samples, ref):
-        rounds.append(r)
-        learner.append(samples)
-        reference.append(ref)
+    games = []
+    for s in seeds:
+        out = None if out_dir is None else Path(out_dir) / str(s) if many else Path(out_dir)
+        games.append(_Game(s, out))
         if out is not None:
-            _save_round(out, r, samples, ref, names)
-        bar.update(1)
-        bar.set_postfix(phi=pretty(r.formula, names)[:40], VR=f"{r.metrics.vr:.0f}%",
-                        REW=f"{r.metrics.rew:.2f}")
+            _claim(out, method, spec, budget, s, cfg, config, demos, resume)
+    t_start = time.perf_counter()
+    names = spec.feature_names
+    bar = tqdm(total=(cfg.rounds + 1) * len(games), desc=f"ILCL {spec.name}",
+               disable=not progress, unit="round")
+    for g in games:
+        if g.out is not None and resume:
+            while g.k <= cfg.rounds and (loaded := _load_round(g.out, g.k, names,
+                                                               cfg.learner_filter)):
+                _finish(g, *loaded, names, bar, save=False)
+            if g.k <= cfg.rounds:                          # the first missing round
+                _recompute_after(g.out, g.k)
+    while True:
+        todo = [g for g in games if g.k <= cfg.rounds]
+        if not todo:
+            break
+        k = min(g.k for g in todo)                         # the laggards first
+        _play_round([g for g in todo if g.k == k], k, cfg, spec, demos, progress, bar)
+    bar.close()
+    wall = time.perf_counter() - t_start
+    results = [_result(method, spec, g.seed, budget, cfg, g.rounds, wall) for g in games]
+    return results if many else results[0]
 
-    resuming = out is not None and resume
-    for k in range(cfg.rounds + 1):
-        loaded = _load_round(out, k, names, cfg.learner_filter) if resuming else None
-        if loaded is not None:
-            finish(*loaded)
-            continue
-        if resuming:                                   # the first missing round
-            _recompute_after(out, k)
-            resuming = False
+
+def _claim(out: Path, method: str, spec: TaskSpec, budget: str, seed: int, cfg: ILCLConfig,
+           config, demos, resume: bool) -> None:
+    """Write (or, with ``resume``, check) the run folder's ``run.json``: the settings of the run,
+    with the ``overrides`` dict when ``config`` is one (what ``--set`` gives)."""
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {"method": method, "task": spec.name, "budget": budget, "seed": seed,
+            "config": cfg.to_json(), "demos": demos.fingerprint()}
+    if isinstance(config, Mapping) and config:
+        meta["overrides"] = json.loads(json.dumps(config))
+    if resume:
+        advice = ("use {out_dir} for this run" if _finished_rounds(out)
+                  else "drop {resume} to start it again, or use {out_dir}")
+        adopt_new_defaults(out, meta, {"config": ILCLConfig().to_json()}, advice)
+        _allow_more_rounds(out, meta)
+        claim_run_folder(out, meta, advice)
+    else:
+        if _finished_rounds(out):
+            raise RunFolderError(f"{out} already holds finished rounds",
+                                 "add {resume} to continue them, or {out_dir} for a new run")
+        (out / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
+
+
+def _finish(g: _Game, r: Round, samples, ref, names, bar, save: bool = True,
+            lockstep: Sequence[int] = ()) -> None:
+    """Round ``r`` of game ``g`` is done: into its history and learner set (and its folder)."""
+    g.rounds.append(r)
+    g.learner.append(samples)
+    g.reference.append(ref)
+    if save and g.out is not None:
+        _save_round(g.out, r, samples, ref, names, lockstep)
+    bar.update(1)
+    bar.set_postfix(seed=g.seed, phi=pretty(r.formula, names)[:40], VR=f"{r.metrics.vr:.0f}%",
+                    REW=f"{r.metrics.rew:.2f}")
+
+
+def _play_round(group: list[_Game], k: int, cfg: ILCLConfig, spec: TaskSpec, demos,
+                progress: bool, bar) -> None:
+    """Round ``k`` of every game of ``group`` (all at round k): mining per seed (Eq. 4), one
+    Logic-CRL ensemble for all (Eq. 5), then each seed's learner samples, scores and Eq. (13)
+    error, in the order of the group."""
+    names = spec.feature_names
+    phis, fits, mining_s, feasible, n_mined = [], [], [], [], []
+    for g in group:
         t0 = time.perf_counter()
-        crl_seed = round_seed(seed, k)
         if k == 0:                                     # pi_1: reward only
-            phi, fit, mining_s = TRUE, math.nan, 0.0
-            crl = replace(cfg.crl, lagrangian="none", total_steps=cfg.reward_only_steps,
-                          progress=progress)
-            feasible, n_mined = None, None
-        else:                                          # Eq. (4): mine against Xi_{1:k}
-            states = mining_set(learner, reference, cfg.learner_filter, k)
-            n_mined = len(states)
-            res = mine_round(cfg, spec, demos.states, states, seed, k,
-                             [r.formula for r in rounds[1:]], progress)
-            phi, fit, mining_s = res.formula, float(res.fitness), time.perf_counter() - t0
-            if not np.all(np.atleast_1d(robustness(phi, demos.states)) > 0):
-                raise RuntimeError(f"round {k}: mining returned {to_text(phi, names)!r}, which "
-                                   f"violates a demonstration (fitness {fit})")
-            crl = replace(cfg.crl, progress=progress)
-            feasible = [_Traj(*s) for s in learner]
-        policy = train(spec.env_id, phi, crl, demos=demos, feasible=feasible, seed=crl_seed)
+            phis.append(TRUE), fits.append(math.nan), mining_s.append(0.0)
+            feasible.append(None), n_mined.append(None)
+            continue
+        states = mining_set(g.learner, g.reference, cfg.learner_filter, k)  # Eq. (4): Xi_{1:k}
+        res = mine_round(cfg, spec, demos.states, states, g.seed, k,
+                         [r.formula for r in g.rounds[1:]], progress)
+        phi, fit = res.formula, float(res.fitness)
+        if not np.all(np.atleast_1d(robustness(phi, demos.states)) > 0):
+            raise RuntimeError(f"round {k} of seed {g.seed}: mining returned "
+                               f"{to_text(phi, names)!r}, which violates a demonstration "
+                               f"(fitness {fit})")
+        phis.append(phi), fits.append(fit), mining_s.append(time.perf_counter() - t0)
+        feasible.append([_Traj(*s) for s in g.learner]), n_mined.append(len(states))
+    if k == 0:
+        crl = replace(cfg.crl, lagrangian="none", total_steps=cfg.reward_only_steps,
+                      progress=progress)
+    else:
+        crl = replace(cfg.crl, progress=progress)
+    crl_seeds = [round_seed(g.seed, k) for g in group]
+    t0 = time.perf_counter()
+    policies = train(spec.env_id, phis, crl, demos=demos, feasible=PerMember(feasible),
+                     seed=crl_seeds)
+    train_s = (time.perf_counter() - t0) / len(group)
+    for i, (g, policy, crl_seed) in enumerate(zip(group, policies, crl_seeds)):
+        t0 = time.perf_counter()
         ro = policy.sample(cfg.n_learner, seed=crl_seed + 500, deterministic=False,
                            num_envs=LEARNER_ENVS)
         keep = ro.rho > 0                              # zero violations of the policy's phi
@@ -533,18 +632,17 @@ def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: 
         ref = _reference(spec, ro.states[:, 0], crl_seed + 500, cfg.learner_filter)
         ref = None if ref is None else ref[keep]
         above = None if ref is None else int(learner_mask(samples[2].sum(axis=1), ref).sum())
-        r = Round(k=k, formula=phi, fitness=fit, policy=policy, metrics=score(
+        r = Round(k=k, formula=phis[i], fitness=fits[i], policy=policy, metrics=score(
             policy, spec, n=cfg.n_eval), action_error=expert_action_error(
             policy, demos, cfg.select_samples, seed=crl_seed),
-            n_learner_total=int(sum(len(s[0]) for s in learner) + len(samples[0])),
-            seconds=time.perf_counter() - t0, mining_seconds=mining_s, n_mined=n_mined,
-            n_above_expert=above)
-        log.info("round %d: %s fitness %.3f VR %.1f%% REW %.3f error %.4f mined %s, %s of %d "
-                 "above the expert (%.0fs)", k, to_text(phi, names), fit, r.metrics.vr,
-                 r.metrics.rew, r.action_error, n_mined, above, len(samples[0]), r.seconds)
-        finish(r, samples, ref)
-    bar.close()
-    return _result(method, spec, seed, budget, cfg, rounds, time.perf_counter() - t_start)
+            n_learner_total=int(sum(len(s[0]) for s in g.learner) + len(samples[0])),
+            seconds=mining_s[i] + train_s + time.perf_counter() - t0,
+            mining_seconds=mining_s[i], n_mined=n_mined[i], n_above_expert=above)
+        log.info("seed %d round %d: %s fitness %.3f VR %.1f%% REW %.3f error %.4f mined %s, "
+                 "%s of %d above the expert (%.0fs)", g.seed, k, to_text(phis[i], names),
+                 fits[i], r.metrics.vr, r.metrics.rew, r.action_error, n_mined[i], above,
+                 len(samples[0]), r.seconds)
+        _finish(g, r, samples, ref, names, bar, lockstep=[x.seed for x in group])
 
 
 def _reference(spec: TaskSpec, initial_states, seed: int, required: bool):
@@ -586,14 +684,16 @@ def mining_set(learner, reference, learner_filter: bool, k: int) -> np.ndarray:
 
 
 def learn_delay(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: int = 0,
-                config: ILCLConfig | None = None, progress: bool = True, out_dir=None,
-                resume: bool = False, rounds: int | None = None) -> ILCLResult:
-    """ILCL-Delay: ILCL with the trajectory cost charged at the last step only (ablation)."""
-    if config is not None and not config.crl.delay:
+                config: ILCLConfig | Mapping | None = None, progress: bool = True, out_dir=None,
+                resume: bool = False, rounds: int | None = None,
+                seeds: Sequence[int] | None = None) -> ILCLResult | list[ILCLResult]:
+    """ILCL-Delay: ILCL with the trajectory cost charged at the last step only (ablation); its
+    presets are :data:`DELAY_PRESETS` (an ``ILCLConfig`` given is switched to the delay)."""
+    if isinstance(config, ILCLConfig) and not config.crl.delay:
         config = replace(config, crl=replace(config.crl, delay=True),
                          transfer_crl=replace(config.transfer_crl, delay=True))
     return learn(task, budget, seed, config, progress, out_dir, resume, method="ilcl-delay",
-                 rounds=rounds)
+                 rounds=rounds, seeds=seeds)
 
 
 def _allow_more_rounds(out: Path, meta: dict) -> None:
@@ -663,18 +763,50 @@ def _result(method: str, spec: TaskSpec, seed: int, budget: str, cfg: ILCLConfig
     return result
 
 
-def transfer(result: ILCLResult, task: str | TaskSpec | None = None, split: str = "test",
-             progress: bool = True, out_dir=None) -> dict:
+def transfer(result, task: str | TaskSpec | None = None, split: str = "test",
+             progress: bool = True, out_dir=None, variants=None, n: int | None = None):
     """Fresh Logic-CRL policies under ``result``'s constraint in the test environments of
     ``task`` (default: the task it was learned on), scored against GT there.
 
-    Returns (and stores as ``result.transfer_result``) ``{"per_env": {variant: Metrics},
-    "mean": Metrics}``.
+    ``result``: an ``ILCLResult`` or a list of them (the seeds of a lockstep ``learn``, one
+    task and one ``transfer_crl``); every (seed, test environment) pair is a member of one
+    Logic-CRL ensemble (its seed's selected formula, that environment, seed ``seed + 1000 (v +
+    1)``).  ``out_dir``: a folder (a list of folders, one per result) to keep and resume the
+    pairs in; ``variants`` / ``n``: default the config's ``transfer_variants`` and
+    ``n_transfer_eval``.  Returns (and stores as ``result.transfer_result``) ``{"per_env":
+    {variant: Metrics}, "mean": Metrics}``, a list of them for a list of results.
     """
-    if task is not None and get_task(task).name != result.task:
-        raise ValueError(f"the result was learned on {result.task!r}; transfer goes to the test "
+    many = not isinstance(result, ILCLResult)
+    results = list(result) if many else [result]
+    outs = list(out_dir) if isinstance(out_dir, (list, tuple)) else [out_dir] * len(results)
+    if not results or len(outs) != len(results):
+        raise ValueError(f"transfer: {len(results)} results and {len(outs)} out_dirs")
+    if len({r.task for r in results}) != 1:
+        raise ValueError(f"transfer: results of several tasks {sorted({r.task for r in results})}")
+    spec = get_task(results[0].task)
+    if task is not None and get_task(task).name != spec.name:
+        raise ValueError(f"the result was learned on {spec.name!r}; transfer goes to the test "
                          f"environments of that task, got task={get_task(task).name!r}")
-    return result.transfer(split=split, progress=progress, out_dir=out_dir)
+    cfgs = [r.config or ILCLConfig() for r in results]
+    if any(c.transfer_crl != cfgs[0].transfer_crl or
+           c.transfer_variants != cfgs[0].transfer_variants or
+           c.n_transfer_eval != cfgs[0].n_transfer_eval for c in cfgs):
+        raise ValueError("transfer: the results differ in transfer_crl, transfer_variants or "
+                         "n_transfer_eval; transfer them one at a time")
+    crl = replace(cfgs[0].transfer_crl, progress=progress)
+    formulas = [r.formula for r in results]
+
+    def train_members(members) -> list[Policy]:
+        return train(spec.env_id, [formulas[i] for i, _, _ in members], crl,
+                     seed=[s for _, _, s in members], env_kwargs=[kw for _, kw, _ in members])
+
+    out = score_transfers(train_members, spec, [(r.seed, o) for r, o in zip(results, outs)],
+                          split=split,
+                          variants=cfgs[0].transfer_variants if variants is None else variants,
+                          n=cfgs[0].n_transfer_eval if n is None else n)
+    for r, tr in zip(results, out):
+        r.transfer_result = tr
+    return out if many else out[0]
 
 
 def load_result(out_dir) -> ILCLResult:

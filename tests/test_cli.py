@@ -14,7 +14,8 @@ import pytest
 from ilcl_lite import cli, ilcl
 from ilcl_lite.cli import default_out
 from ilcl_lite.data import load_demos
-from ilcl_lite.ilcl import ILCLConfig
+from ilcl_lite.configs import make_config
+from ilcl_lite.ilcl import PRESETS, ILCLConfig
 from ilcl_lite.logic import parse
 from ilcl_lite.task_specs import get_task
 
@@ -94,11 +95,14 @@ def no_training(monkeypatch):
     monkeypatch.setattr(ilcl, "train", train)
 
 
-def _fake_run(folder: Path, finished: int) -> Path:
-    """A quick ILCL run folder of TASK, seed 0, as learn's checks see it: its run.json and the
-    round.json markers of rounds 0..finished-1 (no policies)."""
+def _fake_run(folder: Path, finished: int, overrides: dict | None = None) -> Path:
+    """A quick ILCL run folder of TASK, seed 0, as learn's checks see it: its run.json (with the
+    ``overrides`` a --set gave) and the round.json markers of rounds 0..finished-1 (no
+    policies)."""
     meta = {"method": "ilcl", "task": TASK, "budget": "quick", "seed": 0,
-            "config": ILCLConfig.preset("quick").to_json(), "demos": load_demos(TASK).fingerprint()}
+            "config": make_config(ILCLConfig, overrides, "quick", PRESETS).to_json(),
+            "demos": load_demos(TASK).fingerprint(), **({"overrides": overrides} if overrides
+                                                         else {})}
     folder.mkdir(parents=True)
     (folder / "run.json").write_text(json.dumps(meta))
     for k in range(finished):
@@ -233,3 +237,87 @@ def test_a_run_from_before_a_new_setting_resumes(run_copy, no_training):
     (run_copy / "run.json").write_text(json.dumps(meta))
     result = ilcl.learn(TASK, out_dir=run_copy, resume=True, progress=False)
     assert len(result.rounds) == result.config.rounds + 1
+
+
+# -- --set and --seeds -----------------------------------------------------------------------
+def test_a_bad_set_is_one_line_naming_set_and_the_key(capsys, tmp_path, no_training):
+    out = ["--task", TASK, "--out", str(tmp_path / "run")]
+    for given, line in [
+            ("crl.total_stepz=5", "error: --set crl.total_stepz: ILCLConfig.crl has no field "
+                                  "'total_stepz' (fields: total_steps,"),
+            ("crl.total_steps=2.5", "error: --set crl.total_steps: bad value '2.5': expected an "
+                                    "integer"),
+            ("rounds=0", "error: --set rounds=0: ILCLConfig.rounds must be >= 1, got 0"),
+            ("crl=5", "error: --set crl: is a group of settings; set its fields"),
+            ("learner_filter=yes", "error: --set learner_filter: bad value 'yes': expected true "
+                                   "or false"),
+            ("rounds", "error: --set rounds: expected key=value")]:
+        assert _error_line(capsys, "learn", *out, "--set", given).startswith(line), given
+    line = _error_line(capsys, "learn", *out, "--method", "icrl", "--set", "ppo.lr=fast")
+    assert line.startswith("error: --set ppo.lr: bad value 'fast': expected a number")
+    line = _error_line(capsys, "learn", *out, "--method", "ilcl-delay", "--set", "crl.delay=0")
+    assert line.startswith("error: --set crl.delay: bad value '0'")
+    line = _error_line(capsys, "learn", *out, "--method", "ilcl-delay", "--set",
+                       "crl.delay=false")
+    assert line.startswith("error: --set crl.delay=false: ilcl-delay charges")
+    assert not (tmp_path / "run" / "run.json").exists()
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_set_builds_the_config_dict_and_seeds_the_lockstep_call(monkeypatch, tmp_path):
+    calls = []
+
+    def learn(task, budget="quick", seed=0, config=None, progress=True, out_dir=None,
+              resume=False, rounds=None, seeds=None):
+        calls.append(dict(config=config, seeds=seeds, seed=seed, out_dir=out_dir))
+        raise _Stop
+    monkeypatch.setattr(ilcl, "learn", learn)
+    with pytest.raises(_Stop):
+        cli.main(["learn", "--task", TASK, "--out", str(tmp_path), "--set",
+                  "crl.total_steps=2000", "--set", "mining.patience=5", "--set", "dims=[0, 2]",
+                  "--set", "mining.seconds=None", "--seeds", "0", "1"])
+    assert calls == [dict(config={"crl": {"total_steps": 2000},
+                                  "mining": {"patience": 5, "seconds": None}, "dims": (0, 2)},
+                          seeds=[0, 1], seed=0, out_dir=tmp_path)]
+
+
+def test_a_baseline_records_its_set_in_run_json(monkeypatch, tmp_path):
+    from ilcl_lite.baselines import icrl
+
+    def learn(task, budget="quick", seed=0, config=None, progress=True):
+        raise _Stop
+    monkeypatch.setattr(icrl, "learn", learn)
+    with pytest.raises(_Stop):
+        cli.main(["learn", "--method", "icrl", "--task", TASK, "--seed", "3", "--out",
+                  str(tmp_path), "--set", "ppo.lr=1e-3", "--set", "ppo.hidden=[32,32]"])
+    assert json.loads((tmp_path / "run.json").read_text()) == {
+        "method": "icrl", "task": TASK, "budget": "quick", "seed": 3,
+        "overrides": {"ppo": {"lr": 1e-3, "hidden": [32, 32]}}}
+
+
+def test_a_run_resumes_with_its_set_and_refuses_other_values(capsys, tmp_path, no_training):
+    run = _fake_run(tmp_path / "run", finished=1, overrides={"crl": {"total_steps": 2000}})
+    resume = ["learn", "--task", TASK, "--resume", "--quiet", "--out", str(run)]
+    line = _error_line(capsys, *resume)              # its --set: settings match, round 0 read
+    assert line.startswith(f"error: {run / 'round_0' / 'round.json'} is damaged")
+    line = _error_line(capsys, *resume, "--set", "crl.total_steps=2000")
+    assert line.startswith(f"error: {run / 'round_0' / 'round.json'} is damaged")
+    line = _error_line(capsys, *resume, "--set", "crl.total_steps=3000")
+    assert "different settings (config, overrides)" in line
+    plain = _fake_run(tmp_path / "plain", finished=1)
+    line = _error_line(capsys, "learn", "--task", TASK, "--resume", "--out", str(plain),
+                       "--set", "crl.total_steps=2000")
+    assert "different settings (config, overrides)" in line
+    line = _error_line(capsys, "evaluate", str(run))
+    assert "--rounds 2 --set crl.total_steps=2000 --out" in line
+
+
+def test_seeds_are_for_the_lockstep_methods(capsys, tmp_path, no_training):
+    line = _error_line(capsys, "learn", "--task", TASK, "--method", "icrl", "--seeds", "0", "1")
+    assert line == "error: --seeds: method 'icrl' learns one seed per run; use --seed"
+    line = _error_line(capsys, "learn", "--task", TASK, "--seeds", "1", "1")
+    assert line == "error: --seeds must be distinct, got 1 1"
+    assert default_out(TASK, 0, "quick").parent == Path("runs/quick") / TASK

@@ -7,7 +7,8 @@ import pytest
 
 from ilcl_lite.envs import make_expert, make_task_env, rollout
 from ilcl_lite.harness import (MethodResult, RunFolderError, claim_run_folder, expert_rewards,
-                               mean_metrics, n_test_envs, score, score_transfer)
+                               mean_metrics, n_test_envs, read_transfer_record, score,
+                               score_transfer, score_transfers)
 from ilcl_lite.metrics import Metrics
 from ilcl_lite.task_specs import TASKS, get_task
 
@@ -118,3 +119,25 @@ def test_a_run_folder_adopts_settings_added_later_at_their_defaults(tmp_path):
         adopt_new_defaults(tmp_path, other, defaults, "use another out_dir")
         with pytest.raises(RunFolderError, match=r"different settings \(config\)"):
             claim_run_folder(tmp_path, other, "use another out_dir")
+
+
+def test_transfers_of_several_runs_train_every_pair_in_one_call_and_resume(tmp_path):
+    policy = ScriptedPolicy()
+    calls = []
+
+    def train_members(members):
+        calls.append([(i, kw["variant"], s) for i, kw, s in members])
+        return [policy] * len(members)
+
+    runs = [(7, tmp_path / "7"), (8, tmp_path / "8")]
+    first = score_transfers(train_members, TASK, runs, variants=[0, 3], n=5)
+    assert calls == [[(0, 0, 1007), (0, 3, 4007), (1, 0, 1008), (1, 3, 4008)]]
+    record = json.loads((tmp_path / "8" / "transfer" / "test_3.json").read_text())
+    assert (record["seed"], record["ensemble"]) == (8, 4)
+    assert read_transfer_record(tmp_path / "8", 3, 5, 8)[0] == first[1]["per_env"][3]
+    (tmp_path / "7" / "transfer" / "test_3.json").unlink()
+    again = score_transfers(train_members, TASK, runs, variants=[0, 3], n=5)
+    assert calls[1:] == [[(0, 3, 4007)]] and again == first
+    single = score_transfer(lambda kw, s: pytest.fail("retrained"), TASK, variants=[0, 3], n=5,
+                            seed=8, progress=False, out_dir=tmp_path / "8")
+    assert single == first[1]                       # the records of one path serve the other

@@ -9,6 +9,7 @@ the pipeline's code.
 import json
 import shutil
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -17,15 +18,19 @@ import torch
 
 from ilcl_lite.cli import default_out
 from ilcl_lite.data import load_demos
-from ilcl_lite.ilcl import ILCLConfig, expert_action_error, learn, load_result
+from ilcl_lite import ilcl
+from ilcl_lite.configs import make_config
+from ilcl_lite.ilcl import (DELAY_PRESETS, PRESETS, ILCLConfig, expert_action_error, learn,
+                            load_result, round_seed)
 from ilcl_lite.logic import TRUE, parse, robustness
 
 TASK = "navigation-gt1"
 RUN = Path(__file__).resolve().parent.parent / default_out(TASK, 0, "quick")
+QUICK = make_config(ILCLConfig, None, "quick", PRESETS)
 
 
 def test_the_game_runs_its_rounds(quick_ilcl):
-    cfg = ILCLConfig.preset("quick")
+    cfg = QUICK
     assert [h["round"] for h in quick_ilcl.history] == list(range(cfg.rounds + 1))
     assert quick_ilcl.rounds[0].formula == TRUE                  # pi_1: reward only
     for r in quick_ilcl.rounds[1:]:
@@ -91,7 +96,7 @@ def test_resume_loads_the_finished_rounds(quick_ilcl):
 def test_a_shorter_run_continues_into_the_longer_game(quick_ilcl, tmp_path):
     """Rounds 0..1 of the quick game saved as a 1-round run, resumed with rounds=2: round 2 is
     the quick game's round 2 (round k depends only on the rounds before it)."""
-    n = ILCLConfig.preset("quick").rounds
+    n = QUICK.rounds
     meta = json.loads((RUN / "run.json").read_text())
     meta["config"]["rounds"] = n - 1
     (tmp_path / "run.json").write_text(json.dumps(meta))
@@ -126,9 +131,13 @@ def test_run_folders_are_protected(quick_ilcl, tmp_path):
 
 
 def test_delay_preset_charges_the_cost_at_the_last_step_only():
-    cfg = ILCLConfig.preset("quick", delay=True)
+    cfg = make_config(ILCLConfig, None, "quick", DELAY_PRESETS)
     assert cfg.crl.delay and cfg.transfer_crl.delay
-    assert not ILCLConfig.preset("quick").crl.delay
+    assert not QUICK.crl.delay and cfg == replace(
+        QUICK, crl=replace(QUICK.crl, delay=True),
+        transfer_crl=replace(QUICK.transfer_crl, delay=True))
+    with pytest.raises(ValueError, match="crl.delay and transfer_crl.delay stay True"):
+        ilcl.learn_delay(TASK, config={"crl": {"delay": False}}, progress=False)
 
 
 def test_bad_config_is_rejected():
@@ -137,4 +146,63 @@ def test_bad_config_is_rejected():
     with pytest.raises(ValueError, match="dims"):
         ILCLConfig(dims="some")
     with pytest.raises(ValueError, match="budget"):
-        ILCLConfig.preset("huge")
+        make_config(ILCLConfig, None, "huge", PRESETS)
+    with pytest.raises(ValueError, match=r"unknown MiningConfig fields in ILCLConfig.mining: x"):
+        learn(TASK, config={"mining": {"x": 1}}, progress=False)
+    with pytest.raises(ValueError, match="seeds must be distinct"):
+        learn(TASK, seeds=[1, 1], progress=False)
+
+
+TINY = {"rounds": 1, "n_learner": 10, "n_eval": 10, "select_samples": 2,
+        "reward_only_steps": 200, "mining": {"n_random": 10, "max_generations": 1},
+        "crl": {"total_steps": 200, "learning_starts": 100, "num_envs": 4, "batch_size": 32},
+        "transfer_crl": {"total_steps": 200, "learning_starts": 100, "num_envs": 4,
+                         "batch_size": 32}}
+"""Overrides of the quick preset for a game of seconds (one round of 200 env steps)."""
+
+
+def _rounds(history) -> list[tuple]:
+    return [(h["round"], h["formula"], h["VR"], h["action_error"]) for h in history]
+
+
+def test_lockstep_seeds_write_the_per_seed_folders_resume_and_transfer(tmp_path, monkeypatch):
+    """Two seeds in lockstep: one ensemble per round, the per-seed folders ``learn(seed=s)``
+    writes; seed 1 behind on resume trains alone; every (seed, env) pair of the transfer is one
+    member of one ensemble, resumed per pair."""
+    seeds = []
+    real = ilcl.train
+
+    def spy(*args, **kwargs):
+        seeds.append(kwargs["seed"])
+        return real(*args, **kwargs)
+    monkeypatch.setattr(ilcl, "train", spy)
+    results = learn(TASK, config=TINY, seeds=[0, 1], out_dir=tmp_path, progress=False)
+    assert seeds == [[round_seed(0, 0), round_seed(1, 0)], [round_seed(0, 1), round_seed(1, 1)]]
+    assert [r.seed for r in results] == [0, 1]
+    for r in results:
+        run = tmp_path / str(r.seed)
+        meta = json.loads((run / "run.json").read_text())
+        assert (meta["seed"], meta["overrides"]) == (r.seed, TINY)
+        for k in (0, 1):
+            assert sorted(p.name for p in (run / f"round_{k}").iterdir()) == \
+                ["policy.pt", "round.json", "samples.npz"]
+            assert json.loads((run / f"round_{k}" / "round.json").read_text())[
+                "lockstep_seeds"] == [0, 1]
+        assert _rounds(load_result(run).history) == _rounds(r.history)
+    shutil.rmtree(tmp_path / "1" / "round_1")                     # seed 1 one round behind
+    seeds.clear()
+    again = learn(TASK, config=TINY, seeds=[0, 1], out_dir=tmp_path, progress=False, resume=True)
+    assert seeds == [[round_seed(1, 1)]]
+    assert _rounds(again[0].history) == _rounds(results[0].history)
+    assert json.loads((tmp_path / "1" / "round_1" / "round.json").read_text())[
+        "lockstep_seeds"] == [1]
+    outs = [tmp_path / "0", tmp_path / "1"]
+    seeds.clear()
+    first = ilcl.transfer(again, variants=2, n=5, out_dir=outs, progress=False)
+    assert seeds == [[1000, 2000, 1001, 2001]]                    # seed + 1000 (v + 1)
+    assert json.loads((outs[1] / "transfer" / "test_1.json").read_text())["ensemble"] == 4
+    (outs[1] / "transfer" / "test_1.json").unlink()
+    seeds.clear()
+    resumed = ilcl.transfer(again, variants=2, n=5, out_dir=outs, progress=False)
+    assert seeds == [[2001]] and resumed[0] == first[0]
+    assert again[1].transfer_result is resumed[1] and sorted(resumed[1]["per_env"]) == [0, 1]

@@ -13,7 +13,8 @@ import pytest
 import torch
 
 from ilcl_lite.envs import make_expert, make_task_env, rollout
-from ilcl_lite.ilcl import ILCLConfig, expert_returns, learn, learner_mask, mining_set
+from ilcl_lite.configs import make_config
+from ilcl_lite.ilcl import PRESETS, ILCLConfig, expert_returns, learn, learner_mask, mining_set
 from ilcl_lite.logic import TRUE
 from ilcl_lite.mining import MiningConfig
 from ilcl_lite.rl import CRLConfig, Policy
@@ -157,6 +158,6 @@ def test_a_run_folder_from_before_the_filter_resumes(tmp_path):
 
 def test_the_option_is_off_by_default_and_checked():
     assert ILCLConfig().learner_filter is False
-    assert ILCLConfig.preset("paper").to_json()["learner_filter"] is False
+    assert make_config(ILCLConfig, None, "paper", PRESETS).to_json()["learner_filter"] is False
     with pytest.raises(ValueError, match="learner_filter must be True or False"):
         ILCLConfig(learner_filter="yes")

@@ -40,7 +40,8 @@ import numpy as np
 
 from ilcl_lite.cli import default_out
 from ilcl_lite.harness import claim_run_folder, read_transfer_record, score_transfer
-from ilcl_lite.ilcl import ILCLConfig, transfer_trainer
+from ilcl_lite.configs import make_config
+from ilcl_lite.ilcl import PRESETS, ILCLConfig, transfer_trainer
 from ilcl_lite.logic import parse, pretty
 from ilcl_lite.task_specs import get_task
 
@@ -51,7 +52,7 @@ NAMED = {"gt": get_task(TASK).gt_constraint,
                     "U pG_dist < 0.08616116573907906")}
 ROOT = Path(__file__).resolve().parents[2] / "runs" / "transfer-navigation"
 RESULTS = Path(__file__).resolve().parent / "results" / "transfer_navigation.md"
-TRANSFER_CRL = ILCLConfig.preset("paper").transfer_crl
+TRANSFER_CRL = make_config(ILCLConfig, None, "paper", PRESETS).transfer_crl
 # Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
 NEEDS: list[str] = []
 WRITES: list[str] = ["benchmarks/diagnostics/results/transfer_navigation.md",

@@ -19,8 +19,8 @@ constraints. IRL baselines additionally get reward-related features to learn the
 - :func:`select` -- ``states[..., idx]`` with a shape check (works for (N, T+1, k), (B, k), ...).
 - :func:`mlp` -- the MLP every baseline network is built from (tanh hidden layers, as the
   original ICRL/MTICL code, SB3's ``create_mlp`` with ``nn.Tanh``).
-- :func:`make_config` -- a method's config dataclass from ``None`` / a dict / an instance, with
-  a budget preset (``quick`` | ``paper``) applied first.
+- :func:`make_config` -- (from ``ilcl_lite.configs``, every method's one preset mechanism) a
+  method's config dataclass from ``None`` / a dict / an instance, its ``PRESETS[budget]`` first.
 - :func:`finish` -- the :class:`~ilcl_lite.harness.MethodResult` of a method: train-split score of
   the policy, wall time, the learned cost function and ``train_fresh``.
 - :func:`expert_data` -- the demonstrations of a task as float32 arrays.
@@ -29,14 +29,14 @@ constraints. IRL baselines additionally get reward-related features to learn the
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from typing import Any, Callable, Sequence
 
 import numpy as np
 import torch.nn as nn
 
-from ..harness import MethodResult, check_budget, score, torch_threads
+from ..configs import make_config
+from ..harness import MethodResult, score, torch_threads
 from ..task_specs import TaskSpec, get_task
 
 __all__ = ["constraint_features", "reward_features", "select", "mlp", "make_config", "finish",
@@ -87,49 +87,6 @@ def mlp(in_dim: int, out_dim: int, hidden: Sequence[int] = (64, 64),
     if out is not None:
         layers.append(out)
     return nn.Sequential(*layers)
-
-
-def make_config(cls, config, budget: str, presets: dict[str, dict]):
-    """An instance of dataclass ``cls``: the ``presets[budget]`` overrides, then ``config``.
-
-    ``config`` is None, a dict of field overrides, or an instance of ``cls`` (used as is).  A
-    field holding a nested config dataclass (``ppo``) takes a dict of *its* fields, merged
-    into the default nested config (preset first, then ``config``); a key of a nested config
-    given at the top level (the flat layout of older versions) is refused with the nested
-    spelling.
-    """
-    check_budget(budget)
-    if isinstance(config, cls):
-        return config
-    if config is not None and not isinstance(config, dict):
-        raise TypeError(f"config must be None, a dict or a {cls.__name__}, "
-                        f"got {type(config).__name__}")
-    default = cls()
-    nested = {f.name: getattr(default, f.name) for f in dataclasses.fields(cls)
-              if dataclasses.is_dataclass(getattr(default, f.name))}
-    overrides: dict = {}
-    for layer in (presets.get(budget, {}), config or {}):
-        for key, value in layer.items():
-            if key in nested and isinstance(value, dict):
-                value = {**overrides.get(key, {}), **value}
-            overrides[key] = value
-    fields = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(overrides) - fields)
-    for key in unknown:
-        for name, sub in nested.items():
-            if key in {f.name for f in dataclasses.fields(sub)}:
-                raise ValueError(f"{cls.__name__}.{key} is a setting of its {name!r} config "
-                                 f"now: pass {{{name!r}: {{{key!r}: ...}}}}")
-    if unknown:
-        raise ValueError(f"unknown {cls.__name__} fields: {', '.join(unknown)}")
-    for name, sub in nested.items():
-        if isinstance(overrides.get(name), dict):
-            bad = sorted(set(overrides[name]) - {f.name for f in dataclasses.fields(sub)})
-            if bad:
-                raise ValueError(f"unknown {type(sub).__name__} fields in {cls.__name__}."
-                                 f"{name}: {', '.join(bad)}")
-            overrides[name] = dataclasses.replace(sub, **overrides[name])
-    return cls(**overrides)
 
 
 def expert_data(task: str | TaskSpec):

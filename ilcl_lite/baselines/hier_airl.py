@@ -96,7 +96,7 @@ PRESETS = {"quick": {"total_steps": 8000, "fresh_steps": 8000,
                      "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 2,
                      "disc_minibatch": 200, "disc_every": 2, "posterior_steps": 5},
            "paper": {}}
-"""Budget presets (``common.make_config``): ``quick`` for CI, ``paper`` the code's counts."""
+"""Budget presets (``configs.make_config``): ``quick`` for CI, ``paper`` the code's counts."""
 
 
 class Posterior(nn.Module):

@@ -132,7 +132,7 @@ PRESETS = {"quick": {"total_steps": 12_000, "fresh_steps": 12_000,
                      "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 2,
                      "disc_minibatch": 200, "disc_inner_steps": 1},
            "paper": {}}
-"""Budget presets (``common.make_config``): ``quick`` for CI, ``paper`` the code's counts."""
+"""Budget presets (``configs.make_config``): ``quick`` for CI, ``paper`` the code's counts."""
 
 
 # -- transitions -------------------------------------------------------------------------------
