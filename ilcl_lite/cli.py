@@ -41,6 +41,7 @@ import logging
 import os
 import shlex
 import sys
+import time
 from pathlib import Path
 
 from .harness import BUDGETS, RunFolderError, n_test_envs, score
@@ -185,6 +186,7 @@ def _learn(args) -> int:
             {"method": args.method, "task": spec.name, "budget": args.budget,
              "seed": args.seed, **({"overrides": overrides} if overrides else {})},
             indent=2) + "\n")
+    t0 = time.perf_counter()
     try:
         results = learn(spec, **kwargs)
     except KeyboardInterrupt:
@@ -192,6 +194,7 @@ def _learn(args) -> int:
         print(f"\ninterrupted: {done} finished round(s) in {', '.join(map(str, outs))}; "
               f"continue with --resume", file=sys.stderr)
         return 130
+    t_learn = time.perf_counter() - t0
     results = results if lockstep else [results]
     if not args.no_transfer:
         if lockstep:
@@ -200,6 +203,7 @@ def _learn(args) -> int:
             transfers = transfer(results, progress=not args.quiet, out_dir=outs)
         else:
             transfers = [results[0].transfer(progress=not args.quiet, out_dir=outs[0])]
+    t_transfer = time.perf_counter() - t0 - t_learn
     for i, (result, out) in enumerate(zip(results, outs)):
         print(f"{args.method} on {args.task} ({args.budget}, seed {result.seed}): "
               f"{result.wall_time:.0f}s" + (f" (seeds {' '.join(map(str, seeds))} in lockstep)"
@@ -215,6 +219,9 @@ def _learn(args) -> int:
         path = result.write(out)
         _figures(result, out)
         print(f"wrote {path}, figures and trajectories.rrd in {out}")
+    print(f"wall time: {t_learn:.0f}s learn + {t_transfer:.0f}s transfer = "
+          f"{t_learn + t_transfer:.0f}s (this command, seed{'s' if lockstep else ''} "
+          f"{' '.join(map(str, seeds))}; resumed rounds and transfers are loaded, not timed)")
     return 0
 
 
