@@ -104,6 +104,23 @@ def test_buffer_relabel_and_persistent_slots():
         buf.add(expert[0][:, :-1], expert[1], expert[2])
 
 
+def test_buffer_reward_cap_outside_accepting_states():
+    """IV-C: steps into non-accepting DFA states earn at most the cap; relabel re-caps."""
+    T = 4
+    s = np.zeros((2, T + 1, 3))
+    s[0, 3:, 0] = 1.0                       # trace 0 reaches s0 > 0.5 at t = 3; trace 1 never
+    r = np.array([[2.0, -1.0, 2.0, 2.0], [2.0, 2.0, -3.0, 2.0]])
+    buf = TrajectoryBuffer(4, T, 3, 1, parse("F s0 > 0.5"), batch_size=4, reward_cap=0.0)
+    buf.add(s, np.zeros((2, T, 1)), r)
+    stored = buf.rewards.numpy().reshape(4, T)[:2]
+    # step t leads to q_{t+1}: accepting from s_3 on in trace 0, never in trace 1
+    np.testing.assert_array_equal(stored, [[0.0, -1.0, 2.0, 2.0], [0.0, 0.0, -3.0, 0.0]])
+    buf.relabel(parse("G s0 < 5"))          # always accepting: the env's rewards again
+    np.testing.assert_array_equal(buf.rewards.numpy().reshape(4, T)[:2], r)
+    with pytest.raises(ValueError, match="reward_cap"):
+        TrajectoryBuffer(4, T, 3, 1, parse("F s0 > 0.5"), reward_cap=float("nan"))
+
+
 def test_buffer_persistent_share_of_batches():
     rng = np.random.default_rng(2)
     buf = TrajectoryBuffer(40, 6, 3, 2, parse("G s0 < 0.8"), batch_size=16, persistent_ratio=0.5)

@@ -18,6 +18,11 @@ stored for a new formula.  Sampling draws uniform (trajectory, step) pairs into 
 tensors (no per-sample allocation), or into tensors the caller passes (an ensemble's
 ``(E, B, ...)`` batch, one member per row); ``persistent_ratio`` of every batch is drawn from the
 persistent slots only (0 = uniform over everything stored).
+
+Accepting-state rewards (``reward_cap``, paper IV-C: the PCMDPs considered "assign high rewards
+exclusively to acceptance states"): the reward of step t is stored as ``min(r_t, reward_cap)``
+wherever ``q_{t+1}`` is not accepting, so reward-seeking outside the constraint's accepting
+states earns nothing above the cap.  The env's rewards are kept and re-capped on ``relabel``.
 """
 
 from __future__ import annotations
@@ -38,13 +43,15 @@ class TrajectoryBuffer:
     ``phi`` (the constraint), ``alpha``/``upsilon`` (Eq. 10), ``delay`` (ILCL-Delay),
     ``time_feature`` (append t/T to the inputs), ``batch_size`` (of ``sample``), ``seed``,
     ``persistent_ratio`` (share of each batch drawn from the persistent slots), ``q_slots``
-    (width of the DFA one-hot in the inputs, >= the DFA's states; None: exactly its states).
+    (width of the DFA one-hot in the inputs, >= the DFA's states; None: exactly its states),
+    ``reward_cap`` (the cap of rewards outside accepting DFA states; None: no cap).
     """
 
     def __init__(self, capacity: int, horizon: int, state_dim: int, act_dim: int, phi: Formula,
                  alpha: float = 0.5, upsilon: float = 1.0, delay: bool = False,
                  time_feature: bool = True, batch_size: int = 256, seed: int = 0,
-                 persistent_ratio: float = 0.0, q_slots: int | None = None):
+                 persistent_ratio: float = 0.0, q_slots: int | None = None,
+                 reward_cap: float | None = None):
         if capacity < 1 or horizon < 1 or state_dim < 1 or act_dim < 1 or batch_size < 1:
             raise ValueError("capacity, horizon, state_dim, act_dim and batch_size must be >= 1")
         self.capacity, self.T = int(capacity), int(horizon)
@@ -58,6 +65,9 @@ class TrajectoryBuffer:
         if q_slots is not None and int(q_slots) < 1:
             raise ValueError(f"q_slots must be >= 1, got {q_slots}")
         self._q_slots = None if q_slots is None else int(q_slots)
+        if reward_cap is not None and not np.isfinite(reward_cap):
+            raise ValueError(f"reward_cap must be a finite number or None, got {reward_cap}")
+        self.reward_cap = None if reward_cap is None else float(reward_cap)
         T = self.T
         self.states = np.zeros((self.capacity, T + 1, self.k))
         self.q = np.zeros((self.capacity, T + 1), dtype=np.int64)
@@ -65,6 +75,7 @@ class TrajectoryBuffer:
         self.rho = np.zeros(self.capacity)
         self.actions = torch.zeros(self.capacity * T, self.m)
         self.rewards = torch.zeros(self.capacity * T)
+        self.env_rewards = np.zeros((self.capacity, T))      # as the env gave them (uncapped)
         self.costs = torch.zeros(self.capacity * T)
         self._costs_np = self.costs.numpy().reshape(self.capacity, T)
         self.size = 0
@@ -120,6 +131,10 @@ class TrajectoryBuffer:
         c = dense_cost(rho, self.alpha, self.upsilon)       # Eq. (10)
         self.traj_cost[rows] = c
         self._costs_np[rows] = step_costs(c, self.T, self.delay)   # Eq. (11) (or Delay)
+        r = self.env_rewards[rows]
+        if self.reward_cap is not None:                     # IV-C: reward in accepting states
+            r = np.where(self.dfa.accepting_mask[q[:, 1:]], r, np.minimum(r, self.reward_cap))
+        self.rewards.numpy().reshape(self.capacity, self.T)[rows] = r
         o = self._obs_np
         o[rows, :, : self.k] = states
         o[rows, :, self.k: self.k + self.q_slots] = 0.0
@@ -163,7 +178,7 @@ class TrajectoryBuffer:
         self.states[rows] = states
         a = self.actions.numpy().reshape(self.capacity, T, m)
         a[rows] = actions
-        self.rewards.numpy().reshape(self.capacity, T)[rows] = rewards
+        self.env_rewards[rows] = rewards
         self._label(rows)
         self.last_rows = rows
         self.size = max(self.size, int(rows.max()) + 1)

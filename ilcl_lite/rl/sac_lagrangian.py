@@ -153,6 +153,9 @@ class CRLConfig:
     """PID integral gain."""
     pid_kd: float = 0.0
     """PID derivative gain."""
+    reward_cap: float | None = None
+    """IV-C, only accepting states carry high reward: a step whose next DFA state is not
+    accepting earns at most this (None: the env's rewards as they are)."""
     delay: bool = False
     """ILCL-Delay ablation: charge C'(xi) at the last step only instead of Eq. (11)."""
     time_feature: bool = True
@@ -642,7 +645,8 @@ def _train(env_id, phis, cfg: CRLConfig, demo_sets, feasible_sets, seeds, kwargs
         held = sum(len(p[0]) for p in persistent)
         capacity = max(min(cfg.buffer_size // T, held + N * batches_max + 1), 4 * N)
         buf = TrajectoryBuffer(capacity, T, k, m, phis[e], cfg.alpha, cfg.upsilon, cfg.delay,
-                               cfg.time_feature, cfg.batch_size, seeds[e], cfg.demo_ratio, n_q)
+                               cfg.time_feature, cfg.batch_size, seeds[e], cfg.demo_ratio, n_q,
+                               cfg.reward_cap)
         for s_, a_, r_ in persistent:
             buf.add(s_, scaler.to_unit(a_), r_, persistent=True)
         bufs.append(buf)
