@@ -93,27 +93,33 @@ def test_resume_loads_the_finished_rounds(quick_ilcl):
     assert again.selected == quick_ilcl.selected
 
 
-def test_a_shorter_run_continues_into_the_longer_game(quick_ilcl, tmp_path):
-    """Rounds 0..1 of the quick game saved as a 1-round run, resumed with rounds=2: round 2 is
-    the quick game's round 2 (round k depends only on the rounds before it)."""
+def test_a_shorter_run_continues_into_the_longer_game(tmp_path):
+    """Rounds 0..1 of a 2-round game (:data:`TINY` at the quick preset's N) saved as a 1-round
+    run, resumed with rounds=2: round 2 is the game's round 2 (round k depends only on the
+    rounds before it)."""
+    config = {k: v for k, v in TINY.items() if k != "rounds"}
     n = QUICK.rounds
-    meta = json.loads((RUN / "run.json").read_text())
+    game = learn(TASK, config=config, seed=0, out_dir=tmp_path / "game", progress=False)
+    assert len(game.rounds) == n + 1
+    short = tmp_path / "short"
+    short.mkdir()
+    meta = json.loads((tmp_path / "game" / "run.json").read_text())
     meta["config"]["rounds"] = n - 1
-    (tmp_path / "run.json").write_text(json.dumps(meta))
+    (short / "run.json").write_text(json.dumps(meta))
     for k in range(n):
-        shutil.copytree(RUN / f"round_{k}", tmp_path / f"round_{k}")
-    assert load_result(tmp_path).selected <= n - 1
-    longer = learn(TASK, budget="quick", seed=0, out_dir=tmp_path, resume=True, progress=False,
+        shutil.copytree(tmp_path / "game" / f"round_{k}", short / f"round_{k}")
+    assert load_result(short).selected <= n - 1
+    longer = learn(TASK, config=config, seed=0, out_dir=short, resume=True, progress=False,
                    rounds=n)
-    assert [r.formula for r in longer.rounds] == [r.formula for r in quick_ilcl.rounds]
-    assert longer.rounds[n].action_error == pytest.approx(quick_ilcl.rounds[n].action_error)
-    assert json.loads((tmp_path / "run.json").read_text())["config"]["rounds"] == n
-    assert load_result(tmp_path).selected == quick_ilcl.selected
+    assert [r.formula for r in longer.rounds] == [r.formula for r in game.rounds]
+    assert longer.rounds[n].action_error == pytest.approx(game.rounds[n].action_error)
+    assert json.loads((short / "run.json").read_text())["config"]["rounds"] == n
+    assert load_result(short).selected == game.selected
     with pytest.raises(ValueError, match=f"pass rounds >= {n}"):     # nothing on disk dropped
-        learn(TASK, budget="quick", seed=0, out_dir=tmp_path, resume=True, progress=False,
+        learn(TASK, config=config, seed=0, out_dir=short, resume=True, progress=False,
               rounds=n - 1)
     with pytest.raises(ValueError, match="rounds"):
-        learn(TASK, budget="quick", seed=0, out_dir=tmp_path, progress=False, rounds=0)
+        learn(TASK, config=config, seed=0, out_dir=short, progress=False, rounds=0)
 
 
 def test_run_folders_are_protected(quick_ilcl, tmp_path):
