@@ -1,7 +1,7 @@
 """pTLTL: syntax trees, text syntax, simplification and the vectorised robustness function."""
 
-from .robustness import (PreparedStates, prepare_states, robustness, robustness_trace, satisfied,
-                         subformula_traces)
+from .robustness import (PreparedStates, prefix_robustness, prepare_states, robustness,
+                         robustness_trace, satisfied, subformula_traces)
 from .simplify import canonical, simplify
 from .syntax import (FALSE, TRUE, Always, And, Atom, Bottom, Eventually, Formula, Next, Not, Or,
                      Release, Top, Until)
@@ -13,7 +13,8 @@ __all__ = [
     "Eventually", "Always", "Until", "Release",
     "parse", "ParseError", "to_text", "pretty", "to_latex", "to_stl",
     "simplify", "canonical",
-    "robustness", "robustness_trace", "satisfied", "subformula_traces", "prepare_states",
+    "robustness", "robustness_trace", "satisfied", "subformula_traces", "prefix_robustness",
+    "prepare_states",
     "PreparedStates",
     "DFA", "to_dfa",
 ]

@@ -40,8 +40,8 @@ import numpy as np
 from .syntax import (Always, And, Atom, Bottom, Eventually, Formula, Next, Not, Or, Release, Top,
                      Until)
 
-__all__ = ["robustness", "robustness_trace", "satisfied", "subformula_traces", "prepare_states",
-           "PreparedStates"]
+__all__ = ["robustness", "robustness_trace", "satisfied", "subformula_traces", "prefix_robustness",
+           "prepare_states", "PreparedStates"]
 
 
 def _validated_array(states) -> np.ndarray:
@@ -398,3 +398,15 @@ def subformula_traces(phi: Formula, states) -> list[tuple[Formula, np.ndarray]]:
         full = np.broadcast_to(trace, (evaluator.T, 1, evaluator.N))[:, 0].T   # (N, T)
         result.append((node, np.array(full[0] if single else full)))
     return result
+
+
+def prefix_robustness(phi: Formula, states) -> np.ndarray:
+    """``rho(s_0..s_t, phi)`` for t = 0..T-1: the verdict if the episode ended at t.
+
+    states (T, k) -> (T,); (N, T, k) -> (N, T).  The last entry is ``robustness(phi, states)``.
+    """
+    array = _validated_array(states)
+    T = array.shape[-2]
+    out = np.stack([np.atleast_1d(robustness(phi, array[..., : t + 1, :])) for t in range(T)],
+                   axis=-1)                                                    # (N, T)
+    return out[0] if array.ndim == 2 else out

@@ -33,9 +33,10 @@ def gt_rings(task: str) -> dict[int, float]:
 
 def draw_navigation(ax, task: str, scene_seed: int, states, *, q=None, n_states: int | None = None,
                     split: str = "train", variant: int | None = None, title: str | None = None,
-                    color: str = "k"):
+                    color: str = "k", label: str | None = None):
     """Draw one scene and the path ``states`` (T+1, k) on ``ax``; ``q`` (T+1,) colours the
-    points by DFA state (``n_states`` fixes the colour scale)."""
+    points by DFA state (``n_states`` fixes the colour scale); ``label`` names the path in a
+    legend.  Further paths of the same scene: plot them on ``ax`` (x, y = ``states[:, :2]``)."""
     spec = get_task(task)
     if not spec.name.startswith("navigation"):
         raise ValueError(f"draw_navigation draws navigation tasks, got {task!r}")
@@ -52,7 +53,7 @@ def draw_navigation(ax, task: str, scene_seed: int, states, *, q=None, n_states:
         if k in rings:
             ax.add_patch(plt.Circle(c, r + rings[k], color=COLORS[k], fill=False, ls="--",
                                     lw=0.8))
-    ax.plot(states[:, 0], states[:, 1], "-", color=color, lw=1)
+    ax.plot(states[:, 0], states[:, 1], "-", color=color, lw=1, label=label)
     if q is not None:
         ax.scatter(states[:, 0], states[:, 1], c=np.asarray(q), cmap="viridis", vmin=0,
                    vmax=max((n_states or int(np.max(q)) + 1) - 1, 1), s=10, zorder=3)
