@@ -182,6 +182,9 @@ def _learn(args) -> int:
         if not os.access(out, os.W_OK | os.X_OK):
             return _error(f"--out {out}: the run folder is not writable")
     if "out_dir" not in accepts:               # the run folder records the settings
+        held = _held_method(outs[0])
+        if held not in (None, args.method):
+            return _error(f"--out {outs[0]}: the folder holds a {held} run; use another --out")
         (outs[0] / "run.json").write_text(json.dumps(
             {"method": args.method, "task": spec.name, "budget": args.budget,
              "seed": args.seed, **({"overrides": overrides} if overrides else {})},
@@ -223,6 +226,18 @@ def _learn(args) -> int:
           f"{t_learn + t_transfer:.0f}s (this command, seed{'s' if lockstep else ''} "
           f"{' '.join(map(str, seeds))}; resumed rounds and transfers are loaded, not timed)")
     return 0
+
+
+def _held_method(out: Path) -> str | None:
+    """The method of the run in ``out`` (its run.json), None if it holds none; a run.json that
+    is not a method's counts as some other run ("unknown")."""
+    path = out / "run.json"
+    if not path.exists():
+        return None
+    try:
+        return str(json.loads(path.read_text())["method"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return "unknown"
 
 
 def _recorded_overrides(outs: list[Path]) -> list[str]:

@@ -296,6 +296,10 @@ def test_a_baseline_records_its_set_in_run_json(monkeypatch, tmp_path):
     assert json.loads((tmp_path / "run.json").read_text()) == {
         "method": "icrl", "task": TASK, "budget": "quick", "seed": 3,
         "overrides": {"ppo": {"lr": 1e-3, "hidden": [32, 32]}}}
+    run = _fake_run(tmp_path / "ilcl", finished=1)                # an ILCL run is not overwritten
+    held = (run / "run.json").read_text()
+    assert cli.main(["learn", "--method", "icrl", "--task", TASK, "--out", str(run)]) == 2
+    assert (run / "run.json").read_text() == held
 
 
 def test_a_run_resumes_with_its_set_and_refuses_other_values(capsys, tmp_path, no_training):
