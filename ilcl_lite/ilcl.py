@@ -33,6 +33,9 @@ in progress and ``resume=True`` continues from the last finished round.  Resumin
 1, .. up to the first one missing; that round and every round after it are computed again (round k
 depends on the earlier rounds), so deleting a round folder recomputes it and the later rounds.  A
 damaged file of a round raises a :class:`~ilcl_lite.harness.RunFolderError` naming it.
+``run.json`` holds the settings of the run (method, task, budget, seed, the full config, the
+demonstrations' fingerprint and, when ``config`` was a dict of overrides -- what the CLI's
+``--set`` gives -- that dict as ``overrides``); a resume with other settings is refused.
 
 Choices the paper leaves open, pinned here:
 
