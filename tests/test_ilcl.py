@@ -23,6 +23,7 @@ from ilcl_lite.configs import make_config
 from ilcl_lite.ilcl import (DELAY_PRESETS, PRESETS, ILCLConfig, expert_action_error, learn,
                             load_result, round_seed)
 from ilcl_lite.logic import TRUE, parse, robustness
+from ilcl_lite.task_specs import get_task
 
 TASK = "navigation-gt1"
 RUN = Path(__file__).resolve().parent.parent / default_out(TASK, 0, "quick")
@@ -212,3 +213,19 @@ def test_lockstep_seeds_write_the_per_seed_folders_resume_and_transfer(tmp_path,
     resumed = ilcl.transfer(again, variants=2, n=5, out_dir=outs, progress=False)
     assert seeds == [[2001]] and resumed[0] == first[0]
     assert again[1].transfer_result is resumed[1] and sorted(resumed[1]["per_env"]) == [0, 1]
+
+
+def test_an_ensemble_of_one_trains_what_an_int_seed_does():
+    """learn(seed=s) is the lockstep game of one seed: its rounds call rl.train with a list of
+    one seed, which must train the policy an int seed trains (weights and curves)."""
+    from ilcl_lite.rl import CRLConfig
+
+    crl = CRLConfig(progress=False, total_steps=300, learning_starts=100, num_envs=4,
+                    batch_size=32)
+    phi = parse("G pR_dist > 0.2", names=get_task(TASK).feature_names)
+    demos = load_demos(TASK)
+    one = ilcl.train(get_task(TASK).env_id, phi, crl, demos=demos, seed=7)
+    [member] = ilcl.train(get_task(TASK).env_id, [phi], crl, demos=demos, seed=[7])
+    for (name, a), b in zip(one.actor.state_dict().items(), member.actor.state_dict().values()):
+        assert torch.equal(a, b), name
+    np.testing.assert_array_equal(one.history["lambda"], member.history["lambda"])
