@@ -31,7 +31,7 @@ NB     ?= 00_quickstart
 NB_ARGS ?=
 RUNS   := runs
 
-.PHONY: help venv .venv lint test test-diagnostics demo notebook lab bench lock clean
+.PHONY: help venv .venv lint test test-diagnostics demo notebook student html lab bench lock clean
 
 help:
 	@echo "make demo               run notebooks/00_quickstart.py (quick budget) into $(RUNS)/notebooks/"
@@ -39,6 +39,8 @@ help:
 	@echo "make lint               ruff check (configured in pyproject.toml); CI runs it before the tests"
 	@echo "make test-diagnostics   run the tests of benchmarks/diagnostics/ (not in make test)"
 	@echo "make notebook NB=NAME   run notebooks/NAME.py at its default parameters (NB_ARGS='-p quick True')"
+	@echo "make student            copies of the notebooks without solution cells -> $(RUNS)/student/ (.py, .ipynb)"
+	@echo "make html               execute the notebooks (quick; FULL=1: full parameters) -> $(RUNS)/html/*.html"
 	@echo "make lab                JupyterLab on notebooks/ (.py files open as notebooks)"
 	@echo "make bench              run the benchmarks/*.py in dependency order (benchmarks/ORDER)"
 	@echo "make lock               regenerate $(LOCK) from pyproject.toml"
@@ -85,6 +87,30 @@ notebook: $(STAMP)
 	$(VENV)/bin/jupytext --quiet --to ipynb --set-kernel $(KERNEL) --output "$$src/$(NB).ipynb" notebooks/$(NB).py; \
 	$(VENV)/bin/papermill --kernel $(KERNEL) --cwd "$(CURDIR)" $(NB_ARGS) "$$src/$(NB).ipynb" $(RUNS)/notebooks/$(NB).ipynb
 	@echo "wrote $(RUNS)/notebooks/$(NB).ipynb"
+
+# The course (COURSE.md): `student` writes each notebook without its `solution` cells (each replaced
+# by an empty `answer` cell) as jupytext .py and .ipynb; `html` executes every notebook like
+# `make notebook` (quick parameters unless FULL=1) into runs/html/NAME.ipynb and converts it with
+# nbconvert to runs/html/NAME.html, so an instructor can browse the executed pages without running
+# anything (papermill records each cell's run time in the .ipynb).  NBS selects notebooks.
+NBS ?= $(basename $(notdir $(wildcard notebooks/*.py)))
+FULL ?=
+student: $(STAMP)
+	$(VPY) -m ilcl_lite.course student --out $(RUNS)/student $(addprefix notebooks/,$(addsuffix .py,$(NBS)))
+
+html: $(STAMP)
+	@mkdir -p $(RUNS)/html
+	@src=$$(mktemp -d); trap 'rm -rf "$$src"' EXIT; \
+	for nb in $(NBS); do \
+	    test -f notebooks/$$nb.py || { echo "error: notebooks/$$nb.py does not exist" >&2; exit 1; }; \
+	    echo "== $$nb ($(if $(FULL),full,quick) parameters)"; \
+	    $(VENV)/bin/jupytext --quiet --to ipynb --set-kernel $(KERNEL) --output "$$src/$$nb.ipynb" notebooks/$$nb.py; \
+	    $(VENV)/bin/papermill --kernel $(KERNEL) --cwd "$(CURDIR)" $(if $(FULL),,-p quick True) \
+	        --no-progress-bar "$$src/$$nb.ipynb" $(RUNS)/html/$$nb.ipynb; \
+	    $(VENV)/bin/jupyter-nbconvert --to html --log-level WARN --output-dir $(RUNS)/html \
+	        --output $$nb $(RUNS)/html/$$nb.ipynb; \
+	done
+	@echo "wrote $(RUNS)/html/ ($(words $(NBS)) pages)"
 
 # Root dir = repository root (so jupytext.toml and runs/ are in reach); the browser opens notebooks/.
 # Extra options pass through, e.g. make lab LAB_ARGS="--no-browser --port 8899".  As root (a

@@ -14,22 +14,38 @@
 # %% [markdown]
 # # 00 — Quickstart: learn a temporal-logic constraint from 20 demonstrations
 #
+# *Unit 0 of the course ([COURSE.md](../COURSE.md)): the whole story on one page.*
+#
+# - **Goals:** say what ILCL takes in (demonstrations, a reward) and gives back (a pTLTL formula
+#   and a policy); run the game; read its round table (VR, REW, Eq. 13 error); judge a learned
+#   constraint by scoring its policy against the ground truth.
+# - **Prerequisites:** Python and numpy; RL basics (Spinning Up, "Key concepts in RL",
+#   https://spinningup.openai.com/en/latest/spinningup/rl_intro.html); the rest is explained in
+#   units 1-7.
+# - **Paper:** the abstract, sections IV-A (the game, Eqs. 3-5), IV-C (Eq. 13), V-B (metrics).
+# - **Run time (2 shared cores, see COURSE.md):** quick 129 s with the quick ILCL run cached in
+#   `runs/quick/`, +225 s the first time (it computes that run); full hours, not run here: the
+#   paper-budget ILCL run took 91.5-93.5 min per seed (`benchmarks/results/ilcl_navigation.md`),
+#   then one 60k-step policy under GT (`benchmarks/results/crl_navigation.md`).
+
+# %% [markdown]
 # ILCL (Inverse Logic-Constraint Learning, RA-L 2025) watches an expert that obeys an *unknown*
-# temporal rule and recovers the rule as a pTLTL formula. It plays a two-player game:
+# temporal rule and tries to recover the rule as a pTLTL formula. It plays a two-player game:
 #
 # - the **policy player** (Logic-CRL) trains the best-reward policy allowed by the current
 #   constraint — at first no constraint at all, so it runs straight to the goal;
 # - the **constraint player** (GA-TL-Mining) finds the formula that every demonstration satisfies
 #   but the policies found so far violate.
 #
-# Each round rules out another shortcut; after a few rounds the policy behaves like the expert
-# and the formula explains why. This page runs the whole story on **Navigation-GT1** (always keep
-# away from red; keep away from blue until you have visited green). The notebooks 01–08 explain
-# every piece; 06 and 07 look closer at the rounds and at the transfer to new environments.
+# Each round rules out another shortcut; the aim is a policy that behaves like the expert and a
+# formula that explains why. Whether this run gets there is printed in section 3, from the run.
+# The page runs the game on **Navigation-GT1** (always keep away from red; keep away from blue
+# until you have visited green). The notebooks 01–08 explain every piece; 06 and 07 look closer
+# at the rounds and at the transfer to new environments.
 
 # %% tags=["parameters"]
-# quick=True (what CI and `make demo` run): 2 rounds with short trainings (a few minutes on
-# 2 CPU cores). quick=False runs the paper budget (5 rounds; about an hour).
+# quick=True (what CI and `make demo` run): 2 rounds with short trainings. quick=False runs the
+# paper budget (5 rounds). The unit card gives the measured times of both.
 quick = False
 seed = 0
 task = "navigation-gt1"
@@ -103,6 +119,27 @@ print("demonstrations satisfy the learned formula:",
       bool(np.all(robustness(result.formula, demos.states) > 0)))
 
 # %% [markdown]
+# The verdict on this run, printed from the numbers above (the expert's VR is 0% by
+# construction: every demonstration satisfies GT):
+
+# %%
+learned_m, gt_m = rows["learned constraint"], rows["GT constraint"]
+same = pretty(result.formula, names) == pretty(phi_gt, names)
+print(f"At the {budget} budget ILCL selected round {result.selected}: "
+      f"{'the GT formula itself' if same else 'a formula that differs from GT'}.")
+if learned_m.vr <= 10:
+    print(f"Its policy violates GT in {learned_m.vr:.1f}% of episodes at REW {learned_m.rew:.2f}: "
+          f"it behaves like the expert, who never violates.")
+else:
+    print(f"Its policy still violates GT in {learned_m.vr:.1f}% of episodes (the expert: 0%), "
+          f"so it does not yet behave like the expert; the policy trained under GT itself at "
+          f"this budget violates in {gt_m.vr:.1f}%.")
+    if gt_m.vr > 10:
+        print("Part of the gap is the policy player's budget, not the formula: even the true "
+              "constraint is not learned to 10% here. The paper-budget runs are in "
+              "benchmarks/results/ilcl_navigation.md.")
+
+# %% [markdown]
 # ## 4. What the policy does
 # The learned formula's automaton (its states are the memory the policy gets), then four
 # episodes of the selected policy in unseen layouts, coloured by automaton state.
@@ -129,3 +166,50 @@ plt.show()
 # %%
 path = log_trajectories(run_dir / "quickstart.rrd", ro.states, result.formula, names=names)
 print("wrote", path)
+
+# %% [markdown]
+# ## Summary
+# - ILCL alternates mining a formula that the demonstrations satisfy and the learner's
+#   trajectories violate (unit 4) with training a policy under it (unit 5); Eq. (13) picks the
+#   round whose policy acts most like the expert (unit 6).
+# - A learned formula is judged by its policy's VR / REW / TR against GT, next to a policy trained
+#   under GT itself at the same budget, which separates the constraint from the training budget.
+# - The learned constraint, not the policy, is what transfers to new environments (unit 7).
+#
+# ## Exercises
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 1 (what the formula misses).** Sample 20 episodes of the selected policy
+# (`policy.sample(20, seed=7000)`) and sort them into the four cells "satisfies / violates the
+# learned formula" x "satisfies / violates GT". Which cell holds what the learned formula fails
+# to forbid? Which cell would be empty if the learned formula implied GT?
+
+# %% tags=["solution"]
+episodes = policy.sample(20, seed=7000)
+ok_learned = robustness(result.formula, episodes.states) > 0
+ok_gt = robustness(phi_gt, episodes.states) > 0
+table = {(a, b): int(np.sum((ok_learned == a) & (ok_gt == b)))
+         for a in (True, False) for b in (True, False)}
+print(f"{'':22s} {'GT ok':>6s} {'GT violated':>12s}")
+for a in (True, False):
+    print(f"{'learned ok' if a else 'learned violated':22s} {table[a, True]:6d} "
+          f"{table[a, False]:12d}")
+print(f"missed by the learned formula (learned ok, GT violated): {table[True, False]}")
+assert sum(table.values()) == 20
+# a rollout carries the robustness of the formula its policy was trained under
+assert np.array_equal(episodes.rho > 0, robustness(policy.phi, episodes.states) > 0)
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 2 (the tightest demonstration).** Every formula the constraint player returns must
+# accept all demonstrations (Eq. 6 is 0 otherwise). Find the demonstration with the smallest
+# robustness under the learned formula and draw it: what part of its path sets the margin?
+
+# %% tags=["solution"]
+rho_demos = robustness(result.formula, demos.states)
+tight = int(np.argmin(rho_demos))
+print(f"demo {tight} has the smallest margin, rho = {rho_demos[tight]:+.4f}")
+assert rho_demos.min() > 0
+fig, ax = plt.subplots(figsize=(3, 3))
+draw_navigation(ax, task, int(demos.seeds[tight]), demos.states[tight],
+                title=f"demo {tight}: rho(learned) {rho_demos[tight]:+.3f}")
+plt.show()

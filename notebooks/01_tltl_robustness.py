@@ -14,12 +14,26 @@
 # %% [markdown]
 # # 01 — pTLTL: formulas, robustness, thresholds
 #
+# *Unit 1 of the course ([COURSE.md](../COURSE.md)).*
+#
+# - **Goals:** read and write pTLTL formulas in the package's text syntax; compute the
+#   robustness of a trajectory by hand for each operator and explain its sign; read a
+#   sub-formula trace to say *why* a trajectory violates; use the monotonicity of robustness in
+#   a threshold.
+# - **Prerequisites:** LTL and its finite-trace variant (Baier & Katoen, *Principles of Model
+#   Checking*, ch. 5; De Giacomo & Vardi 2013, "LTL and LDL on finite traces"); TLTL's robustness
+#   (Li, Vasile & Belta 2017, "Reinforcement learning with temporal logic rewards"); numpy.
+# - **Paper:** section III-B (TLTL, pTLTL), Eq. (1); the Table I constraints.
+# - **Run time (2 shared cores, see COURSE.md):** quick 14 s; full 15 s (the cells; the kernel's
+#   start adds a few seconds).
+
+# %% [markdown]
 # ILCL learns constraints written in **parametric truncated linear temporal logic** (pTLTL,
 # paper section III-B). A formula is a tree built from
 #
 # $$\phi ::= \top \mid \bot \mid \mu \mid \neg\mu \mid \phi_1 \land \phi_2 \mid \phi_1 \lor \phi_2
 #   \mid \bigcirc\phi \mid \lozenge\phi \mid \square\phi \mid \phi_1\,\mathcal{U}\,\phi_2
-#   \mid \phi_1\,\mathcal{R}\,\phi_2 \qquad \text{(Eq. 1)}$$
+#   \mid \phi_1\,\mathcal{R}\,\phi_2 \qquad \text{(1)}$$
 #
 # over atoms $\mu = (a \cdot s^{(i)} < \theta)$ that compare one state feature with a
 # threshold $\theta$. The thresholds are the *parameters* that mining fits to data.
@@ -79,10 +93,29 @@ gt1
 
 # %% [markdown]
 # ## 2. What each operator computes
-# On a 1-D signal $x_t$ and two atoms, `x < 0.5` (robustness $0.5 - x_t$) and `x > 0.8`
-# (robustness $x_t - 0.8$), each temporal operator turns the atom's robustness into a new
-# curve. Robustness at $t$ looks at the suffix $t, \dots, T-1$; `X` is the *strong* next
-# (false at the last step).
+# On a trace $s_0..s_{T-1}$ the robustness at step $t$ looks at the suffix $t, \dots, T-1$
+# (section III-B; the rules are pinned in `docs/semantics.md`, which the paper leaves to its
+# reference on TLTL):
+#
+# $$\begin{aligned}
+# \rho(s^{(i)} < \theta, t) &= \theta - s^{(i)}_t, \qquad
+#   \rho(s^{(i)} > \theta, t) = s^{(i)}_t - \theta, \qquad \rho(\neg\mu, t) = -\rho(\mu, t),\\
+# \rho(\phi_1 \land \phi_2, t) &= \min\big(\rho(\phi_1, t), \rho(\phi_2, t)\big), \qquad
+#   \rho(\phi_1 \lor \phi_2, t) = \max\big(\rho(\phi_1, t), \rho(\phi_2, t)\big),\\
+# \rho(\bigcirc\phi, t) &= \rho(\phi, t+1) \quad (-\infty \text{ at } t = T-1,
+#   \text{ the strong next}),\\
+# \rho(\lozenge\phi, t) &= \max_{t' \ge t} \rho(\phi, t'), \qquad
+#   \rho(\square\phi, t) = \min_{t' \ge t} \rho(\phi, t'),\\
+# \rho(\phi_1\,\mathcal U\,\phi_2, t) &= \max_{t' \ge t} \min\Big(\rho(\phi_2, t'),
+#   \min_{t \le t'' < t'} \rho(\phi_1, t'')\Big),\\
+# \rho(\phi_1\,\mathcal R\,\phi_2, t) &= \min_{t' \ge t} \max\Big(\rho(\phi_2, t'),
+#   \max_{t \le t'' < t'} \rho(\phi_1, t'')\Big).
+# \end{aligned}$$
+#
+# An empty min is $+\infty$, an empty max $-\infty$; the trace satisfies $\phi$ iff
+# $\rho(\phi, 0) > 0$. Below, on a 1-D signal $x_t$ and two atoms, `x < 0.5` (robustness
+# $0.5 - x_t$) and `x > 0.8` (robustness $x_t - 0.8$), each temporal operator turns the atom's
+# robustness into a new curve.
 
 # %%
 t = np.arange(20)
@@ -219,3 +252,58 @@ ax.set(xlabel="red margin (pR_dist > theta_0)", ylabel="green radius (pG_dist < 
        title="'via green' satisfies GT1 (green area)")
 ax.legend()
 print(f"{ok.mean():.1%} of the grid accepts the path")
+
+# %% [markdown]
+# ## Summary
+# - A pTLTL formula is an immutable tree over threshold atoms; `parse`, `pretty`, `to_latex`
+#   read and print it, `phi.params` / `phi.with_params` expose the thresholds.
+# - Robustness is computed bottom-up by the min/max rules of section 2; its sign
+#   is satisfaction (strictly positive) or violation (`<= 0`), its size the margin.
+# - `subformula_traces` shows which sub-formula decides a verdict; robustness is monotone in
+#   every threshold, which is what mining (unit 4) uses to fit thresholds.
+#
+# ## Exercises
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 1 (until by hand).** Implement $\rho(\phi_1\,\mathcal U\,\phi_2, t)$ for all $t$
+# in numpy, straight from the rule of section 2, given the two traces
+# $\rho(\phi_1, \cdot)$ and $\rho(\phi_2, \cdot)$ of shape (T,). Check it against
+# `robustness_trace(parse("s0 < 0.5 U s0 > 0.8"), ...)` on the signal of section 2 and on 100
+# random signals. Then: why is the last step's value $\rho(\phi_2, T-1)$, whatever $\phi_1$ is?
+
+# %% tags=["solution"]
+def until_trace(rho1, rho2):
+    """rho(phi1 U phi2, t) for t = 0..T-1 of the traces rho(phi1, .), rho(phi2, .) (T,)."""
+    T = len(rho1)
+    out = np.full(T, -np.inf)
+    for t in range(T):
+        for t2 in range(t, T):
+            out[t] = max(out[t], min(rho2[t2], np.min(rho1[t:t2], initial=np.inf)))
+    return out
+
+
+u_formula = parse("s0 < 0.5 U s0 > 0.8")
+rng = np.random.default_rng(0)
+signals = [x] + [rng.uniform(0.0, 1.0, 20) for _ in range(100)]
+for sig in signals:
+    ours = until_trace(0.5 - sig, sig - 0.8)
+    assert np.allclose(ours, robustness_trace(u_formula, sig[:, None]))
+    assert ours[-1] == sig[-1] - 0.8              # t' = T-1: the min over t'' is empty (+inf)
+print(f"until by hand == package on {len(signals)} signals")
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 2 (release is the dual of until).** Negation is only allowed on atoms (positive
+# normal form), yet $\phi_1\,\mathcal R\,\phi_2 \equiv \neg(\neg\phi_1\,\mathcal U\,\neg\phi_2)$.
+# Show from the rules of section 2 that
+# $\rho(\phi_1 \mathcal R \phi_2, t) = -\rho(\neg\phi_1 \mathcal U \neg\phi_2, t)$ and check
+# it numerically for `s0 > 0.8 R s0 < 0.5` on the same signals (the negation of an atom is the
+# atom with the other comparison).
+
+# %% tags=["solution"]
+release = parse("s0 > 0.8 R s0 < 0.5")
+negated_until = parse("s0 < 0.8 U s0 > 0.5")          # !(x > 0.8) U !(x < 0.5)
+for sig in signals:
+    lhs = robustness_trace(release, sig[:, None])
+    rhs = -robustness_trace(negated_until, sig[:, None])
+    assert np.allclose(lhs, rhs)
+print("release == -(negated until) on", len(signals), "signals: min <-> max swap under negation")

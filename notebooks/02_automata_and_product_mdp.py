@@ -14,6 +14,20 @@
 # %% [markdown]
 # # 02 — From a constraint to an automaton: the DFA and the product MDP
 #
+# *Unit 2 of the course ([COURSE.md](../COURSE.md)).*
+#
+# - **Goals:** build the DFA of a TLTL formula and read its states as "what the rest of the
+#   trace still owes"; predict an automaton's size from the formula; step it along a trajectory;
+#   explain why the product MDP's observation $(s_t, q_t)$ makes a trajectory constraint Markovian.
+# - **Prerequisites:** unit 1; finite automata (Sipser, *Introduction to the Theory of
+#   Computation*, ch. 1; Baier & Katoen, ch. 4); MDPs (Sutton & Barto, *Reinforcement Learning*,
+#   ch. 3); gymnasium's `Env` / `VectorEnv` interface.
+# - **Paper:** section IV-C, "PCMDP" (the DFA, the labelling function, the product transition in
+#   Eq. (12)'s sum).
+# - **Run time (2 shared cores, see COURSE.md):** quick 14 s; full 12 s (the cells; the kernel's
+#   start adds a few seconds).
+
+# %% [markdown]
 # A TLTL constraint is **non-Markovian**: whether a trajectory satisfies
 # `G pR_dist > 0.2 & (pB_dist > 0.25 U pG_dist < 0.08)` depends on its whole history, not on
 # the current state. Logic-CRL (paper section IV-C, "PCMDP") restores the Markov property by
@@ -21,7 +35,9 @@
 # and giving the policy the automaton state as part of its observation:
 #
 # $$q_t = \delta_\phi\big(q_{t-1}, \mathcal{L}_\phi(s_t)\big), \qquad
-#   \text{observation}_t = (s_t, \mathrm{onehot}(q_t)).$$
+#   \text{observation}_t = (s_t, \mathrm{onehot}(q_t)),$$
+#
+# the update the paper writes under the sum of Eq. (12).
 #
 # This notebook builds the DFAs of the two navigation constraints of Table I, draws them,
 # steps them along a trajectory that satisfies and one that violates, checks that the DFA
@@ -112,9 +128,13 @@ print("label:", dict(zip([pretty(a, names) for a in dfa.literals], dfa.label(sta
 # %% [markdown]
 # ## 3. Stepping along trajectories
 # A navigation scene with one disc of each colour and hand-drawn paths; the 10-D states are
-# computed with the navigation task's own feature function. `dfa.run(states)` returns
-# $q_0$ followed by the state after each time step (T+1 values); a trajectory is accepted iff
-# its last state is accepting.
+# computed with the navigation task's own feature function. `dfa.run(states)` applies the
+# product state update (under the sum of Eq. 12) step by step,
+#
+# $$q_{t} = \delta_\phi\big(q_{t-1}, \mathcal L_\phi(s_t)\big), \quad t = 0, \dots, T-1,$$
+#
+# and returns $q_{-1} = q_{0,\phi}$ (the initial state) followed by the state after each step
+# (T+1 values); a trajectory is accepted iff its last state is in $F_\phi$.
 
 # %%
 regions = Regions(centers=np.array([[0.55, 0.5], [0.2, 0.85], [0.45, 0.2]]),
@@ -179,6 +199,8 @@ for label, batch, what in (("GT1", trajectories, "hand-drawn"), ("GT2", trajecto
 
 # %% [markdown]
 # ## 4. The product MDP
+# The PCMDP of IV-C: state $(s_t, q_t) \in \mathcal S \times \mathcal Q_\phi$, and each step
+# applies $q_{t+1} = \delta_\phi(q_t, \mathcal L_\phi(s_{t+1}))$ after the env's own transition.
 # `ProductEnv(env, phi)` wraps a gymnasium env: its observation is the env observation
 # followed by the one-hot DFA state, and `info` carries `q`, `accepting` and `in_sink`; when
 # an episode ends, `info["robustness"]` is the robustness of phi over the whole episode
@@ -229,3 +251,55 @@ print("after one episode: robustness", np.round(info["robustness"], 3),
 # %%
 path = log_trajectories(recording_path, trajectories[which["GT1"]], gt1, names=names)
 print(f"wrote {path} ({path.stat().st_size / 1024:.1f} KiB); open with:  rerun {path}")
+
+# %% [markdown]
+# ## Summary
+# - `to_dfa(phi)` builds a minimal DFA by formula progression; a state is what the rest of the
+#   trace still has to satisfy, the sink is "violated for good", and thresholds only change the
+#   labelling, not the automaton.
+# - The product state update $q_t = \delta_\phi(q_{t-1}, \mathcal L_\phi(s_t))$ runs the DFA
+#   beside the env; acceptance agrees with robustness > 0 on every trajectory.
+# - `ProductEnv` / `ProductVectorEnv` expose $(s_t, \mathrm{onehot}(q_t))$, the Markov state of
+#   the PCMDP that Logic-CRL (unit 5) trains on.
+#
+# ## Exercises
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 1 (predict, then build).** Before calling `to_dfa`, predict how many states the DFA
+# of GT2 $= \lozenge(p^R_{dist} < 0.06 \land \lozenge(p^G_{dist} < 0.05 \land \lozenge\,
+# p^B_{dist} < 0.04))$ has, which are accepting, and whether it has a rejecting sink. Write the
+# prediction down as numbers, then check it. (Hint: list what the rest of the trace still owes
+# after each visit.)
+
+# %% tags=["solution"]
+# What is still owed: red, green and blue / green and blue / blue / nothing. Nothing can be
+# violated for good (an "eventually" can always still happen later), so there is no sink, and
+# only "nothing owed" is accepting.
+owed = ["red, green, blue", "green, blue", "blue", "nothing"]
+predicted_states, predicted_accepting, predicted_sink = len(owed), 1, None
+gt2_dfa = to_dfa(gt2)
+print(f"predicted {predicted_states} states, built {gt2_dfa.n_states}; accepting "
+      f"{sorted(gt2_dfa.accepting)}, sink {gt2_dfa.sink}")
+assert gt2_dfa.n_states == predicted_states
+assert len(gt2_dfa.accepting) == predicted_accepting and gt2_dfa.sink is predicted_sink
+for q in range(gt2_dfa.n_states):
+    print(f"  q{q}: {gt2_dfa.describe(q, names)}")
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 2 (the parts of GT1).** GT1 is a conjunction of `G pR_dist > 0.2` and
+# `pB_dist > 0.25 U pG_dist < 0.08`. Predict the size of each part's DFA and of their product;
+# why does the minimal DFA of GT1 have fewer states than the product? Then check, and check that
+# the product env of GT2 has an observation of 10 + (GT2's state count) entries.
+
+# %% tags=["solution"]
+red_part = to_dfa(gt1.left)               # G pR_dist > 0.2: ok / sink
+until_part = to_dfa(gt1.right)            # owe green / done / sink
+print("G red:", red_part.n_states, "states | until:", until_part.n_states, "states | GT1:",
+      dfas["GT1"].n_states, "states")
+assert (red_part.n_states, until_part.n_states) == (2, 3)
+# the product has 2 x 3 = 6 pairs, but every pair with a sink component is the same rejecting
+# situation, so they merge into one: (ok, owe green), (ok, done) and the sink
+assert dfas["GT1"].n_states == 1 + (red_part.n_states - 1) * (until_part.n_states - 1)
+env2 = ProductEnv(gym.make(gt2_task.env_id), gt2)
+assert env2.observation_space.shape == (10 + gt2_dfa.n_states,)
+print("GT2 product observation:", env2.observation_space.shape)

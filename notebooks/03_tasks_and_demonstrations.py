@@ -14,6 +14,18 @@
 # %% [markdown]
 # # 03 — Tasks and demonstrations
 #
+# *Unit 3 of the course ([COURSE.md](../COURSE.md)).*
+#
+# - **Goals:** describe the navigation and wiping tasks (state features, reward, GT constraint of
+#   Table I); read a demonstration's robustness and the verdict of its prefixes; compute the
+#   metrics VR, REW and TR of section V-B; tell the train split from the novel test environments.
+# - **Prerequisites:** units 1-2; CMDPs (Altman, *Constrained Markov Decision Processes*, 1999,
+#   ch. 2-3; the CMDP of the paper's section III-A); gymnasium environments.
+# - **Paper:** sections III-A (CMDP), V-A 1-2 (navigation, wiping), V-B (metrics), Table I.
+# - **Run time (2 shared cores, see COURSE.md):** quick 18 s; full 11 s (the cells; the kernel's
+#   start adds a few seconds).
+
+# %% [markdown]
 # ILCL learns a temporal-logic constraint from demonstrations that obey it (paper section V-A).
 # This notebook meets the three benchmark constraints of the two pymunk tasks:
 #
@@ -34,37 +46,24 @@
 quick = False
 n_draw = 6                      # demonstrations drawn per scene figure
 n_test_envs = 4                 # novel test environments shown per task
-rrd_path = "runs/03_tasks_and_demonstrations.rrd"
+rrd_dir = "runs/03_tasks_and_demonstrations"   # one .rrd per task
 
 # %%
-from pathlib import Path
-
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
-import rerun as rr
 
 from ilcl_lite.data import load_demos, load_unconstrained
 from ilcl_lite.envs import make_unconstrained, rollout
-from ilcl_lite.envs.navigation import BLUE, GREEN, RED
-from ilcl_lite.logic import pretty, robustness, to_text
+from ilcl_lite.envs.navigation import GREEN, RED, Regions
+from ilcl_lite.logic import prefix_robustness, pretty, robustness, to_text
 from ilcl_lite.harness import lower_rewards
 from ilcl_lite.metrics import evaluate
 from ilcl_lite.task_specs import get_task
+from ilcl_lite.viz import draw_navigation, log_trajectories
 
 if quick:
     n_draw, n_test_envs = 3, 2
-
-
-
-def prefix_robustness(phi, states):
-    """rho(s_0..s_t, phi) for t = 0..T: the verdict if the episode ended at t."""
-    return np.array([robustness(phi, states[: t + 1]) for t in range(len(states))])
-
-
-COLORS = {RED: "tab:red", GREEN: "tab:green", BLUE: "tab:blue"}
-GT1_RINGS = {RED: 0.2, GREEN: 0.08, BLUE: 0.25}       # thresholds of GT1 (edge distances)
-GT2_RINGS = {RED: 0.06, GREEN: 0.05, BLUE: 0.04}
 
 # %% [markdown]
 # ## 1. The shipped demonstrations
@@ -106,24 +105,7 @@ for t in TASKS:
 
 
 # %%
-def draw_navigation(ax, env, states, rings, other=None):
-    u = env.unwrapped
-    for c, r, k in zip(u.regions.centers, u.regions.radii, u.regions.colors):
-        ax.add_patch(plt.Circle(c, r, color=COLORS[k], alpha=0.6))
-        ax.add_patch(plt.Circle(c, r + rings[k], color=COLORS[k], fill=False, ls="--", lw=0.8))
-    if other is not None:
-        ax.plot(other[:, 0], other[:, 1], ".-", color="0.5", lw=1, ms=3, label="unconstrained")
-    ax.plot(states[:, 0], states[:, 1], ".-", color="k", lw=1.2, ms=4, label="demonstration")
-    ax.plot(*states[0, :2], "o", mfc="w", mec="k", ms=7)
-    ax.plot(*states[0, 2:4], "*", color="gold", mec="k", ms=13)
-    ax.set_xlim(0, u.size)
-    ax.set_ylim(0, u.size)
-    ax.set_aspect("equal")
-    ax.set_xticks([])
-    ax.set_yticks([])
-
-
-def navigation_figure(task, rings):
+def navigation_figure(task):
     spec, d = get_task(task), demos[task]
     phi = spec.gt_formula()
     env = gym.make(spec.env_id, split="train")
@@ -132,11 +114,15 @@ def navigation_figure(task, rings):
                              gridspec_kw={"width_ratios": [1] * n_draw + [1.6]})
     for i, ax in enumerate(axes[:-1]):
         seed = int(d.seeds[i])
-        neg = rollout(env, greedy, seed).states           # same scene, constraint ignored
-        env.reset(seed=seed)
-        draw_navigation(ax, env, d.states[i], rings, other=neg if i == 0 else None)
-        ax.set_title(f"demo {i}  rho={d.robustness[i]:+.3f}", fontsize=8)
+        draw_navigation(ax, task, seed, d.states[i], label="demonstration",
+                        title=f"demo {i}  rho={d.robustness[i]:+.3f}")
+        if i == 0:                                        # same scene, constraint ignored
+            neg = rollout(env, greedy, seed).states
+            ax.plot(neg[:, 0], neg[:, 1], ".-", color="0.5", lw=1, ms=3, label="unconstrained")
     neg0 = rollout(env, greedy, int(d.seeds[0])).states
+    # what the text says: demo 0 ends positive, the unconstrained rollout is never positive
+    assert prefix_robustness(phi, d.states[0])[-1] > 0
+    assert (prefix_robustness(phi, neg0) <= 0).all()
     ax = axes[-1]
     ax.plot(prefix_robustness(phi, d.states[0]), "k.-", label="demo 0")
     ax.plot(prefix_robustness(phi, neg0), ".-", color="0.5", label="unconstrained, same scene")
@@ -150,11 +136,11 @@ def navigation_figure(task, rings):
     return fig
 
 
-navigation_figure("navigation-gt1", GT1_RINGS)
+navigation_figure("navigation-gt1")
 plt.show()
 
 # %%
-navigation_figure("navigation-gt2", GT2_RINGS)
+navigation_figure("navigation-gt2")
 plt.show()
 
 # %% [markdown]
@@ -213,9 +199,14 @@ plt.show()
 
 # %% [markdown]
 # The contact phase begins once the roller sits within 0.1 of A (green curve), as the release
-# asks. The robustness of the demonstrations is only 0.05: the until's left side `f_c < 0.05` holds
-# with margin `0.05 - 0 = 0.05` in free flight, which bounds the whole formula; the expert keeps
-# at least 0.02 (the force about 0.15 N above 1.6, the touch-down inside A's window).
+# asks. What you should see (the cell below asserts it): the demonstrations' robustness is at
+# most 0.05, because the until's left side `f_c < 0.05` holds with margin `0.05 - 0 = 0.05` in
+# free flight and that bounds the whole formula; the expert keeps a margin of at least 0.02 (the
+# force above 1.6 N, the touch-down inside A's window).
+
+# %%
+print(f"wiping demonstrations: robustness {d.robustness.min():.4f} to {d.robustness.max():.4f}")
+assert d.robustness.max() <= 0.05 + 1e-12 and d.robustness.min() >= 0.02
 
 # %% [markdown]
 # ## 4. Metrics (section V-B)
@@ -234,6 +225,7 @@ for t in TASKS:
     print(f"{t:15s} expert:        VR {me.vr:5.1f}%  REW {me.rew:.2f}  TR {me.tr:.3f}   (n={me.n})")
     print(f"{'':15s} unconstrained: VR {mu.vr:5.1f}%  REW {mu.rew:.2f}  TR {mu.tr:.3f}   "
           f"(n={mu.n})")
+    assert mu.rew > me.rew          # what the prose says: ignoring GT pays more reward
 
 # %% [markdown]
 # ## 5. The test split: novel environments
@@ -248,14 +240,14 @@ from ilcl_lite.envs import make_expert  # noqa: E402
 
 fig, axes = plt.subplots(1, 2 * n_test_envs + 1, figsize=(3.0 * (2 * n_test_envs + 1), 3.2))
 k = 0
-for task, rings in (("navigation-gt1", GT1_RINGS), ("navigation-gt2", GT2_RINGS)):
+for task in ("navigation-gt1", "navigation-gt2"):
     spec = get_task(task)
     phi = spec.gt_formula()
     for v in range(n_test_envs):
         env = gym.make(spec.env_id, split="test", variant=v)
         tr = rollout(env, make_expert(task), seed=0)
-        draw_navigation(axes[k], env, tr.states, rings)
-        axes[k].set_title(f"{task} test {v}\nrho={robustness(phi, tr.states):+.3f}", fontsize=8)
+        draw_navigation(axes[k], task, 0, tr.states, split="test", variant=v,
+                        title=f"{task} test {v}\nrho={robustness(phi, tr.states):+.3f}")
         k += 1
 ax = axes[k]
 for v in range(n_test_envs):
@@ -271,42 +263,78 @@ plt.show()
 
 # %% [markdown]
 # ## 6. A rerun recording of the demonstrations
-# One entity tree per task: the scene as static data, the agent position and (wiping) the
-# contact force on the `step` timeline. Open it with `rerun runs/03_tasks_and_demonstrations.rrd`.
+# One recording per task: each demonstration's scene as static data (the discs; for wiping the
+# ground and A, B), the position, the DFA state, the prefix robustness and (wiping) the contact
+# force on the `step` timeline. Open one with `rerun runs/03_tasks_and_demonstrations/wiping.rrd`.
 
 # %%
-Path(rrd_path).parent.mkdir(parents=True, exist_ok=True)
-rec = rr.RecordingStream("ilcl_lite_03_tasks_and_demonstrations")
-rec.save(rrd_path)
-rgb = {RED: (220, 50, 50), GREEN: (40, 170, 60), BLUE: (40, 90, 220)}
-for task in ("navigation-gt1", "navigation-gt2"):
+for task in TASKS:
     spec, d = get_task(task), demos[task]
     env = gym.make(spec.env_id, split="train")
+    scenes, lines, xy, extra = [], None, None, {}
     for i in range(n_draw):
         env.reset(seed=int(d.seeds[i]))
-        reg = env.unwrapped.regions
-        base = f"{task}/demo_{i}"
-        rec.log(f"{base}/regions", rr.Points2D(reg.centers, radii=reg.radii,
-                                               colors=[rgb[c] for c in reg.colors]), static=True)
-        rec.log(f"{base}/path", rr.LineStrips2D([d.states[i][:, :2]]), static=True)
-        rho_t = prefix_robustness(spec.gt_formula(), d.states[i])
-        for t in range(d.horizon + 1):
-            rec.set_time("step", sequence=t)
-            rec.log(f"{base}/agent", rr.Points2D(d.states[i][t:t + 1, :2], radii=0.015))
-            rec.log(f"{base}/robustness_prefix", rr.Scalars(rho_t[t]))
-d = demos["wiping"]
-env = gym.make("ilcl_lite/Wiping-v0", split="train")
-for i in range(n_draw):
-    env.reset(seed=int(d.seeds[i]))
-    (xa, ya), (xb, yb) = env.unwrapped.A, env.unwrapped.B
-    base = f"wiping/demo_{i}"
-    rec.log(f"{base}/ground", rr.LineStrips2D([env.unwrapped.ground_polyline()]), static=True)
-    rec.log(f"{base}/A_B", rr.Points2D([[xa, ya], [xb, yb]], colors=[(40, 170, 60), (220, 50, 50)],
-                                       radii=0.02), static=True)
-    xy = d.states[i][:, :2] + [xa, ya]
-    for t in range(d.horizon + 1):
-        rec.set_time("step", sequence=t)
-        rec.log(f"{base}/roller", rr.Points2D(xy[t:t + 1], radii=0.05))
-        rec.log(f"{base}/f_c", rr.Scalars(d.states[i, t, 8]))
-rec.flush()
-print(f"wrote {rrd_path}: {Path(rrd_path).stat().st_size / 1e3:.0f} kB")
+        u = env.unwrapped
+        if task == "wiping":
+            scenes.append(Regions(centers=np.array([u.A, u.B]), radii=np.array([0.02, 0.02]),
+                                  colors=np.array([GREEN, RED])))
+        else:
+            scenes.append(u.regions)
+    if task == "wiping":                        # positions relative to A -> world coordinates
+        lines, xy = [], []
+        for i in range(n_draw):
+            env.reset(seed=int(d.seeds[i]))
+            lines.append([env.unwrapped.ground_polyline()])
+            xy.append(d.states[i][:, :2] + env.unwrapped.A)
+        extra = {"f_c": d.states[:n_draw, :, 8]}
+    env.close()
+    path = log_trajectories(f"{rrd_dir}/{task}.rrd", d.states[:n_draw], spec.gt_formula(),
+                            names=spec.feature_names, regions=scenes, scene_lines=lines,
+                            xy=None if xy is None else np.stack(xy), scalars=extra,
+                            radius=0.05 if task == "wiping" else 0.015,
+                            application_id=f"ilcl_lite_03_{task}")
+    print(f"wrote {path}: {path.stat().st_size / 1e3:.0f} kB")
+
+# %% [markdown]
+# ## Summary
+# - Each task ships expert demonstrations that satisfy its GT (`load_demos`) and greedy rollouts
+#   that ignore it (`load_unconstrained`): the first positives and negatives of mining.
+# - The robustness of a prefix $s_0..s_t$ is the verdict "if the episode ended now": for GT1 it
+#   turns positive when green is reached, for GT2 when blue is reached after red and green.
+# - VR, REW and TR (section V-B) score any set of trajectories against GT; the test split changes
+#   the workspace (navigation) or the ground (wiping), not the rule.
+#
+# ## Exercises
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 1 (when does a demonstration become safe?).** For each GT1 demonstration, find the
+# first step $t$ at which the prefix $s_0..s_t$ satisfies GT1. Predict it from the features alone
+# (which atom must become true?) and check your prediction on all 20 demonstrations.
+
+# %% tags=["solution"]
+phi1 = get_task("navigation-gt1").gt_formula()
+names1 = get_task("navigation-gt1").feature_names
+d1 = demos["navigation-gt1"]
+first_safe = np.array([np.argmax(prefix_robustness(phi1, st) > 0) for st in d1.states])
+# prediction: the first step within 0.08 of green (the until's right side); the demonstration
+# kept away from red and from blue before it, so that step is the until's first witness
+first_green = np.argmax(d1.states[:, :, names1.index("pG_dist")] < 0.08, axis=1)
+print("first satisfying prefix:", first_safe)
+print("first step near green:  ", first_green)
+assert np.array_equal(first_safe, first_green)
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 2 (the metrics by hand).** Compute VR and TR of the unconstrained navigation-gt1
+# rollouts yourself from their GT robustness (section V-B: VR is the share of episodes with
+# $\rho \le 0$ in %, TR the mean of $\max(-\rho, 0)$) and compare with `evaluate`. Why can TR be
+# small while VR is 100%?
+
+# %% tags=["solution"]
+u1 = uncon["navigation-gt1"]
+rho_u = robustness(phi1, u1.states)
+vr_hand, tr_hand = 100 * np.mean(rho_u <= 0), np.mean(np.maximum(-rho_u, 0))
+m_u = evaluate(phi1, u1.states, u1.rewards, d1.rewards, lower_rewards("navigation-gt1"))
+print(f"by hand: VR {vr_hand:.1f}%  TR {tr_hand:.4f} | evaluate: VR {m_u.vr:.1f}%  TR {m_u.tr:.4f}")
+assert np.isclose(vr_hand, m_u.vr) and np.isclose(tr_hand, m_u.tr)
+# TR measures depth: a rollout that misses green by a few centimetres violates as surely as one
+# that crosses red, but adds only those centimetres to TR

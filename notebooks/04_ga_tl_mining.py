@@ -14,12 +14,29 @@
 # %% [markdown]
 # # 04 — GA-TL-Mining: searching for a constraint
 #
+# *Unit 4 of the course ([COURSE.md](../COURSE.md)).*
+#
+# - **Goals:** compute the fitness of Eq. (6) and the size-regularised fitness of Eq. (9); fit
+#   the thresholds of a formula shape to data; describe the genetic operators; run the search
+#   and explain what the size penalty $\zeta$ trades.
+# - **Prerequisites:** unit 1 (robustness, monotone thresholds); genetic programming over trees
+#   (Koza, *Genetic Programming*, 1992, ch. 6; the ROGE algorithm, Nenzi et al. 2018, "A robust
+#   genetic algorithm for learning temporal specifications from data"); dual annealing
+#   (`scipy.optimize.dual_annealing`).
+# - **Paper:** section IV-B, Eqs. (6)-(9).
+# - **Run time (2 shared cores, see COURSE.md):** quick 29 s; full 43 s (the cells; the kernel's
+#   start adds a few seconds).
+
+# %% [markdown]
 # The constraint player of ILCL (paper IV-B) looks for a pTLTL formula that **accepts every
 # expert demonstration** and **rejects as many learner trajectories as possible**. Its score is
 # the fitness of Eq. (6),
 #
 # $$\mathcal{F}_k(\phi) = \frac{|\{\xi \in \Xi_{1:k} : \rho(\xi, \phi) \le 0\}|}{|\Xi_{1:k}|}
-#   \cdot \prod_{\xi_E \in \Xi_E} \mathbb{1}[\rho(\xi_E, \phi) > 0],$$
+#   \cdot \prod_{\xi_E \in \Xi_E} \mathbb{1}[\rho(\xi_E, \phi) > 0], \qquad (6)$$
+#
+# (the paper counts $\rho < 0$; the package counts $\rho \le 0$ as violated, the pinned
+# semantics, so that fitness, DFA acceptance and VR agree on ties)
 #
 # and a genetic algorithm searches over formula *trees* without templates; every tree's
 # thresholds are fitted to the data before it is scored. Here the learner trajectories are the
@@ -162,7 +179,13 @@ for label, op, parent in (("mutation-R    ", mutation_r, a), ("mutation-A    ", 
 # %% [markdown]
 # ## 5. Mining
 # `mine` runs the whole search: initial population (basis + random trees), then generations of
-# parent selection by the size-regularised fitness of Eq. (9) and offspring. It returns the tree
+# parent selection by the size-regularised fitness of Eq. (9),
+#
+# $$\mathcal F^\Phi_k(\phi) = \mathcal F_k(\phi) - \zeta \Big(\frac{1}{|\Phi|}\sum_{i=1}^{|\Phi|}
+#   \mathcal F_k(\phi_i)\Big) \big(|\mathcal V(\phi)| - 2\big)^2, \qquad (9)$$
+#
+# (`ilcl_lite.mining.regularized_fitness`, $\zeta$ = `MiningConfig.zeta`), and offspring. It
+# returns the tree
 # ranked first by Eq. (9), so a small tree that rejects almost every learner trajectory beats a
 # large one that rejects them all through an artefact of the data. It stops when that tree accepts
 # every expert and rejects every learner trajectory, or at the generation cap. This is the
@@ -210,14 +233,66 @@ print(f"searched: {report.exact_trees} trees exactly ({report.exact_method}, com
 # %% [markdown]
 # ## 7. What was learned
 # The first round separates the demonstrations from *straight-to-goal* behaviour, so a simple
-# formula is enough; it is usually not GT1 yet. In ILCL the next policy is trained under this
-# constraint, its trajectories join the learner set, and mining runs again (notebook 06).
+# formula can be enough; whether it is GT1 is printed below. In ILCL the next policy is trained
+# under this constraint, its trajectories join the learner set, and mining runs again (unit 6).
 
 # %%
 gt = spec.gt_formula()
 for label, phi in (("mined", result.formula), ("GT1", gt)):
     print(f"{label:5s} accepts {np.mean(robustness(phi, experts) > 0):.0%} of the demos, "
           f"rejects {np.mean(robustness(phi, learners) <= 0):.0%} of the unconstrained rollouts")
+is_gt = pretty(result.formula, names) == pretty(gt, names)
+print(f"the mined formula has {result.formula.size} nodes, GT1 {gt.size}: "
+      + ("it is GT1" if is_gt else "it is not GT1; it separates this data and no more"))
 print("top of the last population (ranked by Eq. 9):")
 for r in result.population[:5]:
     print(f"  {r.fitness:.3f}  size {r.formula.size:2d}  {pretty(r.formula, names)}")
+
+# %% [markdown]
+# ## Summary
+# - Eq. (6) scores a formula by the share of learner trajectories it rejects, and by zero if it
+#   rejects a single demonstration; thresholds are fitted before a shape is scored.
+# - The GA grows, crosses and mutates formula trees; Eq. (9) subtracts a size penalty scaled by
+#   the population's mean fitness, so a small tree can beat a larger, slightly fitter one.
+# - On the first round's data (unconstrained rollouts) a tiny formula already separates; the
+#   rounds of unit 6 add the learner trajectories that force larger formulas.
+#
+# ## Exercises
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 1 (Eq. 6 by hand).** Compute the fitness of the formula mined in section 5 from its
+# robustness on `experts` and `learners` alone (no `fitness` function), and compare with
+# `result.fitness`.
+
+# %% tags=["solution"]
+rho_experts = robustness(result.formula, experts)
+rho_learners = robustness(result.formula, learners)
+f_hand = float(np.mean(rho_learners <= 0)) * float(np.all(rho_experts > 0))
+print(f"Eq. (6) by hand {f_hand:.4f}, mine() reports {result.fitness:.4f}")
+assert np.isclose(f_hand, result.fitness)
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 2 (change $\zeta$, watch the formula change).** Make mining harder: add the GT2
+# demonstrations (they touch red, so they violate GT1) to the learner set and mine over the three
+# distance features. Then re-rank the final population by Eq. (9) for
+# $\zeta \in \{0, 0.01, 0.1, 1\}$ and print the winner of each. Which tree wins at large
+# $\zeta$, and what does it give up? Prove that the winner's size can never grow with $\zeta$
+# (compare the two winners' inequalities), and check it.
+
+# %% tags=["solution"]
+from ilcl_lite.mining import regularized_fitness  # noqa: E402
+
+harder = np.concatenate([learners, load_demos("navigation-gt2").states])
+mined = mine(experts, harder, names=names, dims=[4, 6, 8], seed=seed,
+             config=MiningConfig.paper(n_random=30, max_generations=2))
+F = np.array([r.fitness for r in mined.population])
+sizes = np.array([r.formula.size for r in mined.population])
+winners = []
+for zeta in (0.0, 0.01, 0.1, 1.0):
+    w = int(np.argmax(regularized_fitness(F, sizes, zeta)))
+    winners.append(sizes[w])
+    print(f"zeta {zeta:5.2f}: F = {F[w]:.3f}, size {sizes[w]}  "
+          f"{pretty(mined.population[w].formula, names)}")
+# winners w1 (zeta1) and w2 (zeta2 > zeta1): adding their two optimality inequalities gives
+# (zeta2 - zeta1) * mean F * (P(w1) - P(w2)) >= 0 with P = (size - 2)^2, so size(w2) <= size(w1)
+assert all(b <= a for a, b in zip(winners, winners[1:]))

@@ -14,17 +14,31 @@
 # %% [markdown]
 # # 05 — Logic-CRL: a policy that obeys a temporal-logic constraint
 #
+# *Unit 5 of the course ([COURSE.md](../COURSE.md)).*
+#
+# - **Goals:** write the dense cost of Eq. (10), the redistribution of Eq. (11) and the Lagrangian
+#   of Eq. (12) and say what each fixes; train a Logic-CRL policy and read its curves (return,
+#   cost, VR, $\lambda$); compare it with the ablation ILCL-Delay and with unconstrained SAC.
+# - **Prerequisites:** units 2-3; SAC (Spinning Up, "Soft Actor-Critic",
+#   https://spinningup.openai.com/en/latest/algorithms/sac.html; Haarnoja et al. 2018); CMDPs and
+#   Lagrangian relaxation (Altman 1999, ch. 3; Boyd & Vandenberghe, *Convex Optimization*, ch. 5;
+#   Stooke et al. 2020, "Responsive safety in RL by PID Lagrangian methods"); PyTorch.
+# - **Paper:** section IV-C ("Lagrangian CRL"), Eqs. (10)-(12) and the threshold $d$ of IV-C; the
+#   ILCL-Delay ablation of section VI-A.
+# - **Run time (2 shared cores, see COURSE.md):** quick 78 s; full not run here: three 60k-step
+#   trainings; 60k steps of 3 seeds as one ensemble took 2055 s
+#   (`benchmarks/results/crl_navigation.md`), so expect 30-60 min.
+
+# %% [markdown]
 # The policy player of ILCL (paper section IV-C) trains a policy that maximises the task reward
 # subject to a TLTL constraint $\phi$. Three ideas make a plain SAC-Lagrangian work on a
 # non-Markovian, trajectory-level, binary constraint:
 #
 # 1. **Product MDP** — the state is augmented with the DFA state $q$ of $\phi$, so "has the
-#    agent reached green yet?" is part of the Markov state.
-# 2. **Dense cost** (Eq. 10) — $C'(\xi) = \alpha\,\mathbb 1[\rho \le 0] + \frac{1-\alpha}{\Upsilon}
-#    \mathrm{CLIP}(-\rho, 0, \Upsilon)$: how badly, not only whether, a trajectory violates.
-# 3. **Redistribution** (Eq. 11) — every transition of a trajectory carries its $C'(\xi)$; the
-#    cost critic learns the expectation over the replay, and the multiplier $\lambda$ enforces
-#    $\mathbb E[C'(\xi)] \le d = \varepsilon\alpha/N_\xi$ (IV-C).
+#    agent reached green yet?" is part of the Markov state (unit 2).
+# 2. **Dense cost** — how badly, not only whether, a trajectory violates (section 2).
+# 3. **Redistribution** — every transition of a trajectory carries the trajectory's cost, so
+#    the cost critic sees it at every step, not only at the last one (section 2).
 #
 # We train on Navigation-GT1 under the ground-truth constraint
 # $\square\, p^R_{dist} > 0.2 \land (p^B_{dist} > 0.25\ \mathcal U\ p^G_{dist} < 0.08)$, plot
@@ -34,7 +48,7 @@
 
 # %% tags=["parameters"]
 # quick=True (what CI runs) trains for a few thousand steps only: the curves are short and the
-# policy is not converged -- the full run takes a few minutes on 2 cores.
+# policy is not converged. The full run trains three policies of 60k steps (see the unit card).
 quick = False
 total_steps = 60_000            # env steps per training run
 n_eval = 200                    # trajectories per evaluation
@@ -43,19 +57,20 @@ rrd_path = "runs/05_logic_crl.rrd"
 
 # %%
 import copy
-from pathlib import Path
 
 import gymnasium as gym
 import matplotlib.pyplot as plt
-import rerun as rr
 
 from ilcl_lite.data import load_demos, load_unconstrained
-from ilcl_lite.envs.navigation import BLUE, GREEN, RED
-from ilcl_lite.logic import pretty, to_dfa
+import numpy as np
+
+from ilcl_lite.logic import pretty, robustness, to_dfa
 from ilcl_lite.harness import lower_rewards
 from ilcl_lite.metrics import evaluate
 from ilcl_lite.rl import CRLConfig, train
+from ilcl_lite.rl.costs import cost_threshold, dense_cost, step_costs
 from ilcl_lite.task_specs import get_task
+from ilcl_lite.viz import draw_navigation, log_trajectories
 
 if quick:
     total_steps, n_eval = 2_000, 20
@@ -63,9 +78,8 @@ if quick:
 TASK = "navigation-gt1"
 spec = get_task(TASK)
 phi = spec.gt_formula()
+names = spec.feature_names
 demos = load_demos(TASK)
-COLORS = {RED: "tab:red", GREEN: "tab:green", BLUE: "tab:blue"}
-RINGS = {RED: 0.2, GREEN: 0.08, BLUE: 0.25}
 
 # %% [markdown]
 # ## 1. The constraint's automaton
@@ -81,11 +95,47 @@ for q, q2, guard in dfa.edges(names=spec.feature_names):
     print(f"  {q} -> {q2}: {guard}")
 
 # %% [markdown]
-# ## 2. Train under the GT constraint
+# ## 2. The cost and the Lagrangian
+# A trajectory's robustness becomes a bounded **dense cost** (Eq. 10), with $C_\phi(\xi) =
+# \mathbb 1[\rho(\xi, \phi) \le 0]$, a mixing weight $\alpha$ and a cap $\Upsilon$:
+#
+# $$C'_\phi(\xi) = \alpha\, C_\phi(\xi) + \frac{1-\alpha}{\Upsilon}\,
+#   \mathrm{CLIP}\big[-\rho(\xi, \phi), 0, \Upsilon\big]. \qquad (10)$$
+#
+# **Redistribution** (Eq. 11) gives every transition of the augmented state space the expected
+# cost of the trajectories that contain it; the package stores $C'_\phi(\xi)$ on every step of
+# $\xi$ and the cost critic learns the expectation over the replay $\mathcal D$:
+#
+# $$C'_\phi(s_t, q_t, a_t) = \mathbb E_{\xi \sim \mathcal D}\big[C'_\phi(\xi) \mid
+#   ((s_t, q_t), a_t) \in \xi\big]. \qquad (11)$$
+#
+# SAC-Lagrangian then solves the dual of the policy player's problem (Eq. 12), with the product
+# state update of unit 2 under the sum:
+#
+# $$\arg\min_{\lambda \ge 0} \max_\pi\ \mathbb E_{\xi \sim \pi}
+#   \sum_{\substack{s_t, a_t \sim \xi \\ q_t = \delta_\phi(q_{t-1}, \mathcal L_\phi(s_t))}}
+#   \Big(R(s_t, a_t) - \lambda\big(C'_\phi(s_t, q_t, a_t) - d\big)\Big), \qquad (12)$$
+#
+# with the threshold of IV-C, $d = \varepsilon\alpha / N_\xi$. The functions are
+# `ilcl_lite.rl.costs.dense_cost` (10), `step_costs` (11) and `cost_threshold` ($d$); here they
+# are on three robustness values and a horizon of 4 steps, with the package's defaults.
+
+# %%
+cfg = CRLConfig(total_steps=total_steps, progress=False)
+rho_examples = np.array([0.3, -0.05, -2.0])              # satisfied, near miss, deep violation
+c_traj = dense_cost(rho_examples, cfg.alpha, cfg.upsilon)                     # Eq. (10)
+print(f"alpha = {cfg.alpha}, Upsilon = {cfg.upsilon}: rho {rho_examples} -> C' {c_traj}")
+print("Eq. (11), every step carries C'(xi):\n", step_costs(c_traj, 4))
+print("ILCL-Delay, the last step only:\n", step_costs(c_traj, 4, delay=True))
+print(f"d = eps * alpha / N_xi = {cfg.eps} * {cfg.alpha} / {cfg.n_xi} = "
+      f"{cost_threshold(cfg.eps, cfg.alpha, cfg.n_xi)}")
+
+# %% [markdown]
+# ## 3. Train under the GT constraint
 # `train` seeds the replay with the 20 expert demonstrations (relabelled with the DFA states and
-# costs of $\phi$), then alternates rollouts of a batch of envs with SAC-Lag updates. The
-# multiplier is a PID Lagrangian on the measured $\mathbb E[C'(\xi)] - d$. We keep a copy of the
-# policy after the first rollout batch to show "before".
+# costs of $\phi$), then alternates rollouts of a batch of envs with SAC-Lag updates of Eq. (12).
+# The multiplier is a PID Lagrangian on the measured $\mathbb E[C'(\xi)] - d$. We keep a copy of
+# the policy after the first rollout batch to show "before".
 
 # %%
 snapshots = {}
@@ -96,7 +146,6 @@ def keep_first(stats):
         snapshots["before"] = copy.deepcopy(stats["policy"])
 
 
-cfg = CRLConfig(total_steps=total_steps, progress=False)
 policy = train(spec.env_id, phi, cfg, demos=demos, seed=seed, callback=keep_first)
 ro = policy.sample(n_eval, seed=1000)
 m = evaluate(phi, ro.states, ro.rewards, demos.rewards, lower_rewards(TASK))
@@ -104,7 +153,7 @@ print(f"Logic-CRL: VR {m.vr:.1f}%  REW {m.rew:.3f}  TR {m.tr:.4f}  "
       f"({policy.history['step'][-1]} steps, {policy.history['time'][-1]:.0f}s)")
 
 # %% [markdown]
-# ## 3. Training curves
+# ## 4. Training curves
 # Return and constraint cost $C'$ of every rollout batch, and the multiplier: $\lambda$ rises
 # while the policy's trajectories violate more than $d$ allows and decays once they don't.
 
@@ -128,44 +177,41 @@ def curves(histories):
 curves({"Logic-CRL": policy.history})
 
 # %% [markdown]
-# ## 4. Trajectories before and after
+# ## 5. Trajectories before and after
 # The same four scenes (the sub-envs' first resets are seeded, so the layouts are redrawn from
-# `seed + i`). Before training the policy wanders; after, it keeps out of the red and blue
-# clearance zones (dashed) on its way to green, then goes to the goal. The title gives the GT
-# robustness; the colour of a point is the DFA state at that step.
+# `seed + i`), before training and after. The title gives the GT robustness; the colour of a
+# point is the DFA state at that step; the dashed rings are GT's clearance zones.
 
 # %%
-def draw(ax, scene_seed, states, q, rho, title):
-    env = gym.make(spec.env_id, split="train")
-    env.reset(seed=scene_seed)
-    u = env.unwrapped
-    for c, r, k in zip(u.regions.centers, u.regions.radii, u.regions.colors):
-        ax.add_patch(plt.Circle(c, r, color=COLORS[k], alpha=0.6))
-        ax.add_patch(plt.Circle(c, r + RINGS[k], color=COLORS[k], fill=False, ls="--", lw=0.8))
-    ax.plot(states[:, 0], states[:, 1], "-", color="k", lw=1)
-    ax.scatter(states[:, 0], states[:, 1], c=q, cmap="viridis", vmin=0, vmax=dfa.n_states - 1,
-               s=12, zorder=3)
-    ax.plot(*states[0, 2:4], "*", color="gold", mec="k", ms=12)
-    ax.set_xlim(0, u.size)
-    ax.set_ylim(0, u.size)
-    ax.set_aspect("equal")
-    ax.set_xticks([])
-    ax.set_yticks([])
-    ax.set_title(f"{title} rho={rho:+.2f}", fontsize=8)
-
-
 n_show = 4
 before = snapshots["before"].sample(n_show, seed=2000, num_envs=n_show)
 after = policy.sample(n_show, seed=2000, num_envs=n_show)
 fig, axes = plt.subplots(2, n_show, figsize=(2.6 * n_show, 5.4))
 for i in range(n_show):
-    draw(axes[0, i], 2000 + i, before.states[i], before.q[i], before.rho[i], "before")
-    draw(axes[1, i], 2000 + i, after.states[i], after.q[i], after.rho[i], "after")
+    for row, (label, ro) in enumerate((("before", before), ("after", after))):
+        draw_navigation(axes[row, i], TASK, 2000 + i, ro.states[i], q=ro.q[i],
+                        n_states=dfa.n_states, title=f"{label} rho={ro.rho[i]:+.2f}")
 fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# ## 5. Ablation: ILCL-Delay
+# What the drawing shows, computed from these episodes and from the `n_eval` evaluation episodes
+# of section 3 (the sentence is printed by the cell, so it is true of the run above it):
+
+# %%
+n_ok_before, n_ok_after = int(np.sum(before.rho > 0)), int(np.sum(after.rho > 0))
+print(f"before training {n_ok_before} of {n_show} drawn episodes satisfy GT, after training "
+      f"{n_ok_after} of {n_show}.")
+if m.vr <= 10:
+    print(f"After {total_steps} steps the policy keeps GT in all but {m.vr:.0f}% of {m.n} "
+          f"episodes: it detours to green and keeps out of the dashed zones.")
+else:
+    print(f"After {total_steps} steps the policy still violates GT in {m.vr:.0f}% of {m.n} "
+          f"episodes: this budget is too short to learn the detour (the 60k-step curve is in "
+          f"benchmarks/results/crl_navigation.md).")
+
+# %% [markdown]
+# ## 6. Ablation: ILCL-Delay
 # The same agent, the same budget, with the trajectory cost charged only at the last step
 # instead of redistributed over every step. The cost critic now has to propagate a single
 # delayed signal back over $T = 25$ steps; the redistributed cost tells every state-action pair
@@ -190,31 +236,81 @@ curves({"Logic-CRL": policy.history, "ILCL-Delay": delay.history,
         "unconstrained": plain.history})
 
 # %% [markdown]
-# ## 6. A rerun recording with the DFA states
-# The trained policy's trajectories: the scene as static data, on the `step` timeline the agent,
-# the DFA state and the robustness of the prefix. Open with `rerun runs/05_logic_crl.rrd`.
-# (`ilcl_lite.viz` will provide shared helpers; this notebook logs with rerun directly.)
+# Is the difference real? With $n$ episodes a VR has a binomial standard error of about
+# $\sqrt{p(1-p)/n}$; the cell compares the two VRs with twice the combined error.
 
 # %%
-Path(rrd_path).parent.mkdir(parents=True, exist_ok=True)
-rec = rr.RecordingStream("ilcl_lite_05_logic_crl")
-rec.save(rrd_path)
-rgb = {RED: (220, 50, 50), GREEN: (40, 170, 60), BLUE: (40, 90, 220)}
-from ilcl_lite.logic import robustness  # noqa: E402
+a, b = rows["Logic-CRL"], rows["ILCL-Delay"]
+se = np.sqrt(sum((r.vr / 100) * (1 - r.vr / 100) / r.n for r in (a, b))) * 100
+gap = b.vr - a.vr
+if abs(gap) <= 2 * se:
+    print(f"Logic-CRL VR {a.vr:.1f}% vs ILCL-Delay {b.vr:.1f}%: the gap {gap:+.1f} points is "
+          f"within twice its standard error ({2 * se:.1f}) at n = {a.n}; this run cannot tell "
+          f"the two cost schemes apart.")
+else:
+    better = "redistribution (Logic-CRL)" if gap > 0 else "the delayed cost (ILCL-Delay)"
+    print(f"Logic-CRL VR {a.vr:.1f}% vs ILCL-Delay {b.vr:.1f}%: {better} violates less, by "
+          f"{abs(gap):.1f} points (more than twice the standard error, {2 * se:.1f}).")
 
+# %% [markdown]
+# ## 7. A rerun recording with the DFA states
+# The trained policy's trajectories with the scene (`regions`), on the `step` timeline the agent,
+# the DFA state, the robustness of the prefix and of every sub-formula. Open with
+# `rerun runs/05_logic_crl.rrd`.
+
+# %%
+scenes = []
 for i in range(n_show):
     env = gym.make(spec.env_id, split="train")
     env.reset(seed=2000 + i)
-    reg = env.unwrapped.regions
-    base = f"logic_crl/traj_{i}"
-    rec.log(f"{base}/regions", rr.Points2D(reg.centers, radii=reg.radii,
-                                           colors=[rgb[c] for c in reg.colors]), static=True)
-    rec.log(f"{base}/path", rr.LineStrips2D([after.states[i][:, :2]]), static=True)
-    for t in range(after.states.shape[1]):
-        rec.set_time("step", sequence=t)
-        rec.log(f"{base}/agent", rr.Points2D(after.states[i][t:t + 1, :2], radii=0.015))
-        rec.log(f"{base}/dfa_state", rr.Scalars(float(after.q[i, t])))
-        rec.log(f"{base}/robustness_prefix",
-                rr.Scalars(float(robustness(phi, after.states[i][: t + 1]))))
-rec.flush()
-print(f"wrote {rrd_path}: {Path(rrd_path).stat().st_size / 1e3:.0f} kB")
+    scenes.append(env.unwrapped.regions)
+    env.close()
+path = log_trajectories(rrd_path, after.states, phi, names=names, regions=scenes,
+                        application_id="ilcl_lite_05_logic_crl")
+print(f"wrote {path}: {path.stat().st_size / 1e3:.0f} kB")
+
+# %% [markdown]
+# ## Summary
+# - Logic-CRL is SAC-Lagrangian on the product MDP: the DFA state makes the constraint Markovian,
+#   Eq. (10) makes the cost dense, Eq. (11) puts it on every step, Eq. (12) trades it against the
+#   reward through $\lambda$, with the threshold $d$ of IV-C.
+# - The curves show $\lambda$ rising while the batches' mean cost exceeds $d$.
+# - Whether redistribution beats the delayed cost, and how far a budget gets, is measured above
+#   and in `benchmarks/results/crl_navigation.md`, not assumed.
+#
+# ## Exercises
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 1 (binary cost, $\alpha = 1$).** Compute $C'(\xi)$ of Eq. (10) for the shipped
+# unconstrained rollouts (they all violate GT) with $\alpha = 1$ and with the default
+# $\alpha = 0.5$. How many different cost values does each give the violating trajectories?
+# What can a cost critic learn about *which* violations are nearly fixed when $\alpha = 1$?
+
+# %% tags=["solution"]
+u = load_unconstrained(TASK)
+rho_u = robustness(phi, u.states)
+binary, dense = dense_cost(rho_u, alpha=1.0), dense_cost(rho_u, alpha=0.5)
+print(f"{np.mean(rho_u <= 0):.0%} violate; distinct costs: alpha=1 -> {np.unique(binary)}, "
+      f"alpha=0.5 -> {len(np.unique(dense))} values in [{dense.min():.3f}, {dense.max():.3f}]")
+assert set(np.unique(binary)) <= {0.0, 1.0}
+assert np.array_equal(binary, (rho_u <= 0).astype(float))
+order = np.argsort(-rho_u)                        # from the mildest to the deepest violation
+assert np.all(np.diff(dense[order]) >= 0)         # the dense cost ranks the violations
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 2 (train with $\alpha = 1$, a tiny budget).** Train Logic-CRL with `alpha=1.0` for
+# 2000 env steps. With a binary cost, what must the batch's mean cost (`history["cost"]`) equal,
+# batch by batch? Check it. Then compare the policy's VR with the $\alpha = 0.5$ policy of
+# section 3 (at this budget, expect no reliable difference: say why).
+
+# %% tags=["solution"]
+binary_policy = train(spec.env_id, phi, CRLConfig(total_steps=2_000, progress=False, alpha=1.0),
+                      demos=demos, seed=seed)
+h = binary_policy.history
+print("batch mean C':", np.round(h["cost"], 3), "| batch VR / 100:",
+      np.round(np.asarray(h["vr"]) / 100, 3))
+assert np.allclose(h["cost"], np.asarray(h["vr"]) / 100)      # C' = 1[rho <= 0] when alpha = 1
+r = binary_policy.sample(n_eval, seed=1000)
+mb = evaluate(phi, r.states, r.rewards, demos.rewards, lower_rewards(TASK))
+print(f"alpha = 1: VR {mb.vr:.1f}% | alpha = 0.5 ({total_steps} steps): VR {m.vr:.1f}% "
+      f"(n = {mb.n} each; 2000 steps barely pass the 1000 learning_starts)")

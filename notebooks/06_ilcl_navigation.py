@@ -14,17 +14,35 @@
 # %% [markdown]
 # # 06 — The rounds of the game on Navigation-GT1
 #
-# ILCL alternates two players (paper IV-A, Eqs. 3–5):
+# *Unit 6 of the course ([COURSE.md](../COURSE.md)).*
 #
-# - **GA-TL-Mining** (Eq. 4) finds the formula $\phi_k$ that accepts every demonstration and
-#   rejects as many trajectories of the policies found so far, $\Xi_{1:k}$, as it can;
-# - **Logic-CRL** (Eq. 5) trains the best-reward policy $\pi_{k+1}$ that obeys $\phi_k$; its
-#   trajectories that obey $\phi_k$ join the learner set — if they still differ from the expert,
-#   the next formula must rule them out too.
+# - **Goals:** state the two players' problems, Eqs. (4) and (5), and the selection of Eq. (13);
+#   read a run round by round (formula, fitness, learner set, VR, action error); explain from the
+#   numbers why Eq. (13) picked the round it picked, and where the run misses GT.
+# - **Prerequisites:** units 4 and 5; two-player zero-sum games and best responses (Kim et al.
+#   2024, "Learning shared safety constraints from multi-task demonstrations", the game ILCL
+#   builds on); the problem (3).
+# - **Paper:** section IV-A (Eqs. 3-5), the end of IV-C (Eq. 13), section VI-A.
+# - **Run time (2 shared cores, see COURSE.md):** quick 35 s with the quick run cached (+225 s the
+#   first time); full hours if the paper-budget run is missing (91.5-93.5 min per seed,
+#   `benchmarks/results/ilcl_navigation.md`), minutes once it exists; not run here.
+
+# %% [markdown]
+# ILCL replaces the intractable problem (3) by a game of two players (paper IV-A):
 #
-# Round 0 is the reward-only policy $\pi_1$. At the end, Eq. (13) picks the round whose policy
-# acts most like the expert on the expert's own states. This notebook opens the rounds of a run
-# (the one notebook 00 or `python -m ilcl_lite learn` wrote; it is computed if missing).
+# - **GA-TL-Mining**, the constraint player, finds the constraint that penalises the policies
+#   found so far while the expert never violates it,
+#   $$C_{\phi,k} = \arg\max_{C_\phi} \sum_{i \le k} \mathbb E_{\xi \sim \pi_i}[C_\phi(\xi)]
+#     \quad \text{s.t.} \quad \mathbb E_{\xi \sim \pi_E}[C_\phi(\xi)] = 0; \qquad (4)$$
+# - **Logic-CRL**, the policy player, finds the best-reward policy that obeys it,
+#   $$\pi_{k+1} = \arg\max_\pi \mathbb E_{\xi \sim \pi}[R(\xi)] \quad \text{s.t.} \quad
+#     \mathbb E_{\xi \sim \pi}[C_{\phi,k}(\xi)] = 0. \qquad (5)$$
+#
+# Its trajectories that obey $\phi_k$ join the learner set $\Xi_{1:k}$ — if they still differ
+# from the expert, the next formula must rule them out too. Round 0 is the reward-only policy
+# $\pi_1$. At the end, Eq. (13) picks the round whose policy acts most like the expert on the
+# expert's own states. This notebook opens the rounds of a run (the one notebook 00 or
+# `python -m ilcl_lite learn` wrote; it is computed if missing).
 
 # %% tags=["parameters"]
 # quick=True (what CI runs) uses the quick budget's run (2 rounds); quick=False the paper run.
@@ -88,8 +106,8 @@ for r in result.rounds[1:]:
 # %% [markdown]
 # ## 3. Trajectories per round
 # The same scenes for every round's policy, coloured by the state of the automaton of the
-# formula it was trained under. Round 0 heads straight for the goal; later rounds learn to
-# visit green first and to keep away from red and blue.
+# formula it was trained under. What each round's policy does is counted on the 50 episodes of
+# section 2 below the figure.
 
 # %%
 rows = len(result.rounds)
@@ -104,12 +122,74 @@ for r in result.rounds:
 fig.tight_layout()
 plt.show()
 
+i_red, i_green, i_blue = (names.index(f) for f in ("pR_dist", "pG_dist", "pB_dist"))
+for r, ro in zip(result.rounds, learner):
+    st = ro.states
+    reached = st[:, :, i_green] < 0.08
+    green_at = np.where(reached.any(1), reached.argmax(1), st.shape[1])
+    before_green = np.arange(st.shape[1])[None] < green_at[:, None]
+    too_close_blue = ((st[:, :, i_blue] <= 0.25) & before_green).any(1)
+    too_close_red = (st[:, :, i_red] <= 0.2).any(1)
+    vr = 100 * np.mean(robustness(phi_gt, st) <= 0)
+    print(f"round {r.k}: {reached.any(1).mean():4.0%} of episodes reach green, "
+          f"{too_close_blue.mean():4.0%} come within 0.25 of blue before green, "
+          f"{too_close_red.mean():4.0%} within 0.2 of red; GT violated in {vr:.0f}%")
+
 # %% [markdown]
 # ## 4. The selection (Eq. 13)
-# The expert-action error $\mathbb E\,\|a_E - a\|_2$ of every policy on the demonstrations'
-# states; the smallest wins and its formula is ILCL's answer.
+# The expert-action error of every policy on the demonstrations' states; the smallest wins and
+# its formula is ILCL's answer:
+#
+# $$\pi_{i+1} = \arg\min_{\pi_{i+1} \in [\pi_1, \dots, \pi_{N+1}]}
+#   \mathbb E_{(s_E, a_E) \sim \Xi_E,\ a \sim \pi_{i+1}(\cdot \mid s_E)} \|a_E - a\|_2.
+#   \qquad (13)$$
 
 # %%
 for r in result.rounds:
     mark = "  <- selected" if r.k == result.selected else ""
     print(f"round {r.k}: error {r.action_error:.4f}  {pretty(r.formula, names)}{mark}")
+
+# %% [markdown]
+# ## Summary
+# - A round mines $\phi_k$ against everything the earlier policies did (Eq. 4), then trains the
+#   best policy under it (Eq. 5); the learner set only grows.
+# - The learner never sees GT: Eq. (13) chooses by imitation error on the demonstrations' states,
+#   which need not be the round with the lowest GT violation.
+# - Where this run misses part of GT is printed in sections 1 and 3; the paper-budget rounds and
+#   their diagnosis are in `benchmarks/results/ilcl_navigation.md` and
+#   `benchmarks/diagnostics/results/`.
+#
+# ## Exercises
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 1 (why this round?).** Recompute Eq. (13)'s choice from the rounds' action errors,
+# and the margin to the runner-up. Then find the round whose policy violates GT least (the VR
+# column, which ILCL cannot see). Do they agree? If not, what does the imitation error reward
+# that GT does not ask for (or the other way round)?
+
+# %% tags=["solution"]
+errors = np.array([r.action_error for r in result.rounds])
+chosen = int(np.argmin(errors))
+assert chosen == result.selected
+order = np.argsort(errors)
+runner_up = int(order[1]) if len(order) > 1 else None
+vrs = np.array([h["VR"] for h in result.history])
+least_vr = int(np.argmin(vrs))
+print(f"Eq. (13) picks round {chosen} (error {errors[chosen]:.4f})"
+      + (f"; runner-up round {runner_up} at {errors[runner_up]:.4f} "
+         f"(+{errors[runner_up] - errors[chosen]:.4f})" if runner_up is not None else ""))
+print(f"lowest GT VR: round {least_vr} ({vrs[least_vr]:.1f}%); the chosen round has "
+      f"{vrs[chosen]:.1f}% -> " + ("they agree" if least_vr == chosen else "they differ"))
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 2 (the constraint of Eq. 4).** Check the constraint player's hard requirement for
+# every round (each $\phi_k$ accepts every demonstration), and that the learner set never
+# shrinks. What would a formula that rejected one demonstration score under Eq. (6)?
+
+# %% tags=["solution"]
+for r in result.rounds[1:]:
+    assert np.all(robustness(r.formula, demos.states) > 0), r.k
+sizes = [h["n_learner"] for h in result.history]
+assert all(b >= a for a, b in zip(sizes, sizes[1:]))
+print("every phi_k accepts all", len(demos.states), "demonstrations; learner set sizes", sizes)
+# a formula rejecting one demonstration has Eq. (6) fitness 0: the product of indicators is 0

@@ -14,6 +14,19 @@
 # %% [markdown]
 # # 07 — Transfer: the learned constraint in unseen environments
 #
+# *Unit 7 of the course ([COURSE.md](../COURSE.md)).*
+#
+# - **Goals:** explain why a constraint can transfer where a policy cannot; run the paper's test
+#   protocol (a fresh Logic-CRL policy per novel environment, scored against GT there); compare
+#   the learned formula with Table I's on the same test environment.
+# - **Prerequisites:** units 5 and 6; the idea of transferable constraints (Jang et al. 2023,
+#   "Inverse constraint learning and generalization by transferable reward decomposition").
+# - **Paper:** sections V-A 1 (the test environments), V-B (test protocol), VI-A.
+# - **Run time (2 shared cores, see COURSE.md):** quick 34 s with the quick run cached (+225 s the
+#   first time); full as 06 (the paper run includes the transfers), minutes once it exists; not run
+#   here.
+
+# %% [markdown]
 # A policy is tied to the workspace it was trained in; a *constraint* is not. The paper's test
 # (section V-B) takes the constraint ILCL learned in the training layouts, trains a fresh
 # Logic-CRL policy under it in each novel environment — a 1.5x larger workspace, 1–3 regions
@@ -29,6 +42,7 @@ task = "navigation-gt1"
 # %%
 import gymnasium as gym
 import matplotlib.pyplot as plt
+import numpy as np
 
 from ilcl_lite.cli import default_out
 from ilcl_lite.harness import n_test_envs, score
@@ -63,7 +77,7 @@ fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# ## 2. The train policy does not transfer
+# ## 2. The train policy in the test environments
 # The selected policy, trained in the small workspace, run as is in the test environments.
 
 # %%
@@ -72,7 +86,7 @@ for v, m in enumerate(zero_shot):
     print(f"train policy in test env {v}: VR {m.vr:5.1f}%  REW {m.rew:.3f}  TR {m.tr:.4f}")
 
 # %% [markdown]
-# ## 3. The constraint does
+# ## 3. A fresh policy under the learned constraint
 # `result.transfer` trains a fresh Logic-CRL policy under the learned formula in each test
 # environment (the budget's number of them) and scores it under GT. Finished environments are
 # kept in `run_dir/transfer/`, so a second run only scores.
@@ -83,6 +97,26 @@ for v, m in tr["per_env"].items():
     print(f"test env {v}: VR {m.vr:5.1f}%  REW {m.rew:.3f}  TR {m.tr:.4f}  (n={m.n})")
 m = tr["mean"]
 print(f"mean over {len(tr['per_env'])} env(s): VR {m.vr:.1f}%  REW {m.rew:.3f}  TR {m.tr:.4f}")
+
+# %% [markdown]
+# Does the constraint transfer better than the policy? Computed on the environments both
+# sections scored:
+
+# %%
+common = [v for v in range(len(zero_shot)) if v in tr["per_env"]]
+for v in common:
+    zs, fr = zero_shot[v], tr["per_env"][v]
+    verdict = ("the fresh policy under the learned constraint violates GT less"
+               if fr.vr < zs.vr else "the fresh policy does not violate GT less")
+    print(f"test env {v}: train policy VR {zs.vr:.1f}%, fresh policy under the learned "
+          f"constraint VR {fr.vr:.1f}% -> {verdict}.")
+if not common:
+    print("no test environment was scored by both sections")
+if m.vr > 20:
+    print(f"At the {budget} budget the transferred policies violate GT in {m.vr:.0f}% of test "
+          f"episodes on average: the learned constraint is not yet GT (section 1 prints both), "
+          f"and a fresh policy at this budget does not learn even the constraint it is given to "
+          f"zero violations. The paper-budget transfers: benchmarks/results/ilcl_navigation.md.")
 
 # %% [markdown]
 # ## 4. Transferred policies at work
@@ -99,3 +133,55 @@ for i, ax in enumerate(axes):
                     title=f"GT rho {robustness(phi_gt, ro.states[i]):+.2f}")
 fig.tight_layout()
 plt.show()
+
+# %% [markdown]
+# ## Summary
+# - The test protocol trains a *fresh* policy under the learned formula in each novel
+#   environment: the formula, not the policy, is what ILCL transfers.
+# - A transferred policy can only be as good as the formula (does it mean GT?) and the training
+#   budget (does the policy learn the formula it is given?); this page prints both.
+#
+# ## Exercises
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 1 (transfer Table I's formula).** Train, in the first test environment and with a
+# tiny budget (2000 env steps, the same seed), one fresh policy under GT's formula and one under
+# the learned formula, and score both against GT. Which gap do you measure: the formula's, or
+# the budget's? What would you need to run to tell them apart?
+
+# %% tags=["solution"]
+from dataclasses import replace  # noqa: E402
+
+from ilcl_lite.rl import train  # noqa: E402
+
+tiny = replace(result.config.transfer_crl, total_steps=2_000, progress=False)
+env_kwargs = {"split": "test", "variant": v}
+pair = train(spec.env_id, [result.formula, phi_gt], tiny, seed=[seed, seed],
+             env_kwargs=env_kwargs)
+scores = {}
+for label, pol, phi in (("learned", pair[0], result.formula), ("Table I (GT)", pair[1], phi_gt)):
+    assert pretty(pol.phi, names) == pretty(phi, names)
+    scores[label] = score(pol, task, split="test", variant=v, n=50)
+    mm = scores[label]
+    assert 0 <= mm.vr <= 100 and mm.n == 50
+    print(f"{label:13s} formula, 2000 steps, test env {v}: VR {mm.vr:5.1f}%  REW {mm.rew:.3f}")
+print("the GT-trained policy is the budget's baseline: if it violates as often, the gap is the "
+      "budget's, not the formula's")
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 2 (no training: the formulas on the expert).** Roll out the scripted expert (it is
+# written for GT) in the first test environment from 10 starts and count how many of its
+# episodes GT and the learned formula accept. If the learned formula rejected an expert episode,
+# what would a fresh policy under it be forbidden to do?
+
+# %% tags=["solution"]
+from ilcl_lite.envs import make_expert, rollout  # noqa: E402
+from ilcl_lite.logic import to_dfa  # noqa: E402
+
+test_env = gym.make(spec.env_id, split="test", variant=v)
+expert_states = np.stack([rollout(test_env, make_expert(task), s).states for s in range(10)])
+acc_gt = robustness(phi_gt, expert_states) > 0
+acc_learned = robustness(result.formula, expert_states) > 0
+print(f"test env {v}: GT accepts {acc_gt.sum()}/10 expert episodes, the learned formula "
+      f"{acc_learned.sum()}/10")
+assert np.array_equal(to_dfa(result.formula).accepts(expert_states), acc_learned)

@@ -14,6 +14,18 @@
 # %% [markdown]
 # # 08 — Peg-in-shallow-hole
 #
+# *Unit 8 of the course ([COURSE.md](../COURSE.md)).*
+#
+# - **Goals:** read a contact-rich constraint (eventually, release, always nested) on a finite
+#   trace; find the witness step of its `F`; see why a straight insertion earns the reward and
+#   still violates; notice what mixed units (degrees and metres) do to robustness.
+# - **Prerequisites:** units 1 and 3; rigid-body contact simulation at the level of the MuJoCo
+#   documentation's "Overview" and "Computation" chapters (https://mujoco.readthedocs.io).
+# - **Paper:** section V-A 3 (peg-in-shallow-hole), Table I.
+# - **Run time (2 shared cores, see COURSE.md):** quick 18 s; full 24 s (the cells; the kernel's
+#   start adds a few seconds).
+
+# %% [markdown]
 # The contact-rich task of the paper (section V-A 3): a planar parallel-jaw gripper holds a thin
 # peg (4 x 50 mm) above a shallow slot (10 mm wide, 3 mm deep) whose frame $\Sigma_h$ is tilted by
 # $\theta^h$. The reward pays for bringing the peg's tip down to the slot's bottom; the
@@ -44,20 +56,19 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering, if the GPU/driver allows
 
-from pathlib import Path  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import rerun as rr  # noqa: E402
 
 from ilcl_lite.data import load_demos, load_unconstrained  # noqa: E402
 from ilcl_lite.envs import make_expert, make_unconstrained, rollout  # noqa: E402
 from ilcl_lite.envs import peg as P  # noqa: E402
-from ilcl_lite.logic import pretty, robustness  # noqa: E402
+from ilcl_lite.logic import prefix_robustness, pretty, robustness, robustness_trace  # noqa: E402
 from ilcl_lite.harness import lower_rewards  # noqa: E402
 from ilcl_lite.metrics import evaluate  # noqa: E402
 from ilcl_lite.task_specs import get_task  # noqa: E402
+from ilcl_lite.viz import log_trajectories  # noqa: E402
 
 if quick:
     n_frames, n_test_seeds = 4, 2
@@ -66,11 +77,6 @@ spec = get_task("peg")
 phi = spec.gt_formula()
 print("GT:", pretty(phi, spec.feature_names))
 IDX = {n: i for i, n in enumerate(spec.feature_names)}
-
-
-def prefix_robustness(phi, states):
-    """rho(s_0..s_t, phi) for t = 0..T: the verdict if the episode ended at t."""
-    return np.array([robustness(phi, states[: t + 1]) for t in range(len(states))])
 
 
 def make_env(split="train", variant=None):
@@ -196,24 +202,34 @@ plt.show()
 
 # %% [markdown]
 # The peg tilts to 45° during the approach; its corner touches the slot's bottom while it is
-# still at 45° (`d_hole_peg` drops to ~0): that step is the `F`'s witness $t$. From there the
-# expert pivots upright about the corner at 7.5° per step, the corner pressed on the bottom and
-# the peg held by the jaws, and ends inserted and upright. The robustness is about 0.0057: the
-# smallest margin is the jaw distance (5.3 mm minus the −0.4 mm the pads sink in) — the
-# formula mixes degrees and metres, so the metre-valued atoms set the scale.
+# still tilted (`d_hole_peg` drops to ~0). The `F`'s witness $t$ is not that touch but the first
+# tilted step from which both obligations hold, already within 7.2 mm of the hole (exercise 1
+# computes it). From the touch the expert pivots upright about the corner at 7.5° per step, the
+# corner pressed on the bottom and the peg held by the jaws, and ends inserted and upright. The
+# robustness (printed below) is a few millimetres: the formula mixes degrees and metres, so the
+# metre-valued atoms set the scale.
+
+# %%
+rho_demo = robustness(phi, demos.states[i])
+jaw_margin = 0.0053 - demos.states[i, :, IDX["d_jaw_peg"]].max()
+print(f"demo {i}: robustness {rho_demo:+.4f} (in metres); the jaw atom's smallest margin over "
+      f"the whole episode, 0.0053 - max d_jaw_peg = {jaw_margin:+.4f}")
+assert 0 < rho_demo < 0.01                  # positive, and on the metre scale, not the degree one
 
 # %% [markdown]
 # ## 3. An unconstrained rollout: the straight insertion
 # The unconstrained policy turns the peg upright, goes straight down into the slot's centre and
 # holds. It is inserted as fast and earns *more* reward, but the peg never tilts past 34.88°, so
-# `F (pth > 34.88 & ...)` has no witness: the robustness stays around −26 to −35 (degrees below the
-# trigger).
+# `F (pth > 34.88 & ...)` has no witness: the robustness is tens of degrees below zero (printed
+# for this rollout and the range over the shipped unconstrained rollouts).
 
 # %%
 env = make_env()
 neg = rollout(env, make_unconstrained("peg"), int(demos.seeds[i]))
 print(f"straight insertion from the demo's start: robustness {robustness(phi, neg.states):+.2f}, "
-      f"return {neg.rewards.sum():.1f} (demo {demos.returns[i]:.1f})")
+      f"return {neg.rewards.sum():.1f} (demo {demos.returns[i]:.1f}); shipped unconstrained "
+      f"rollouts: robustness {uncon.robustness.min():+.1f} to {uncon.robustness.max():+.1f}")
+assert neg.states[:, IDX["pth"]].max() < 34.88 and robustness(phi, neg.states) < 0
 feature_curves([demos.states[i], neg.states], [f"demo {i}", "straight insertion, same start"],
                "the straight insertion violates the GT")
 plt.show()
@@ -260,25 +276,79 @@ plt.show()
 # thresholds. Open it with `rerun runs/08_peg_in_shallow_hole.rrd`.
 
 # %%
-Path(rrd_path).parent.mkdir(parents=True, exist_ok=True)
-rec = rr.RecordingStream("ilcl_lite_08_peg_in_shallow_hole")
-rec.save(rrd_path)
-for name, actions in (("demo", demos.actions[i]), ("straight_insertion", neg.actions)):
+runs_to_log = (("demo", demos.actions[i]), ("straight_insertion", neg.actions))
+states, images, outlines = [], [], []
+for name, actions in runs_to_log:
     env = make_env()
     obs, _ = env.reset(seed=int(demos.seeds[i]))
-    rec.log(f"{name}/thresholds/pth", rr.Scalars(34.88), static=True)
+    st, im, ol = [obs], [], []
     for t in range(len(actions) + 1):
-        rec.set_time("step", sequence=t)
         if RENDER:
-            rec.log(f"{name}/camera", rr.Image(env.render()))
+            im.append(env.render())
         else:
-            rec.log(f"{name}/outline", rr.LineStrips2D(
-                [1e3 * np.vstack([p, p[:1]]) for _, p in env.unwrapped.geometry()]))
-        rec.log(f"{name}/pth_deg", rr.Scalars(obs[IDX["pth"]]))
-        rec.log(f"{name}/d_hole_peg_mm", rr.Scalars(1e3 * obs[IDX["d_hole_peg"]]))
-        rec.log(f"{name}/d_jaw_peg_mm", rr.Scalars(1e3 * obs[IDX["d_jaw_peg"]]))
+            ol.append([1e3 * np.vstack([p, p[:1]]) for _, p in env.unwrapped.geometry()])
         if t < len(actions):
             obs, *_ = env.step(actions[t])
+            st.append(obs)
     env.close()
-rec.flush()
-print(f"wrote {rrd_path}: {Path(rrd_path).stat().st_size / 1e3:.0f} kB")
+    states.append(np.array(st))
+    images.append(im)
+    outlines.append(ol)
+states = np.stack(states)                                           # (2, T+1, 22)
+assert np.array_equal(states[0], demos.states[i])                  # the replay is exact
+path = log_trajectories(
+    rrd_path, states, phi, names=spec.feature_names, application_id="ilcl_lite_08_peg",
+    positions=(IDX["px"], IDX["py"]),
+    scalars={"pth_deg": states[:, :, IDX["pth"]],
+             "d_hole_peg_mm": 1e3 * states[:, :, IDX["d_hole_peg"]],
+             "d_jaw_peg_mm": 1e3 * states[:, :, IDX["d_jaw_peg"]]},
+    images=np.array(images) if RENDER else None, step_lines=None if RENDER else outlines)
+print(f"wrote {path} ({', '.join(n for n, _ in runs_to_log)} as trajectories 0, 1): "
+      f"{path.stat().st_size / 1e3:.0f} kB")
+
+# %% [markdown]
+# ## Summary
+# - Table I's peg formula is read on a finite trace: an `F` whose witness step starts two
+#   obligations, one up to a release and one to the end of the episode.
+# - The straight insertion reaches the reward without the tilt: reward alone cannot tell the
+#   expert's way of inserting from a shortcut, the constraint does.
+# - The robustness mixes degrees and metres, so its size is set by the metre-valued atoms; its
+#   sign does not depend on the units.
+#
+# ## Exercises
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 1 (the witness of `F`).** For demonstration 0, compute the robustness trace of the
+# formula under the `F` and find the first step at which it is positive: the `F`'s witness.
+# Check that the formula's robustness is the maximum of that trace, and that the peg is tilted
+# past 34.88° at the witness. Does the witness come before or after the step at which the corner
+# touches the slot's bottom (`d_hole_peg` below 0.5 mm)? Why may it come earlier?
+
+# %% tags=["solution"]
+inner = phi.child                                       # phi = F (inner)
+inner_trace = robustness_trace(inner, demos.states[i])
+witness = int(np.argmax(inner_trace > 0))
+print(f"witness step {witness}: pth = {demos.states[i, witness, IDX['pth']]:.1f} deg, "
+      f"d_hole_peg = {1e3 * demos.states[i, witness, IDX['d_hole_peg']]:.2f} mm")
+assert inner_trace[witness] > 0 and np.all(inner_trace[:witness] <= 0)
+assert np.isclose(robustness(phi, demos.states[i]), inner_trace.max())     # F is a max
+assert demos.states[i, witness, IDX["pth"]] > 34.88
+touch = int(np.argmax(demos.states[i, :, IDX["d_hole_peg"]] < 5e-4))
+print(f"the corner touches at step {touch}: the witness comes "
+      f"{'before' if witness < touch else 'at or after'} it (the always-part asks < 7.2 mm only)")
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 2 (units).** Express the two distances in millimetres instead of metres (scale the
+# features and their thresholds by 1000) and recompute the robustness of the demonstrations and
+# of the unconstrained rollouts. Which numbers change, and which verdicts? Why?
+
+# %% tags=["solution"]
+metres = [IDX["d_hole_peg"], IDX["d_jaw_peg"]]
+scale = np.ones(len(spec.feature_names))
+scale[metres] = 1e3
+phi_mm = phi.with_params(np.array([a.threshold * scale[a.index] for a in phi.atoms]))
+for label, batch in (("demos", demos.states), ("unconstrained", uncon.states)):
+    rho_m, rho_mm = robustness(phi, batch), robustness(phi_mm, batch * scale)
+    print(f"{label:13s} rho in metres: median {np.median(rho_m):+.4f} | in mm: median "
+          f"{np.median(rho_mm):+.3f}; same verdicts: {np.array_equal(rho_m > 0, rho_mm > 0)}")
+    assert np.array_equal(rho_m > 0, rho_mm > 0)   # a positive scaling of a feature keeps signs

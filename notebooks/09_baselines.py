@@ -14,6 +14,23 @@
 # %% [markdown]
 # # 09 — What the Markovian baselines learn on navigation
 #
+# *Unit 9 of the course ([COURSE.md](../COURSE.md)).*
+#
+# - **Goals:** say what a Markovian constraint (a cost of the current state) can and cannot
+#   express; run ICRL, MTICL, TCL and the hierarchical IRL baselines through the common `learn`
+#   interface; read a learned cost as a heat map and inferred options as a segmentation.
+# - **Prerequisites:** units 5-6; inverse constraint learning (Malik et al. 2021, "Inverse
+#   constrained reinforcement learning"); GAIL and AIRL (Ho & Ermon 2016; Fu et al. 2018); PPO
+#   (Spinning Up, "Proximal Policy Optimization",
+#   https://spinningup.openai.com/en/latest/algorithms/ppo.html; Schulman et al. 2017), which the
+#   hierarchical baselines train with; options (Sutton, Precup & Singh 1999).
+# - **Paper:** section V-B (the baselines), VI-A (Fig. 5).
+# - **Run time (2 shared cores, see COURSE.md):** quick 110 s with the quick ILCL run cached; full
+#   hours, not run here: learning alone took ICRL 248 s, MTICL 3597 s, TCL 1634 s per seed
+#   (`benchmarks/results/baselines_navigation.md`), plus the ILCL paper run and two 100k-step
+#   hierarchical IRL trainings.
+
+# %% [markdown]
 # The paper compares ILCL with inverse-constraint learners whose constraint is a **Markovian**
 # cost $c(s)$ (section V-B): ICRL (maximum-likelihood feasibility $\zeta(s)$, cost $1-\zeta$),
 # MTICL (a two-player game over a cost network) and TCL. Every method sees the same state
@@ -139,8 +156,10 @@ plt.show()
 
 # %% [markdown]
 # ## 4. Side by side
-# VR / REW / TR on the train split (section V-B): the Markovian costs either leave the temporal
-# constraint unenforced (high VR) or over-constrain the policy (low REW).
+# VR / REW / TR on the train split (section V-B). A Markovian cost can fail in two ways: leave
+# the temporal constraint unenforced (high VR) or over-constrain the policy (low REW); the cell
+# says which this run shows, per method (VR above 10% counts as unenforced, REW below 0.8 as
+# over-constrained: the targets of `benchmarks/results/ilcl_navigation.md`).
 
 # %%
 print(f"{'method':8s} {'VR %':>6s} {'REW':>6s} {'TR':>7s}")
@@ -150,6 +169,12 @@ for name, res in results.items():
 m = score(ilcl_policy, TASK, n=n_eval)
 print(f"{'ilcl':8s} {m.vr:6.1f} {m.rew:6.2f} {m.tr:7.3f}   "
       f"{pretty(ilcl_formula, spec.feature_names)}")
+for name, res in list(results.items()) + [("ilcl", None)]:
+    mm = m if res is None else res.metrics["train"]
+    ways = [w for w, bad in (("unenforced", mm.vr > 10), ("over-constrained", mm.rew < 0.8))
+            if bad]
+    print(f"{name}: " + (" and ".join(ways) if ways else "neither (VR <= 10%, REW >= 0.8)")
+          + f" at the {budget} budget")
 
 # %% [markdown]
 # ## 5. Hierarchical IRL baselines: Option-GAIL and Hier-AIRL
@@ -235,3 +260,54 @@ for name, res in hier.items():
     m = res.metrics["train"]
     sw = float((np.diff(options[name], axis=1) != 0).sum(1).mean())
     print(f"{name:11s} {m.vr:6.1f} {m.rew:6.2f} {m.tr:7.3f}  {sw:.1f}")
+
+# %% [markdown]
+# ## Summary
+# - ICRL, MTICL and TCL learn a cost of the current state; GT1's "avoid blue *until* green" needs
+#   memory, which a state cost does not have, so it must err one way or the other.
+# - Option-GAIL and Hier-AIRL get memory from options instead of logic; whether an option switch
+#   lines up with "green reached" is what the segmentation figures show.
+# - The paper-budget numbers of the baselines are in `benchmarks/results/baselines_navigation.md`.
+#
+# ## Exercises
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 1 (why a state cost cannot say "until").** Find the demonstration steps at which the
+# expert is within 0.25 of blue *after* having reached green. A Markovian cost that forbids
+# those states would forbid the expert; one that allows them cannot forbid the same states
+# before green. How many such steps do the 20 demonstrations hold? Do those demonstrations
+# satisfy GT1?
+
+# %% tags=["solution"]
+names = spec.feature_names
+i_green, i_blue = names.index("pG_dist"), names.index("pB_dist")
+st = demos.states
+reached = np.maximum.accumulate(st[:, :, i_green] < 0.08, axis=1)    # green visited by step t
+near_blue_after = reached & (st[:, :, i_blue] <= 0.25)
+per_demo = near_blue_after.sum(axis=1)
+print(f"{per_demo.sum()} steps in {np.count_nonzero(per_demo)} of {len(st)} demonstrations are "
+      f"within 0.25 of blue after green")
+from ilcl_lite.logic import robustness  # noqa: E402
+
+assert np.all(robustness(spec.gt_formula(), st) > 0)         # and every demonstration obeys GT1
+if per_demo.sum() == 0:
+    print("in these layouts the expert never passes blue after green, so the data alone do not "
+          "force a state cost to err; the test layouts (unit 7) do")
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 2 (what each cost charges).** Evaluate every learned baseline cost on all states of
+# the demonstrations and of the shipped unconstrained rollouts. Does the cost charge the
+# unconstrained states more, on average, than the expert's? What would a perfect Markovian cost
+# for GT1's red part look like on these two sets?
+
+# %% tags=["solution"]
+from ilcl_lite.data import load_unconstrained  # noqa: E402
+
+unc = load_unconstrained(TASK).states
+for name, res in results.items():
+    c_demo = np.asarray(res.constraint_fn(st.reshape(-1, st.shape[-1])), dtype=float)
+    c_unc = np.asarray(res.constraint_fn(unc.reshape(-1, unc.shape[-1])), dtype=float)
+    assert c_demo.shape == (st.shape[0] * st.shape[1],) and np.isfinite(c_demo).all()
+    verdict = "more" if c_unc.mean() > c_demo.mean() else "not more"
+    print(f"{name:6s} mean cost: demonstrations {c_demo.mean():.4f}, unconstrained "
+          f"{c_unc.mean():.4f} -> charges the unconstrained states {verdict}")

@@ -12,6 +12,11 @@ environment under test.
 
 The kernel is started with matplotlib's inline backend (``MPLBACKEND`` removed, so ipykernel
 picks its default), i.e. figures are rendered exactly as in ``make demo``.
+
+The course's exercises (``ilcl_lite.course``): each ``solution`` cell computes its answer and
+asserts on it, so this run tests every solution; the test also checks that every solution cell
+ran and that a notebook's solutions together stay within ``SOLUTION_BUDGET_S`` (papermill's
+per-cell durations), which keeps ``make test`` inside its time limit.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from jupyter_client.kernelspec import KernelSpecManager, NoSuchKernel
 REPO_ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((REPO_ROOT / "notebooks").glob("*.py"))
 CELL_TIMEOUT_S = 600
+SOLUTION_BUDGET_S = 30.0
 KERNEL = "ilcl_lite"
 
 
@@ -52,9 +58,10 @@ def test_notebook_runs_quick(source: Path, tmp_path: Path, monkeypatch: pytest.M
     nb.metadata["kernelspec"] = {"name": kernel, "display_name": kernel, "language": "python"}
     unexecuted = tmp_path / f"{source.stem}.ipynb"
     nbformat.write(nb, unexecuted)
+    executed = tmp_path / f"{source.stem}.out.ipynb"
     pm.execute_notebook(
         str(unexecuted),
-        str(tmp_path / f"{source.stem}.out.ipynb"),
+        str(executed),
         parameters={"quick": True},
         kernel_name=kernel,
         language="python",
@@ -62,3 +69,8 @@ def test_notebook_runs_quick(source: Path, tmp_path: Path, monkeypatch: pytest.M
         execution_timeout=CELL_TIMEOUT_S,
         progress_bar=False,
     )
+    solutions = [c for c in nbformat.read(executed, as_version=4).cells
+                 if "solution" in c.metadata.get("tags", [])]
+    assert solutions and all(c.execution_count is not None for c in solutions)
+    seconds = sum(c.metadata.get("papermill", {}).get("duration") or 0.0 for c in solutions)
+    assert seconds < SOLUTION_BUDGET_S, f"{source.stem}: solution cells took {seconds:.1f} s"
