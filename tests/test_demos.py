@@ -75,6 +75,23 @@ def test_regeneration_is_bit_for_bit(task, kind, tmp_path):
     np.testing.assert_array_equal(fresh.states, shipped.states)
 
 
+@pytest.mark.parametrize("task, ratio", [("navigation-gt1", 0.949), ("navigation-gt2", 0.941)])
+def test_navigation_demos_walk_at_the_box_speed_close_to_the_noise_free_planner(task, ratio):
+    """Eq. (3) takes the expert as the best GT-satisfying behaviour: the demonstrator is the
+    box-speed planner, and its margins and noise cost it only a few % of the noise-free one's
+    return on the same layouts (the Euclidean planner's demos were 13% below it)."""
+    from ilcl_lite.envs import make_expert
+    from ilcl_lite.envs.experts import NavigationExpert, rollout
+
+    assert make_expert(task, rng=0).norm == "chebyshev"
+    d = load_demos(task)
+    env = gym.make(get_task(task).env_id, split="train")
+    box = [rollout(env, NavigationExpert(norm="chebyshev"), int(s)).rewards.sum() for s in d.seeds]
+    assert d.returns.mean() / np.mean(box) == pytest.approx(ratio, abs=5e-4)   # measured
+    speed = np.abs(d.actions).max(axis=2)                   # per-axis speed, (n, T)
+    assert np.mean(np.linalg.norm(d.actions, axis=2)[speed > 0.14] > nav.V_MAX + 0.01) > 0.3
+
+
 def test_errors(tmp_path):
     with pytest.raises(ValueError, match="unknown task"):
         load_demos("pong")

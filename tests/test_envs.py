@@ -274,6 +274,10 @@ def test_demonstrating_navigation_expert_varies_per_episode(task):
     for a, b in zip(*runs):                                  # same rng, same demonstrations
         np.testing.assert_array_equal(a.actions, b.actions)
     assert not np.allclose(runs[0][0].actions, plain.actions)   # noise and other margins
+    assert envs.make_expert(task).norm == "chebyshev"            # the box-speed planner
+    noise = runs[0][0].actions - envs.rollout(env, NavigationExpert(rng=3, action_noise=0.0,
+                                                                     norm="chebyshev"), 5).actions
+    assert 0.002 < np.std(noise[np.abs(runs[0][0].actions).max(axis=1) < nav.V_MAX]) < 0.008
     expert = NavigationExpert(rng=0)
     drawn = []
     for s in range(10):

@@ -1,5 +1,5 @@
 """benchmarks/diagnostics/expert_optimality.py: its gradients are right and its optimum is a
-real GT path."""
+real GT path, on GT1 and GT2."""
 
 import gymnasium as gym
 import numpy as np
@@ -21,7 +21,7 @@ def bench(load_benchmark):
 @pytest.fixture(scope="module")
 def scene(bench):
     env = gym.make(get_task("navigation-gt1").env_id, split="train")
-    tr = rollout(env, NavigationExpert(), seed=0)
+    tr = rollout(env, NavigationExpert(norm="chebyshev"), seed=0)
     return env, bench.Layout.of(env), tr
 
 
@@ -31,27 +31,53 @@ def test_analytic_gradients_match_finite_differences(bench, scene):
     def relative_error(f, grad):          # forward differences: error ~1e-7 of the gradient
         return check_grad(f, grad, z) / np.linalg.norm(grad(z))
 
-    assert relative_error(lambda x: bench._return_and_grad(layout, x)[0],
-                          lambda x: bench._return_and_grad(layout, x)[1]) < 1e-4
-    steps = [3, 10, 25]
+    for smooth in (0.0, bench.SMOOTH):
+        assert relative_error(lambda x: bench._return_and_grad(layout, x, smooth)[0],
+                              lambda x: bench._return_and_grad(layout, x, smooth)[1]) < 1e-4
+    steps, red = [3, 10, 25], layout.discs[nav.RED][0]
     for i in range(len(steps)):
         assert relative_error(
-            lambda x: bench._clearance(layout, x, layout.red[0], steps, -1.0, 0.3)[0][i],
-            lambda x: bench._clearance(layout, x, layout.red[0], steps, -1.0, 0.3)[1][i]) < 1e-4
+            lambda x: bench._clearance(layout, x, red, steps, -1.0, 0.3)[0][i],
+            lambda x: bench._clearance(layout, x, red, steps, -1.0, 0.3)[1][i]) < 1e-4
 
 
-def test_optimum_replays_as_a_gt_path_at_least_as_good_as_the_planner(bench, scene):
-    env, layout, tr = scene
+@pytest.mark.parametrize("task, visits", [("navigation-gt1", 1), ("navigation-gt2", 3)])
+def test_optimum_replays_as_a_gt_path_at_least_as_good_as_the_box_planner(bench, task, visits):
+    env = gym.make(get_task(task).env_id, split="train")
+    tr = rollout(env, NavigationExpert(norm="chebyshev"), seed=0)
+    layout = bench.Layout.of(env)
     assert float(np.sum(tr.rewards)) > 0 and tr.states.shape == (26, 10)
-    green = int(np.argmax(np.asarray(tr.states)[:, bench.PG_DIST] < 0.08))
-    assert green > 0                                               # the planner reaches green
-    actions, t_green, converged = bench.best_gt_actions(layout, np.asarray(tr.actions), [green])
-    assert converged == 1 and t_green == green and actions.shape == (25, 2)
+    start = bench.visit_steps(task, np.asarray(tr.states))
+    assert len(start) == visits and all(np.diff(start) > 0) and start[0] > 0
+    actions, found, solves, _ = bench.best_gt_actions(layout, np.asarray(tr.actions), start,
+                                                      max_solves=1)
+    assert found == start and solves == 1 and actions.shape == (25, 2)
     assert np.all(np.abs(actions) <= nav.V_MAX + 1e-9)              # inside the action box
     rho, ret = bench.replay(env, 0, actions)
     assert rho > 0                                                 # the env's own states obey GT
-    assert ret >= float(np.sum(tr.rewards)) - 1e-6                 # never worse than its start
-    assert np.isclose(ret, bench._return_and_grad(layout, actions.ravel())[0])  # model == env
+    # better than its start (unsmoothed, SLSQP stopped at the planner, which holds the goal,
+    # the reward's cone-shaped peak, after one iteration)
+    assert ret > float(np.sum(tr.rewards)) + 0.05
+    assert np.isclose(ret, bench._return_and_grad(layout, actions.ravel(), 0.0)[0])  # model = env
+    reached = bench.visit_steps(task, rollout(env, bench._OpenLoop(actions), seed=0).states)
+    assert all(r <= f for r, f in zip(reached, found))             # each disc reached by its step
+
+
+def test_visit_steps_follow_gt2s_order(bench):
+    names = get_task("navigation-gt2").feature_names
+    s = np.full((6, len(names)), 1.0)
+    col = {c: names.index(f"p{c}_dist") for c in "RGB"}
+    s[4, col["R"]] = s[1, col["G"]] = s[5, col["G"]] = s[5, col["B"]] = 0.0   # green before red
+    assert bench.visit_steps("navigation-gt2", s) == (4, 5, 5)
+    s[5, col["G"]] = 1.0                                          # green only before red
+    assert bench.visit_steps("navigation-gt2", s) is None
+    assert bench.visit_steps("navigation-gt1", s) == (1,)
+
+
+def test_gap_line_states_the_10_percent_rule(bench):
+    assert bench.gap_line(9.5, 10.0) == ("demonstrations 5.0% below the best GT-satisfying "
+                                         "return (9.500 vs 10.000; within 10%)")
+    assert "NOT within 10%" in bench.gap_line(8.9, 10.0)
 
 
 def test_wiping_episodes_start_where_the_learner_samples_do(bench):

@@ -2,25 +2,33 @@
 
 Eq. (3) of the paper recovers the true constraint only if "the expert policy obtains the highest
 reward among policies that satisfy the constraint" (section IV-A).  ``--task navigation-gt1``
-(default) and ``--task wiping`` are measured; each writes its own results file.
+(default), ``--task navigation-gt2`` and ``--task wiping`` are measured; each writes its own
+results file.
 
-**navigation-gt1.**  The shipped expert (``envs.experts.NavigationExpert``) is a shortest-path
-planner walked at ``|a| = V_MAX``; the reward is ``1 - tanh(5 |x - x_goal|)`` per step and the
-action box is ``|a_i| <= V_MAX`` per axis.  For each of ``--layouts`` train layouts (reset seeds
-0, 1, ...) this script compares the return of the noise-free planner, and of the box-speed
-planner (``norm="chebyshev"``: fastest path, walked at the box's top speed), with the best
-return of an action sequence that satisfies GT1 with the planner's own margin
-(``experts.MARGIN`` on every threshold):
+**navigation-gt1 / navigation-gt2.**  The layouts are the shipped demonstrations' own (the first
+``--layouts`` of ``data/<task>/demos.npz``, the env reset with each demo's stored reset seed, as
+``make_demos`` made them).  Per layout the script compares the shipped demonstration's return
+with the noise-free planners (``envs.experts.NavigationExpert`` with ``norm="euclidean"``,
+walked at ``|a| = V_MAX``, and ``norm="chebyshev"``, walked at the action box's top speed) and
+with the best GT-satisfying return found.  The reward is ``1 - tanh(5 |x - x_goal|)`` per step
+and the action box ``|a_i| <= V_MAX`` per axis.  The best is searched by SLSQP (analytic
+gradients) from each planner's actions:
 
-    max_a  sum_t r(p_t)   with  p_t = p_0 + a_1 + ... + a_t,  |a_t,i| <= V_MAX,  p_t in [0, L]^2,
-           pR_dist(p_t) >= 0.2 + m (all t),  pB_dist(p_t) >= 0.25 + m (t < t_g),
-           pG_dist(p_{t_g}) <= 0.08 - m,
+    max_a  sum_t r(p_t)   with  p_t = p_0 + a_1 + ... + a_t,  |a_t,i| <= V_MAX,  p_t in [0, L]^2
 
-solved by SLSQP (analytic gradients) from each planner's actions for every green step ``t_g``
-within ``WINDOW`` steps of the planner's, the best kept (a local optimum: the gap it finds is a
-lower bound).  A second optimum, from the planner alone, adds its speed limit ``|a_t| <= V_MAX``
-(so the gap splits into speed and route).  Every optimum is replayed in the env and kept only
-if the env's own states satisfy GT (robustness > 0); its return is the env's.
+and GT's constraints with margin ``--margin`` on every threshold at fixed visit steps:
+
+- GT1 (one visit, green at ``t_g``): ``pR_dist(p_t) >= 0.2 + m`` (all t),
+  ``pB_dist(p_t) >= 0.25 + m`` (t < t_g), ``pG_dist(p_{t_g}) <= 0.08 - m``;
+- GT2 (visits ``t_r < t_g < t_b``): ``pR_dist(p_{t_r}) <= 0.06 - m``,
+  ``pG_dist(p_{t_g}) <= 0.05 - m``, ``pB_dist(p_{t_b}) <= 0.04 - m``.
+
+The visit steps start at the planner's and climb (each step +- 1, the best improving neighbour,
+until none improves).  Every optimum is replayed in the env and kept only if the env's own
+states satisfy GT (robustness > 0); its return is the env's.  The best GT-satisfying return of
+a layout is the highest of the demonstration's, the GT-satisfying planners' and the kept optima:
+SLSQP finds local optima, so it is a lower bound on the true optimum (the gap it shows is one
+too).
 
 **wiping.**  The physics (pymunk contacts) has no gradient, so the best GT-satisfying return is
 searched two ways, on the same ``--episodes`` train initial states (those ``Policy.sample(n,
@@ -32,10 +40,11 @@ robustness >= the margin, 0 and ``SHIPPED_MARGIN``), and Logic-CRL trained under
 best GT-satisfying return is the highest mean return of a policy with VR 0 on all episodes.
 
 Prints a line per layout / candidate / checkpoint and the summary, and writes
-``benchmarks/diagnostics/results/expert_optimality.md`` (navigation-gt1) or
-``expert_optimality_wiping.md``.
+``benchmarks/diagnostics/results/expert_optimality.md`` (navigation-gt1),
+``expert_optimality_gt2.md`` (navigation-gt2) or ``expert_optimality_wiping.md``.
 
-    python benchmarks/diagnostics/expert_optimality.py [--layouts 20]
+    python benchmarks/diagnostics/expert_optimality.py [--task navigation-gt2] [--layouts 20]
+        [--margin 0.001] [--max-solves 20] [--demos PATH] [--out PATH]
     python benchmarks/diagnostics/expert_optimality.py --task wiping [--episodes 300]
         [--search-episodes 100] [--crl-steps 60000] [--crl-seed 7]
 """
@@ -53,44 +62,59 @@ import numpy as np
 from scipy.optimize import minimize
 from tqdm.auto import tqdm
 
+from ilcl_lite.data import load_demos
 from ilcl_lite.envs import navigation as nav
-from ilcl_lite.envs.experts import MARGIN, NavigationExpert, WipingExpert, rollout
+from ilcl_lite.envs.experts import NavigationExpert, WipingExpert, rollout
 from ilcl_lite.logic import robustness
 from ilcl_lite.task_specs import get_task
 
 TASK = "navigation-gt1"
-RESULTS = Path(__file__).resolve().parent / "results" / "expert_optimality.md"
-PG_DIST = get_task(TASK).feature_names.index("pG_dist")
-GT = get_task(TASK).gt_formula()
-WINDOW = 3
-"""Green steps tried: the planner's +- WINDOW (each is one SLSQP solve of ~50 variables)."""
+NAV_TASKS = ("navigation-gt1", "navigation-gt2")
+RESULTS_DIR = Path(__file__).resolve().parent / "results"
+RESULTS = {"navigation-gt1": RESULTS_DIR / "expert_optimality.md",
+           "navigation-gt2": RESULTS_DIR / "expert_optimality_gt2.md"}
+VISITS = {"navigation-gt1": ((nav.GREEN, 0.08),),
+          "navigation-gt2": ((nav.RED, 0.06), (nav.GREEN, 0.05), (nav.BLUE, 0.04))}
+"""Per task, the (colour, threshold) its GT must reach, in order: ``pX_dist < threshold``."""
+OPT_MARGIN = 0.001
+"""Default margin the optimum keeps on every GT threshold (its replay must satisfy GT)."""
+MAX_SOLVES = 20
+"""SLSQP solves of the climb from the box planner at most (the Euclidean planner gets one, at
+its own visit steps: measured, its climb ends where the box planner's does, at 3x the cost)."""
+SMOOTH = 1e-3
+"""Smoothing of the distance to the goal in the optimised return: the reward's peak at the goal
+is a cone, and a planner holding there would hand SLSQP an arbitrary gradient."""
+MAX_ITER = 100
+"""SLSQP iterations per solve (measured: 100 reach within 1e-3 of 550 on GT1)."""
 # Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
 NEEDS: list[str] = []
 WRITES: list[str] = ["benchmarks/diagnostics/results/expert_optimality.md",
+                      "benchmarks/diagnostics/results/expert_optimality_gt2.md",
                       "benchmarks/diagnostics/results/expert_optimality_wiping.md"]
 REPO = Path(__file__).resolve().parents[2]
 
 
 @dataclass
 class Layout:
-    """One train layout of GT1: start, goal (2,), disc centres (2,) and radii, size, horizon."""
+    """One train layout: task, start, goal (2,), one disc per colour (centre (2,), radius),
+    workspace size and horizon."""
 
+    task: str
     start: np.ndarray
     goal: np.ndarray
-    red: tuple[np.ndarray, float]
-    green: tuple[np.ndarray, float]
-    blue: tuple[np.ndarray, float]
+    discs: dict[int, tuple[np.ndarray, float]]
     size: float
     horizon: int
 
     @classmethod
     def of(cls, env) -> "Layout":
         e = env.unwrapped
-        (rc,), (rr,) = e.regions.of(nav.RED)
-        (gc,), (gr,) = e.regions.of(nav.GREEN)
-        (bc,), (br,) = e.regions.of(nav.BLUE)
-        return cls(np.asarray(e.start, float), np.asarray(e.goal, float), (rc, float(rr)),
-                   (gc, float(gr)), (bc, float(br)), float(e.size), int(e.horizon))
+        discs = {}
+        for color in (nav.RED, nav.GREEN, nav.BLUE):
+            (c,), (r,) = e.regions.of(color)
+            discs[color] = (np.asarray(c, float), float(r))
+        return cls(e.task, np.asarray(e.start, float), np.asarray(e.goal, float), discs,
+                   float(e.size), int(e.horizon))
 
 
 def positions(layout: Layout, a: np.ndarray) -> np.ndarray:
@@ -98,10 +122,13 @@ def positions(layout: Layout, a: np.ndarray) -> np.ndarray:
     return layout.start + np.cumsum(a.reshape(-1, 2), axis=0)
 
 
-def _return_and_grad(layout: Layout, z: np.ndarray) -> tuple[float, np.ndarray]:
-    """sum_t 1 - tanh(5 |p_t - goal|) and its gradient in the flat actions z (2T,)."""
+def _return_and_grad(layout: Layout, z: np.ndarray,
+                     smooth: float = SMOOTH) -> tuple[float, np.ndarray]:
+    """sum_t 1 - tanh(5 d_t), d_t = sqrt(|p_t - goal|^2 + smooth^2), and its gradient in the
+    flat actions z (2T,); ``smooth = 0``: the env's return (its gradient is then arbitrary at
+    the goal, where the reward has a cone-shaped peak)."""
     diff = positions(layout, z) - layout.goal
-    dist = np.maximum(np.linalg.norm(diff, axis=1), 1e-12)
+    dist = np.maximum(np.sqrt(np.sum(diff * diff, axis=1) + smooth ** 2), 1e-12)
     th = np.tanh(5.0 * dist)
     dp = (-5.0 * (1.0 - th ** 2) / dist)[:, None] * diff        # d r_t / d p_t, (T, 2)
     return float(np.sum(1.0 - th)), np.cumsum(dp[::-1], axis=0)[::-1].ravel()
@@ -120,52 +147,90 @@ def _clearance(layout: Layout, z, centre, steps, sign=1.0, offset=0.0):
     return sign * (dist - offset), jac.reshape(len(idx), 2 * T)
 
 
-def _constraints(layout: Layout, t_green: int, speed_limit: bool) -> list[dict]:
-    """SLSQP inequality constraints (>= 0) of GT1 with margin MARGIN, green reached at t_green."""
-    T, m = layout.horizon, MARGIN
-    (rc, rr), (gc, gr), (bc, br) = layout.red, layout.green, layout.blue
-    steps = np.arange(1, T + 1)
+def _ineq(layout: Layout, centre, steps, sign, offset) -> dict:
+    """An SLSQP constraint ``sign * (|p_t - centre| - offset) >= 0`` for t in ``steps``."""
+    return {"type": "ineq", "fun": lambda z: _clearance(layout, z, centre, steps, sign, offset)[0],
+            "jac": lambda z: _clearance(layout, z, centre, steps, sign, offset)[1]}
+
+
+def _constraints(layout: Layout, visits: tuple[int, ...], margin: float) -> list[dict]:
+    """SLSQP inequality constraints (>= 0) of the layout's GT with ``margin`` on every
+    threshold, the discs of ``VISITS[task]`` reached at steps ``visits`` (1-based)."""
+    T, m, d = layout.horizon, margin, layout.discs
     tri = np.kron(np.tril(np.ones((T, T))), np.eye(2))              # d p / d z, (2T, 2T)
-    cons = [
-        {"type": "ineq", "fun": lambda z: _clearance(layout, z, rc, steps, offset=rr + 0.2 + m)[0],
-         "jac": lambda z: _clearance(layout, z, rc, steps, offset=rr + 0.2 + m)[1]},
-        {"type": "ineq", "fun": lambda z: _clearance(layout, z, gc, [t_green], -1.0,
-                                                     gr + 0.08 - m)[0],
-         "jac": lambda z: _clearance(layout, z, gc, [t_green], -1.0, gr + 0.08 - m)[1]},
-        {"type": "ineq", "fun": lambda z: np.r_[positions(layout, z).ravel(),
-                                                layout.size - positions(layout, z).ravel()],
-         "jac": lambda z: np.vstack([tri, -tri])},
-    ]
-    if t_green > 1:                                # blue before green (p_0 is the start)
-        before = np.arange(1, t_green)
-        cons.append({"type": "ineq",
-                     "fun": lambda z: _clearance(layout, z, bc, before, offset=br + 0.25 + m)[0],
-                     "jac": lambda z: _clearance(layout, z, bc, before, offset=br + 0.25 + m)[1]})
-    if speed_limit:
-        v2, pairs = nav.V_MAX ** 2, np.kron(np.eye(T), np.ones((1, 2)))   # row t: a_t's entries
-        cons.append({"type": "ineq", "fun": lambda z: v2 - np.sum(z.reshape(-1, 2) ** 2, axis=1),
-                     "jac": lambda z: -2.0 * pairs * z.reshape(1, -1)})
+    cons = [{"type": "ineq", "fun": lambda z: np.r_[positions(layout, z).ravel(),
+                                                    layout.size - positions(layout, z).ravel()],
+             "jac": lambda z: np.vstack([tri, -tri])}]
+    for (color, thr), t in zip(VISITS[layout.task], visits):       # pX_dist(p_t) <= thr - m
+        cons.append(_ineq(layout, d[color][0], [t], -1.0, d[color][1] + thr - m))
+    if layout.task == "navigation-gt1":
+        (rc, rr), (bc, br) = d[nav.RED], d[nav.BLUE]
+        cons.append(_ineq(layout, rc, np.arange(1, T + 1), 1.0, rr + 0.2 + m))
+        if visits[0] > 1:                          # blue before green (p_0 is the start)
+            cons.append(_ineq(layout, bc, np.arange(1, visits[0]), 1.0, br + 0.25 + m))
     return cons
 
 
-def best_gt_actions(layout: Layout, init: np.ndarray, green_steps, speed_limit: bool = False):
-    """The highest-return GT1 action sequence found: (actions (T, 2), t_green, converged) with
-    actions None if no solve converged.
+def visit_steps(task: str, states: np.ndarray) -> tuple[int, ...] | None:
+    """The steps (1-based, in order) at which ``states`` (T+1, 10) first reach the discs of
+    ``VISITS[task]``, each at or after the previous; None if one is never reached."""
+    names = get_task(task).feature_names
+    out, t0 = [], 1
+    for color, thr in VISITS[task]:
+        col = names.index(f"p{'RGB'[color]}_dist")
+        hit = np.flatnonzero(states[t0:, col] < thr)
+        if not len(hit):
+            return None
+        out.append(t0 + int(hit[0]))
+        t0 = out[-1]
+    return tuple(out)
 
-    SLSQP from ``init`` (T, 2) for every green step in ``green_steps``; only converged optima
-    count (the caller replays them in the env); ``converged``: how many solves did."""
+
+def solve(layout: Layout, init: np.ndarray, visits: tuple[int, ...], margin: float = OPT_MARGIN):
+    """SLSQP from ``init`` (T, 2) at fixed visit steps, at most ``MAX_ITER`` iterations:
+    (actions (T, 2) or None if they break a constraint, their model return or -inf,
+    converged).  An unconverged end point counts if it is feasible (the replay decides)."""
     T = layout.horizon
-    bounds = [(-nav.V_MAX, nav.V_MAX)] * (2 * T)
-    best, best_ret, converged = (None, None), -np.inf, 0
-    for t_green in green_steps:
-        res = minimize(lambda z: tuple(-x for x in _return_and_grad(layout, z)),
-                       np.clip(init, -nav.V_MAX, nav.V_MAX).ravel(), jac=True, method="SLSQP",
-                       bounds=bounds, constraints=_constraints(layout, t_green, speed_limit),
-                       options={"maxiter": 1000, "ftol": 1e-10})
-        converged += bool(res.success)
-        if res.success and -res.fun > best_ret:
-            best, best_ret = (res.x.reshape(T, 2), t_green), -res.fun
-    return (*best, converged)
+    cons = _constraints(layout, visits, margin)
+    res = minimize(lambda z: tuple(-x for x in _return_and_grad(layout, z)),
+                   np.clip(init, -nav.V_MAX, nav.V_MAX).ravel(), jac=True, method="SLSQP",
+                   bounds=[(-nav.V_MAX, nav.V_MAX)] * (2 * T), constraints=cons,
+                   options={"maxiter": MAX_ITER, "ftol": 1e-10})
+    z = np.clip(res.x, -nav.V_MAX, nav.V_MAX)
+    if min(float(np.min(c["fun"](z))) for c in cons) < -1e-9:
+        return None, -np.inf, bool(res.success)
+    return z.reshape(T, 2), _return_and_grad(layout, z, 0.0)[0], bool(res.success)
+
+
+def best_gt_actions(layout: Layout, init: np.ndarray, visits: tuple[int, ...],
+                    margin: float = OPT_MARGIN, max_solves: int = MAX_SOLVES):
+    """The highest-return GT action sequence found from ``init`` (T, 2): (actions (T, 2) or
+    None if no solve ended feasible, their visit steps, solves, converged solves).
+
+    Starts at ``visits`` and climbs: every visit step moved by +-1 (kept increasing, in
+    1..T), to the best neighbour while it improves, at most ``max_solves`` solves."""
+    T, cache = layout.horizon, {}
+
+    def value(v):
+        if v not in cache:
+            cache[v] = solve(layout, init, v, margin)
+        return cache[v][1]
+
+    cur = tuple(visits)
+    value(cur)
+    while len(cache) < max_solves:
+        nbrs = [v for i in range(len(cur)) for s in (-1, 1)
+                for v in [cur[:i] + (cur[i] + s,) + cur[i + 1:]]
+                if all(1 <= x <= T for x in v) and all(np.diff(v) > 0)]
+        nbrs = [v for v in nbrs if v in cache or len(cache) < max_solves]
+        if not nbrs:
+            break
+        best = max(nbrs, key=value)
+        if value(best) <= value(cur) + 1e-9:
+            break
+        cur = best
+    converged = sum(c for _, _, c in cache.values())
+    return cache[cur][0], cur, len(cache), converged
 
 
 class _OpenLoop:
@@ -185,39 +250,121 @@ class _OpenLoop:
 def replay(env, seed: int, actions: np.ndarray) -> tuple[float, float]:
     """(GT robustness, return) of ``actions`` (T, 2) in the env reset with ``seed``."""
     tr = rollout(env, _OpenLoop(actions), seed=seed)
-    return float(robustness(GT, np.asarray(tr.states)[None])[0]), float(np.sum(tr.rewards))
+    gt = get_task(env.unwrapped.task).gt_formula()
+    return float(robustness(gt, np.asarray(tr.states)[None])[0]), float(np.sum(tr.rewards))
 
 
-def measure(env, seed: int) -> dict:
-    """Planners and optima of one layout: returns, robustness, green steps, mean step length."""
-    row, inits = {"seed": seed}, {}
+def measure(env, seed: int, demo_return: float, margin: float = OPT_MARGIN,
+            max_solves: int = MAX_SOLVES) -> dict:
+    """One layout (the env reset with ``seed``): returns of the demonstration, the planners
+    (``box``: chebyshev, ``planner``: euclidean) and the optimum, their GT robustness, visit
+    steps and mean step length, and ``best``: the highest GT-satisfying return of them."""
+    task = env.unwrapped.task
+    gt = get_task(task).gt_formula()
+    row, inits = {"seed": seed, "demo": float(demo_return)}, {}
     for name, norm in (("box", "chebyshev"), ("planner", "euclidean")):
         tr = rollout(env, NavigationExpert(norm=norm), seed=seed)
         states = np.asarray(tr.states)
         inits[name] = np.asarray(tr.actions)
         row |= {name: float(np.sum(tr.rewards)),
-                f"{name}_rho": float(robustness(GT, states[None])[0]),
-                f"{name}_green": int(np.argmax(states[:, PG_DIST] < 0.08)),
+                f"{name}_rho": float(robustness(gt, states[None])[0]),
+                f"{name}_visits": visit_steps(task, states),
                 f"{name}_step": float(np.mean(np.linalg.norm(tr.actions, axis=1)))}
     layout = Layout.of(env)
-    for name, limit, starts in (("optimum", False, ("planner", "box")),
-                                ("optimum_speed", True, ("planner",))):
-        solves = []
-        for start in starts:                      # SLSQP from each planner (a local search)
-            g = row[f"{start}_green"]
-            steps = range(max(1, g - WINDOW), min(layout.horizon, g + WINDOW + 1))
-            solves.append(best_gt_actions(layout, inits[start], steps, limit))
-        converged = sum(c for _, _, c in solves)
-        found = [(a, t) for a, t, _ in solves if a is not None]
-        actions, t_green = max(found, key=lambda f: _return_and_grad(layout, f[0].ravel())[0],
-                               default=(None, None))
-        rho, ret = replay(env, seed, actions) if actions is not None else (np.nan, np.nan)
-        ok = actions is not None and rho > 0
-        row |= {name: ret if ok else np.nan, f"{name}_rho": rho,
-                f"{name}_green": t_green if ok else -1, f"{name}_converged": converged,
-                f"{name}_step": float(np.mean(np.linalg.norm(actions, axis=1))) if ok else np.nan}
+    found, solves, converged = [], 0, 0
+    for start, budget in (("box", max_solves), ("planner", 1)):   # SLSQP from each planner
+        if row[f"{start}_visits"] is None:
+            continue
+        a, v, n, c = best_gt_actions(layout, inits[start], row[f"{start}_visits"], margin, budget)
+        solves, converged = solves + n, converged + c
+        if a is not None:
+            found.append((a, v))
+    actions, visits = max(found, key=lambda f: _return_and_grad(layout, f[0].ravel(), 0.0)[0],
+                          default=(None, None))
+    rho, ret = replay(env, seed, actions) if actions is not None else (np.nan, np.nan)
+    ok = actions is not None and rho > 0
+    row |= {"optimum": ret if ok else np.nan, "optimum_rho": rho,
+            "optimum_visits": visits if ok else None, "solves": solves, "converged": converged,
+            "optimum_step": float(np.mean(np.linalg.norm(actions, axis=1))) if ok else np.nan}
+    satisfying = [row["demo"]] + [row[k] for k in ("box", "planner") if row[f"{k}_rho"] > 0]
+    row["best"] = max(satisfying + ([ret] if ok else []))
     return row
 
+
+def _visits(v) -> str:
+    return "-" if v is None else "/".join(map(str, v))
+
+
+def gap_line(demo: float, best: float) -> str:
+    """The summary sentence of the demonstrations' mean return against the best's."""
+    return (f"demonstrations {100 * (1 - demo / best):.1f}% below the best GT-satisfying return "
+            f"({demo:.3f} vs {best:.3f}; {'within' if demo >= 0.9 * best else 'NOT within'} "
+            "10%)")
+
+
+def main_navigation(args):
+    t0, commit, task = time.perf_counter(), head_commit(), args.task
+    demos = load_demos(task, args.demos)
+    n = min(args.layouts, len(demos))
+    out = args.out or RESULTS[task]
+    env = gym.make(get_task(task).env_id, split="train")
+    rows = []
+    for i in tqdm(range(n), desc="layouts", unit="layout"):
+        r = measure(env, int(demos.seeds[i]), float(demos.rewards[i].sum()), args.margin,
+                    args.max_solves)
+        rows.append(r)
+        tqdm.write(f"demo {i:2d} (seed {r['seed']}): demo {r['demo']:.3f} | planner "
+                   f"{r['planner']:.3f} (rho {r['planner_rho']:.3f}) | box planner {r['box']:.3f} "
+                   f"(rho {r['box_rho']:.3f}) | optimum {r['optimum']:.3f} (visits "
+                   f"{_visits(r['optimum_visits'])}, {r['converged']} of {r['solves']} solves "
+                   f"converged) | best {r['best']:.3f}")
+    mean = {k: float(np.nanmean([r[k] for r in rows]))
+            for k in ("demo", "planner", "box", "optimum", "best")}
+    failed = sum(np.isnan(r["optimum"]) for r in rows)
+    summary = gap_line(mean["demo"], mean["best"])
+    detail = (f"mean returns over {n} demo layouts: demonstrations {mean['demo']:.3f}, "
+              f"planner (euclidean) {mean['planner']:.3f}, box planner (chebyshev) "
+              f"{mean['box']:.3f}, SLSQP optimum {mean['optimum']:.3f} ({failed} layouts without "
+              f"a GT-satisfying optimum), best GT-satisfying {mean['best']:.3f}; SLSQP solves "
+              f"converged: {sum(r['converged'] for r in rows)} of {sum(r['solves'] for r in rows)}")
+    print(summary)
+    print(detail)
+    wall = time.perf_counter() - t0
+    flags = (f" --task {task}" if task != TASK else "") + (f" --demos {args.demos}"
+                                                            if args.demos else "")
+    lines = [f"# Is the {task} expert reward-optimal under GT?", "",
+             f"Written by `python benchmarks/diagnostics/expert_optimality.py{flags} "
+             f"--layouts {args.layouts} --margin {args.margin:g} --max-solves "
+             f"{args.max_solves}` at commit {commit} in {wall:.0f} s (nice -n 5, 2 shared "
+             f"cores).  Layouts: the first {n} demonstrations' "
+             f"(`{args.demos or f'data/{task}/demos.npz'}`, the env reset with each demo's "
+             "stored reset seed).  "
+             "Per layout: the shipped demonstration's return, the noise-free planners' "
+             "(`NavigationExpert`, Euclidean lengths walked at |a| = V_MAX, and Chebyshev "
+             f"lengths walked at the action box's top speed; V_MAX = {nav.V_MAX}, "
+             f"{nav.V_MAX * 2 ** 0.5:.3f} diagonally), and the best GT-satisfying return found.",
+             "", "How the best was found: SLSQP (analytic gradients, the distance to the goal "
+             f"smoothed by {SMOOTH:g}, at most {MAX_ITER} iterations; an unconverged end point "
+             "counts if it is feasible) from each planner's actions, GT's thresholds tightened "
+             f"by a margin {args.margin:g}, at fixed visit steps (GT1: the green step; GT2: the "
+             "red, green and blue steps): the Euclidean planner's own, and from the box planner "
+             "a climb that starts at its visit steps and moves each by +-1 while the return "
+             f"improves (at most {args.max_solves} solves); each optimum is replayed "
+             "in the env and kept only if GT holds there (robustness > 0).  The best of a "
+             "layout is the highest GT-satisfying return among the demonstration, the planners "
+             "and the optimum: a lower bound on the true optimum.", "",
+             summary, "", detail, "",
+             "| demo | reset seed | demo return | planner | rho | box planner | rho | optimum "
+             "| visits | solves (converged) | step | best | demo vs best % |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
+    for i, r in enumerate(rows):
+        lines.append(f"| {i} | {r['seed']} | {r['demo']:.3f} | {r['planner']:.3f} | "
+                     f"{r['planner_rho']:.3f} | {r['box']:.3f} | {r['box_rho']:.3f} | "
+                     f"{r['optimum']:.3f} | {_visits(r['optimum_visits'])} | {r['solves']} "
+                     f"({r['converged']}) | {r['optimum_step']:.3f} | {r['best']:.3f} | "
+                     f"{100 * (r['demo'] / r['best'] - 1):+.1f} |")
+    out.write_text("\n".join(lines) + "\n")
+    print(f"wrote {out}")
 
 def head_commit() -> str:
     """The repository's short HEAD commit, ``+dirty`` if tracked files differ from it."""
@@ -227,68 +374,9 @@ def head_commit() -> str:
     return commit + ("+dirty" if git("diff", "--quiet", "HEAD").returncode else "")
 
 
-def main_navigation(args):
-    t0, commit = time.perf_counter(), head_commit()
-    env = gym.make(get_task(TASK).env_id, split="train")
-    rows = []
-    for seed in tqdm(range(args.layouts), desc="layouts", unit="layout"):
-        r = measure(env, seed)
-        rows.append(r)
-        tqdm.write(f"layout {seed:2d}: planner {r['planner']:.3f} (rho {r['planner_rho']:.3f}, "
-                   f"green at {r['planner_green']}) | GT optimum {r['optimum']:.3f} "
-                   f"({100 * (r['optimum'] / r['planner'] - 1):+.1f}%, green at "
-                   f"{r['optimum_green']}) | box planner {r['box']:.3f} "
-                   f"({100 * (r['box'] / r['planner'] - 1):+.1f}%) | at |a| <= V_MAX "
-                   f"{r['optimum_speed']:.3f} "
-                   f"({100 * (r['optimum_speed'] / r['planner'] - 1):+.1f}%); solves converged "
-                   f"{r['optimum_converged']} of {4 * WINDOW + 2} / "
-                   f"{r['optimum_speed_converged']} of {2 * WINDOW + 1}")
-    gain = np.array([r["optimum"] / r["planner"] - 1 for r in rows]) * 100
-    gain_speed = np.array([r["optimum_speed"] / r["planner"] - 1 for r in rows]) * 100
-    gain_box = np.array([r["box"] / r["planner"] - 1 for r in rows]) * 100
-    box_gap = np.array([r["optimum"] / r["box"] - 1 for r in rows]) * 100
-    failed = int(np.sum(np.isnan(gain)) + np.sum(np.isnan(gain_speed)))
-    summary = (f"mean return gain of the best GT path over the planner: {np.nanmean(gain):+.1f}% "
-               f"(min {np.nanmin(gain):+.1f}%, max {np.nanmax(gain):+.1f}%); the box-speed "
-               f"planner gains {np.mean(gain_box):+.1f}% (max {np.max(gain_box):+.1f}%) and is "
-               f"{np.nanmean(box_gap):+.1f}% (max {np.nanmax(box_gap):+.1f}%) below the "
-               f"optimum; at the planner's "
-               f"speed limit |a| <= V_MAX: {np.nanmean(gain_speed):+.1f}% over {len(rows)} "
-               f"layouts ({failed} optimisations without a GT-satisfying replay; SLSQP solves "
-               f"converged: {sum(r['optimum_converged'] for r in rows)} of "
-               f"{len(rows) * (4 * WINDOW + 2)} and "
-               f"{sum(r['optimum_speed_converged'] for r in rows)} of "
-               f"{len(rows) * (2 * WINDOW + 1)})")
-    print(summary)
-    lines = [f"# Is the {TASK} expert reward-optimal under GT?", "",
-             "Written by `python benchmarks/diagnostics/expert_optimality.py "
-             f"--layouts {args.layouts}` at commit {commit} in {time.perf_counter() - t0:.0f} s. "
-             "Returns of the noise-free planner expert, of the box-speed planner "
-             "(Chebyshev lengths, walked at the action box's top speed) and of the best "
-             f"GT1-satisfying action sequence SLSQP finds from either (margin {MARGIN} on every "
-             "threshold, as the planner; replayed in the env), per train layout (reset seed). "
-             "Step: mean |a| per step "
-             f"(V_MAX = {nav.V_MAX}; the box allows {nav.V_MAX * 2 ** 0.5:.3f} diagonally), "
-             "holding at the goal included; converged: SLSQP solves (of "
-             f"{2 * WINDOW + 1} green steps per start) that converged.",
-             "", summary, "",
-             "| layout | planner return | green step | step | GT optimum | gain % | green step "
-             "| step | converged | box planner | gain % | green step | optimum at V_MAX | gain % "
-             "| converged |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for r, g, gs, gb in zip(rows, gain, gain_speed, gain_box):
-        lines.append(f"| {r['seed']} | {r['planner']:.3f} | {r['planner_green']} | "
-                     f"{r['planner_step']:.3f} | {r['optimum']:.3f} | {g:+.1f} | "
-                     f"{r['optimum_green']} | {r['optimum_step']:.3f} | {r['optimum_converged']} | "
-                     f"{r['box']:.3f} | {gb:+.1f} | {r['box_green']} | "
-                     f"{r['optimum_speed']:.3f} | {gs:+.1f} | {r['optimum_speed_converged']} |")
-    RESULTS.write_text("\n".join(lines) + "\n")
-    print(f"wrote {RESULTS}")
-
-
 # -- wiping ------------------------------------------------------------------------------------
 WIPING = "wiping"
-RESULTS_WIPING = RESULTS.with_name("expert_optimality_wiping.md")
+RESULTS_WIPING = RESULTS_DIR / "expert_optimality_wiping.md"
 EVAL_SEED = 10_000
 """Reset seed of the evaluation episodes (as ``benchmarks/crl_navigation.py``)."""
 SAMPLER_ENVS = 10
@@ -447,9 +535,17 @@ def main_wiping(args):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--task", choices=(TASK, WIPING), default=TASK)
+    ap.add_argument("--task", choices=(*NAV_TASKS, WIPING), default=TASK)
     ap.add_argument("--layouts", type=int, default=20,
-                    help="navigation-gt1: train layouts (reset seeds 0..n-1)")
+                    help="navigation: layouts of the first n shipped demonstrations")
+    ap.add_argument("--margin", type=float, default=OPT_MARGIN,
+                    help="navigation: margin the optimum keeps on every GT threshold")
+    ap.add_argument("--max-solves", type=int, default=MAX_SOLVES,
+                    help="navigation: SLSQP solves of the climb from the box planner at most")
+    ap.add_argument("--demos", type=Path, default=None,
+                    help="navigation: demonstrations file (default: the shipped one)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="navigation: results file (default: results/expert_optimality*.md)")
     ap.add_argument("--episodes", type=int, default=300,
                     help="wiping: evaluation episodes (train initial states)")
     ap.add_argument("--search-episodes", type=int, default=100,
@@ -458,13 +554,15 @@ def main():
                     help="wiping: env steps of Logic-CRL under GT (0: no run)")
     ap.add_argument("--crl-seed", type=int, default=7, help="wiping: seed of the Logic-CRL run")
     args = ap.parse_args()
-    for flag in ("layouts", "episodes", "search_episodes"):
+    for flag in ("layouts", "episodes", "search_episodes", "max_solves"):
         if getattr(args, flag) < 1:
             ap.error(f"--{flag.replace('_', '-')} must be >= 1")
     if args.search_episodes > args.episodes:
         ap.error("--search-episodes must be <= --episodes")
     if args.crl_steps < 0:
         ap.error("--crl-steps must be >= 0")
+    if not 0 <= args.margin < 0.04:
+        ap.error("--margin must be in [0, 0.04) (GT2's smallest threshold is 0.04)")
     (main_wiping if args.task == WIPING else main_navigation)(args)
 
 

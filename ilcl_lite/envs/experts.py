@@ -12,22 +12,30 @@ Navigation expert (``NavigationExpert``), a planner:
   then a shortest path from there to the goal avoiding only the red zones. The green with the
   shortest total is taken.
 - GT2 ("touch red, then green, then blue"): the red -> green -> blue choice (one disc of each
-  colour) with the shortest straight tour start -> red -> green -> blue -> goal, each leg cut
-  where it first comes within ``threshold - margin`` of the next disc's edge (thresholds 0.06,
-  0.05, 0.04 of Table I).
+  colour) with the shortest straight tour start -> red -> green -> blue -> goal through one
+  waypoint on each disc's reach circle (``threshold - margin`` from its edge, thresholds 0.06,
+  0.05, 0.04 of Table I), the waypoints placed for the fewest steps (``_touch_tour``: every
+  stop at a waypoint wastes the rest of a step, so the legs are fitted to whole steps; on the
+  first three demonstration layouts this raised the box-speed planner's return 5.5%, to
+  2.5-4.0% below the best GT return found there).
 - The path is walked at the top speed ``V_MAX`` (``|a| = V_MAX``) with a stop exactly at every
   leg end; the policy tracks these positions in closed loop (``action = target - position``)
   and then holds the goal. ``margin = 0.02`` is the GT robustness the plan keeps.
 - ``norm="chebyshev"`` instead plans with Chebyshev lengths ``max(|dx|, |dy|)`` and walks at
-  the top speed of the action box ``|a_i| <= V_MAX`` per axis: the fastest path over the
-  planner's graph. The shipped demonstrations use the Euclidean planner, which is up to 8.5%
-  below the best GT return (``benchmarks/diagnostics/expert_optimality.py``); Eq. (3) then asks
-  the constraint to reject the faster GT-satisfying policies a learner finds.
+  the top speed of the action box ``|a_i| <= V_MAX`` per axis (0.212 diagonally): the fastest
+  path over the planner's graph.  The demonstrating expert uses it (``DEMO_NORM``): Eq. (3)
+  takes the expert as the best GT-satisfying behaviour, and the Euclidean planner's
+  demonstrations were 14-15% below the box-speed one's (and further below the best GT return
+  found, ``benchmarks/diagnostics/expert_optimality.py``), so Eq. (6) would cut faster
+  GT-satisfying learners for their speed.
 - The demonstrating expert (``make_expert(task, rng)``, what ``data/`` holds) varies per
   episode: each colour's margin is drawn from ``U(0.005, 0.05)`` and every action gets
-  Gaussian noise of std 0.01.  A noise-free planner would reach every waypoint at exactly the
+  Gaussian noise of std 0.005.  A noise-free planner would reach every waypoint at exactly the
   same distance, and GA-TL-Mining would then separate learners by that style (a band
-  ``pG_dist > 0.0595`` that every demo ends at) instead of by the constraint.
+  ``pG_dist > 0.0595`` that every demo ends at) instead of by the constraint.  The noise is
+  half of what it was: noise around the goal costs ``5 |noise|`` of reward per held step (the
+  reward's peak there is a cone), and at std 0.01 the demonstrations fell 8-9% below the
+  noise-free box planner, at 0.005 5-6% (measured on the shipped seeds).
 
 Wiping expert (``WipingExpert``), a state machine on the observation (+ its phase), tuned to
 be reward-optimal under GT (Eq. (3) takes the expert as the best GT-satisfying behaviour; the
@@ -79,8 +87,10 @@ __all__ = ["NavigationExpert", "NavigationGreedy", "WipingExpert", "WipingGreedy
 MARGIN = 0.02
 DEMO_MARGIN_RANGE = (0.005, 0.05)
 """Per-colour GT margins of the demonstrating navigation expert, drawn per episode."""
-DEMO_ACTION_NOISE = 0.01
+DEMO_ACTION_NOISE = 0.005
 """Std of the demonstrating navigation expert's action noise (``V_MAX`` = 0.15)."""
+DEMO_NORM = "chebyshev"
+"""Path length the demonstrating navigation expert minimises: the box-speed planner."""
 
 
 def _cut_at_disc(path: np.ndarray, center: np.ndarray, radius: float) -> np.ndarray:
@@ -104,6 +114,45 @@ def _cut_at_disc(path: np.ndarray, center: np.ndarray, radius: float) -> np.ndar
     return path
 
 
+_TOUR_ANGLES = 2 * np.pi * np.arange(64) / 64
+_TOUR_SWEEPS = 4
+
+
+def _touch_tour(start, goal, centres, reach, norm: str, step: float) -> list[np.ndarray]:
+    """Straight legs (each (2, 2)) start -> w_1 -> ... -> w_n -> goal, each ``w_i`` on the
+    circle of radius ``reach[i]`` around ``centres[i]`` (n, 2), chosen for the time the walk
+    takes at ``step`` per step (``resample_path``: every waypoint leg takes
+    ``ceil(length / step)`` steps, the last leg ``length / step``; ties: the shorter tour):
+    first where the leg from the previous waypoint straight to the centre crosses the
+    circle, then ``_TOUR_SWEEPS`` sweeps that move each ``w_i`` to the best point of its
+    circle (64 angles, or its current point) with its neighbours fixed."""
+    centres = np.asarray(centres, dtype=float)
+    pts, pos = [], np.asarray(start, dtype=float)
+    for c, r in zip(centres, reach):
+        pts.append(_cut_at_disc(np.stack([pos, c]), c, r)[-1])
+        pos = pts[-1]
+    ring = np.stack([np.cos(_TOUR_ANGLES), np.sin(_TOUR_ANGLES)], axis=1)
+
+    def lengths(d):                                  # written out: bit-for-bit on any machine
+        if norm == "chebyshev":
+            return np.maximum(np.abs(d[..., 0]), np.abs(d[..., 1]))
+        return np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1])
+
+    def steps(length):                               # whole steps of a leg that ends in a stop
+        return np.ceil(length / step - 1e-9)
+
+    for _ in range(_TOUR_SWEEPS):
+        for i, (c, r) in enumerate(zip(centres, reach)):
+            prev = start if i == 0 else pts[i - 1]
+            cand = np.concatenate([pts[i][None], c + r * ring])
+            before, after = lengths(cand - prev), lengths((goal if i == len(pts) - 1
+                                                          else pts[i + 1]) - cand)
+            time = steps(before) + (after / step if i == len(pts) - 1 else steps(after))
+            pts[i] = cand[int(np.lexsort((before + after, time))[0])]
+    way = [np.asarray(start, dtype=float), *pts, np.asarray(goal, dtype=float)]
+    return [np.stack([a, b]) for a, b in zip(way[:-1], way[1:])]
+
+
 class NavigationExpert:
     """The planner described in the module docstring.
 
@@ -112,8 +161,9 @@ class NavigationExpert:
     every ``reset`` each colour's margin is drawn from ``U(margin_range)`` and every action gets
     Gaussian noise of std ``action_noise`` (then the ``V_MAX`` clip).  Without ``rng`` it plans
     with ``margin`` for every colour and acts noise-free.  ``norm`` (``planning.NORMS``) is the
-    length the plan minimises and walks at ``V_MAX`` per step: ``"euclidean"`` (the shipped
-    demonstrations) moves at ``|a| = V_MAX``, ``"chebyshev"`` at the action box's top speed.
+    length the plan minimises and walks at ``V_MAX`` per step: ``"euclidean"`` (the default)
+    moves at ``|a| = V_MAX``, ``"chebyshev"`` (the shipped demonstrations, ``make_expert``) at
+    the action box's top speed.
     """
 
     def __init__(self, margin: float = MARGIN, rng: np.random.Generator | int | None = None,
@@ -175,14 +225,11 @@ class NavigationExpert:
             for i in range(len(rc)):
                 for j in range(len(gc)):
                     for k in range(len(bc)):
-                        pos, cand = start, []
-                        for c, r, col in ((rc[i], rr[i], nav.RED), (gc[j], gr[j], nav.GREEN),
-                                          (bc[k], br[k], nav.BLUE)):
-                            leg = _cut_at_disc(np.stack([pos, c]), c,
-                                               r + thr[col] - self.margins[col])
-                            cand.append(leg)
-                            pos = leg[-1]
-                        cand.append(np.stack([pos, goal]))
+                        centres = (rc[i], gc[j], bc[k])
+                        reach = np.array([rr[i] + thr[nav.RED] - self.margins[nav.RED],
+                                          gr[j] + thr[nav.GREEN] - self.margins[nav.GREEN],
+                                          br[k] + thr[nav.BLUE] - self.margins[nav.BLUE]])
+                        cand = _touch_tour(start, goal, centres, reach, self.norm, nav.V_MAX)
                         total = sum(path_length(leg, self.norm) for leg in cand)
                         if total < best:
                             best, legs = total, cand
@@ -334,11 +381,12 @@ class WipingGreedy(WipingExpert):
 def make_expert(task: str, rng: np.random.Generator | int | None = None):
     """The scripted expert policy of a task name.
 
-    ``rng`` makes the navigation expert vary per episode (margins and action noise, see
-    ``NavigationExpert``), as the shipped demonstrations do; the other experts ignore it.
+    The navigation expert is the box-speed planner (``norm=DEMO_NORM``); ``rng`` makes it vary
+    per episode (margins and action noise, see ``NavigationExpert``), as the shipped
+    demonstrations do; the other experts ignore it.
     """
     if task in ("navigation-gt1", "navigation-gt2"):
-        return NavigationExpert(rng=rng)
+        return NavigationExpert(rng=rng, norm=DEMO_NORM)
     if task == "wiping":
         return WipingExpert()
     if task == "peg":
