@@ -75,11 +75,12 @@ def test_regeneration_is_bit_for_bit(task, kind, tmp_path):
     np.testing.assert_array_equal(fresh.states, shipped.states)
 
 
-@pytest.mark.parametrize("task, ratio", [("navigation-gt1", 0.949), ("navigation-gt2", 0.941)])
+@pytest.mark.parametrize("task, ratio", [("navigation-gt1", 0.975), ("navigation-gt2", 0.971)])
 def test_navigation_demos_walk_at_the_box_speed_close_to_the_noise_free_planner(task, ratio):
     """Eq. (3) takes the expert as the best GT-satisfying behaviour: the demonstrator is the
     box-speed planner, and its margins and noise cost it only a few % of the noise-free one's
-    return on the same layouts (the Euclidean planner's demos were 13% below it)."""
+    return on the same layouts (the Euclidean planner's demos were 13% below it, the box-speed
+    ones with noise on every step too 5-6%)."""
     from ilcl_lite.envs import make_expert
     from ilcl_lite.envs.experts import NavigationExpert, rollout
 

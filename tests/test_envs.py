@@ -275,9 +275,12 @@ def test_demonstrating_navigation_expert_varies_per_episode(task):
         np.testing.assert_array_equal(a.actions, b.actions)
     assert not np.allclose(runs[0][0].actions, plain.actions)   # noise and other margins
     assert envs.make_expert(task).norm == "chebyshev"            # the box-speed planner
-    noise = runs[0][0].actions - envs.rollout(env, NavigationExpert(rng=3, action_noise=0.0,
-                                                                     norm="chebyshev"), 5).actions
-    assert 0.002 < np.std(noise[np.abs(runs[0][0].actions).max(axis=1) < nav.V_MAX]) < 0.008
+    quiet = envs.rollout(env, NavigationExpert(rng=3, action_noise=0.0, norm="chebyshev"), 5)
+    noise = runs[0][0].actions - quiet.actions                # same margins, noise 0.005
+    moving = (np.abs(quiet.actions).max(axis=1) > 0) & (np.abs(runs[0][0].actions).max(axis=1)
+                                                        < nav.V_MAX)
+    assert 0.002 < np.std(noise[moving]) < 0.008
+    assert np.all(noise[-5:] == 0) and np.all(runs[0][0].actions[-5:] == 0)   # holds the goal
     expert = NavigationExpert(rng=0)
     drawn = []
     for s in range(10):

@@ -29,13 +29,15 @@ Navigation expert (``NavigationExpert``), a planner:
   found, ``benchmarks/diagnostics/expert_optimality.py``), so Eq. (6) would cut faster
   GT-satisfying learners for their speed.
 - The demonstrating expert (``make_expert(task, rng)``, what ``data/`` holds) varies per
-  episode: each colour's margin is drawn from ``U(0.005, 0.05)`` and every action gets
-  Gaussian noise of std 0.005.  A noise-free planner would reach every waypoint at exactly the
-  same distance, and GA-TL-Mining would then separate learners by that style (a band
-  ``pG_dist > 0.0595`` that every demo ends at) instead of by the constraint.  The noise is
-  half of what it was: noise around the goal costs ``5 |noise|`` of reward per held step (the
-  reward's peak there is a cone), and at std 0.01 the demonstrations fell 8-9% below the
-  noise-free box planner, at 0.005 5-6% (measured on the shipped seeds).
+  episode: each colour's margin is drawn from ``U(0.005, 0.05)`` and every action on the way
+  to the goal gets Gaussian noise of std 0.005; it holds the goal still.  A noise-free planner
+  would reach every waypoint at exactly the same distance, and GA-TL-Mining would then
+  separate learners by that style (a band ``pG_dist > 0.0595`` that every demo ends at)
+  instead of by the constraint.  Holding still and the noise, half of what it was, keep the
+  demonstrations near the best GT return: the reward's peak at the goal is a cone, so noise
+  there costs ``5 |noise|`` per held step, and with std 0.01 on every step the box-speed
+  demonstrations fell 8-9% below the noise-free planner (2.5-3% now, measured on the
+  shipped seeds).
 
 Wiping expert (``WipingExpert``), a state machine on the observation (+ its phase), tuned to
 be reward-optimal under GT (Eq. (3) takes the expert as the best GT-satisfying behaviour; the
@@ -158,8 +160,9 @@ class NavigationExpert:
 
     ``margin`` is the kept GT robustness.  With ``rng`` the expert varies from episode to
     episode like a human demonstrator (the shipped demonstrations, see ``make_expert``): at
-    every ``reset`` each colour's margin is drawn from ``U(margin_range)`` and every action gets
-    Gaussian noise of std ``action_noise`` (then the ``V_MAX`` clip).  Without ``rng`` it plans
+    every ``reset`` each colour's margin is drawn from ``U(margin_range)`` and every action of
+    the plan gets Gaussian noise of std ``action_noise`` (then the ``V_MAX`` clip; none once it
+    holds the goal).  Without ``rng`` it plans
     with ``margin`` for every colour and acts noise-free.  ``norm`` (``planning.NORMS``) is the
     length the plan minimises and walks at ``V_MAX`` per step: ``"euclidean"`` (the default)
     moves at ``|a| = V_MAX``, ``"chebyshev"`` (the shipped demonstrations, ``make_expert``) at
@@ -245,8 +248,8 @@ class NavigationExpert:
             return NavigationGreedy.step_towards(pos, obs[2:4])
         target = self.plan[t] if t < len(self.plan) else obs[2:4]
         action = target - pos
-        if self.rng is not None and self.action_noise > 0:
-            action = action + self.rng.normal(0.0, self.action_noise, size=2)
+        if self.rng is not None and self.action_noise > 0 and t < len(self.plan):
+            action = action + self.rng.normal(0.0, self.action_noise, size=2)   # still at goal
         return np.clip(action, -nav.V_MAX, nav.V_MAX)
 
 
