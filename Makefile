@@ -35,7 +35,7 @@ RUNS   := runs
 
 help:
 	@echo "make demo               run notebooks/00_quickstart.py (quick budget) into $(RUNS)/notebooks/"
-	@echo "make test               run the test suite (notebooks included, quick parameters)"
+	@echo "make test               run the test suite (notebooks included, quick parameters; 2 workers)"
 	@echo "make lint               ruff check (configured in pyproject.toml); CI runs it before the tests"
 	@echo "make test-diagnostics   run the tests of benchmarks/diagnostics/ (not in make test)"
 	@echo "make notebook NB=NAME   run notebooks/NAME.py at its default parameters (NB_ARGS='-p quick True')"
@@ -66,8 +66,11 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
 # pytest exits 5 when it collected no tests; like any non-zero code, that fails the target.
+# Two pytest-xdist workers (TEST_WORKERS=0: one process); tests/conftest.py groups the tests that
+# share the quick ILCL run folder onto one worker (--dist loadgroup).
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	@MPLBACKEND=Agg $(VPY) -m pytest -q tests || { rc=$$?; \
+	@MPLBACKEND=Agg $(VPY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup tests || { rc=$$?; \
 	    if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; fi; exit $$rc; }
 
 # The tests marked `diagnostics` (of benchmarks/diagnostics/), which `make test` deselects.

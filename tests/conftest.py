@@ -44,3 +44,20 @@ def quick_ilcl():
     return learn("navigation-gt1", budget="quick", seed=0,
                  out_dir=REPO / default_out("navigation-gt1", 0, "quick"), resume=True,
                  progress=False)
+
+
+# `make test` runs two pytest-xdist workers (`-n 2 --dist loadgroup`).  The tests that compute or
+# resume the shared quick run above (`runs/quick/navigation-gt1/0/`) must not race for it, so they
+# form one group, which a single worker runs in order: the test files that use `quick_ilcl` and
+# the notebooks that open the same folder.
+QUICK_RUN_FILES = ("test_ilcl.py", "test_cli.py")
+QUICK_RUN_NOTEBOOKS = ("00_quickstart", "06_ilcl_navigation", "07_transfer", "09_baselines")
+
+
+def pytest_collection_modifyitems(config, items):
+    group = pytest.mark.xdist_group("quick-ilcl-run")
+    for item in items:
+        notebook = item.nodeid.startswith("tests/test_notebooks.py") and any(
+            f"[{stem}]" in item.nodeid for stem in QUICK_RUN_NOTEBOOKS)
+        if item.path.name in QUICK_RUN_FILES or notebook:
+            item.add_marker(group)
