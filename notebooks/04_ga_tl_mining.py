@@ -254,8 +254,9 @@ for r in result.population[:5]:
 #   rejects a single demonstration; thresholds are fitted before a shape is scored.
 # - The GA grows, crosses and mutates formula trees; Eq. (9) subtracts a size penalty scaled by
 #   the population's mean fitness, so a small tree can beat a larger, slightly fitter one.
-# - On the first round's data (unconstrained rollouts) a tiny formula already separates; the
-#   rounds of unit 6 add the learner trajectories that force larger formulas.
+# - On the first round's data (unconstrained rollouts) a small formula can be enough (section 7
+#   prints what this run mined); the rounds of unit 6 add the learner trajectories that ask for
+#   more.
 #
 # ## Exercises
 

@@ -93,6 +93,7 @@ print(pretty(phi, spec.feature_names))
 print(dfa)
 for q, q2, guard in dfa.edges(names=spec.feature_names):
     print(f"  {q} -> {q2}: {guard}")
+assert (dfa.n_states, dfa.initial, dfa.sink, set(dfa.accepting)) == (3, 0, 1, {2})  # the text
 
 # %% [markdown]
 # ## 2. The cost and the Lagrangian
