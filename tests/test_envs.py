@@ -297,3 +297,29 @@ def test_demonstrating_navigation_expert_varies_per_episode(task):
         NavigationExpert(margin_range=(0.0, 0.1))
     with pytest.raises(ValueError, match="action_noise"):
         NavigationExpert(action_noise=-1.0)
+
+
+def test_gt2_tour_touches_each_reach_circle_in_no_more_steps_than_heading_for_the_centres():
+    """GT2's waypoints sit on the reach circles (threshold - margin from the edge) and are
+    fitted to whole steps: never slower than cutting the legs aimed at the disc centres."""
+    from ilcl_lite.envs.experts import NavigationExpert, _cut_at_disc
+    from ilcl_lite.envs.planning import resample_path
+
+    env = make("navigation-gt2", "train")
+    expert, faster = NavigationExpert(norm="chebyshev"), 0
+    for seed in range(20):
+        env.reset(seed=seed)
+        expert.reset(env)
+        u = env.unwrapped
+        pos, cut = u.start, []
+        for color, thr in ((nav.RED, 0.06), (nav.GREEN, 0.05), (nav.BLUE, 0.04)):
+            (c,), (r,) = u.regions.of(color)
+            reach = r + thr - expert.margin
+            assert np.linalg.norm(expert.legs[len(cut)][-1] - c) == pytest.approx(reach, abs=1e-9)
+            cut.append(_cut_at_disc(np.stack([pos, c]), c, reach))
+            pos = cut[-1][-1]
+        cut.append(np.stack([pos, u.goal]))
+        centred = len(resample_path(cut, nav.V_MAX, "chebyshev"))
+        assert len(expert.plan) <= centred
+        faster += len(expert.plan) < centred
+    assert faster >= 17                                          # measured: 17 of 20
