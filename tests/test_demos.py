@@ -75,12 +75,14 @@ def test_regeneration_is_bit_for_bit(task, kind, tmp_path):
     np.testing.assert_array_equal(fresh.states, shipped.states)
 
 
-@pytest.mark.parametrize("task, ratio", [("navigation-gt1", 0.975), ("navigation-gt2", 0.971)])
-def test_navigation_demos_walk_at_the_box_speed_close_to_the_noise_free_planner(task, ratio):
+@pytest.mark.parametrize("task, ratio, diagonal", [("navigation-gt1", 0.996, 0.108),
+                                                  ("navigation-gt2", 0.998, 0.610)])
+def test_navigation_demos_walk_at_the_box_speed_close_to_the_noise_free_planner(task, ratio,
+                                                                              diagonal):
     """Eq. (3) takes the expert as the best GT-satisfying behaviour: the demonstrator is the
     box-speed planner, and its margins and noise cost it only a few % of the noise-free one's
-    return on the same layouts (the Euclidean planner's demos were 13% below it, the box-speed
-    ones with noise on every step too 5-6%)."""
+    return on the same layouts (the Euclidean planner's demos were 13% below it; the margins,
+    U(0.005, 0.03), are on average below the planner's 0.02)."""
     from ilcl_lite.envs import make_expert
     from ilcl_lite.envs.experts import NavigationExpert, rollout
 
@@ -90,7 +92,8 @@ def test_navigation_demos_walk_at_the_box_speed_close_to_the_noise_free_planner(
     box = [rollout(env, NavigationExpert(norm="chebyshev"), int(s)).rewards.sum() for s in d.seeds]
     assert d.returns.mean() / np.mean(box) == pytest.approx(ratio, abs=5e-4)   # measured
     speed = np.abs(d.actions).max(axis=2)                   # per-axis speed, (n, T)
-    assert np.mean(np.linalg.norm(d.actions, axis=2)[speed > 0.14] > nav.V_MAX + 0.01) > 0.3
+    fast = np.linalg.norm(d.actions, axis=2)[speed > 0.14] > 1.2 * nav.V_MAX    # diagonal moves
+    assert np.mean(fast) == pytest.approx(diagonal, abs=1e-3)          # measured (Euclidean: 0)
 
 
 def test_errors(tmp_path):

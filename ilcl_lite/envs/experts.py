@@ -29,15 +29,16 @@ Navigation expert (``NavigationExpert``), a planner:
   found, ``benchmarks/diagnostics/expert_optimality.py``), so Eq. (6) would cut faster
   GT-satisfying learners for their speed.
 - The demonstrating expert (``make_expert(task, rng)``, what ``data/`` holds) varies per
-  episode: each colour's margin is drawn from ``U(0.005, 0.05)`` and every action on the way
+  episode: each colour's margin is drawn from ``U(0.005, 0.03)`` and every action on the way
   to the goal gets Gaussian noise of std 0.005; it holds the goal still.  A noise-free planner
   would reach every waypoint at exactly the same distance, and GA-TL-Mining would then
   separate learners by that style (a band ``pG_dist > 0.0595`` that every demo ends at)
   instead of by the constraint.  Holding still and the noise, half of what it was, keep the
   demonstrations near the best GT return: the reward's peak at the goal is a cone, so noise
   there costs ``5 |noise|`` per held step, and with std 0.01 on every step the box-speed
-  demonstrations fell 8-9% below the noise-free planner (2.5-3% now, measured on the
-  shipped seeds).
+  demonstrations fell 8-9% below the noise-free planner.  The margins were ``U(0.005, 0.05)``:
+  on GT2 every 0.01 of margin at a visit can cost a whole step, and the demonstrations were
+  8% below the best GT return found on the first five layouts (3.4% with the new range).
 
 Wiping expert (``WipingExpert``), a state machine on the observation (+ its phase), tuned to
 be reward-optimal under GT (Eq. (3) takes the expert as the best GT-satisfying behaviour; the
@@ -87,7 +88,7 @@ __all__ = ["NavigationExpert", "NavigationGreedy", "WipingExpert", "WipingGreedy
            "make_expert", "make_unconstrained", "rollout", "Trajectory"]
 
 MARGIN = 0.02
-DEMO_MARGIN_RANGE = (0.005, 0.05)
+DEMO_MARGIN_RANGE = (0.005, 0.03)
 """Per-colour GT margins of the demonstrating navigation expert, drawn per episode."""
 DEMO_ACTION_NOISE = 0.005
 """Std of the demonstrating navigation expert's action noise (``V_MAX`` = 0.15)."""
@@ -116,43 +117,70 @@ def _cut_at_disc(path: np.ndarray, center: np.ndarray, radius: float) -> np.ndar
     return path
 
 
-_TOUR_ANGLES = 2 * np.pi * np.arange(64) / 64
-_TOUR_SWEEPS = 4
+_TOUR_ANGLES = 2 * np.pi * np.arange(128) / 128
 
 
 def _touch_tour(start, goal, centres, reach, norm: str, step: float) -> list[np.ndarray]:
-    """Straight legs (each (2, 2)) start -> w_1 -> ... -> w_n -> goal, each ``w_i`` on the
-    circle of radius ``reach[i]`` around ``centres[i]`` (n, 2), chosen for the time the walk
-    takes at ``step`` per step (``resample_path``: every waypoint leg takes
-    ``ceil(length / step)`` steps, the last leg ``length / step``; ties: the shorter tour):
-    first where the leg from the previous waypoint straight to the centre crosses the
-    circle, then ``_TOUR_SWEEPS`` sweeps that move each ``w_i`` to the best point of its
-    circle (64 angles, or its current point) with its neighbours fixed."""
-    centres = np.asarray(centres, dtype=float)
-    pts, pos = [], np.asarray(start, dtype=float)
-    for c, r in zip(centres, reach):
-        pts.append(_cut_at_disc(np.stack([pos, c]), c, r)[-1])
-        pos = pts[-1]
+    """Straight legs (each (2, 2)) start -> w_1 -> ... -> w_n -> goal, each ``w_i`` one of 128
+    points of the circle of radius ``reach[i]`` around ``centres[i]`` (n, 2), the choice
+    (dynamic programming, exact over those points) that takes the fewest steps at ``step``
+    per step (every waypoint leg takes ``ceil(length / step)`` steps, the last leg
+    ``length / step``), ties broken by the shorter tour."""
     ring = np.stack([np.cos(_TOUR_ANGLES), np.sin(_TOUR_ANGLES)], axis=1)
+    circles = [np.asarray(c, dtype=float) + r * ring for c, r in zip(centres, reach)]
+    start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
 
-    def lengths(d):                                  # written out: bit-for-bit on any machine
+    def cost(a, b, last=False):                      # (..., 2) pairs; written out: bit-for-bit
+        d = b - a
         if norm == "chebyshev":
-            return np.maximum(np.abs(d[..., 0]), np.abs(d[..., 1]))
-        return np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1])
+            length = np.maximum(np.abs(d[..., 0]), np.abs(d[..., 1]))
+        else:
+            length = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1])
+        steps = length / step if last else np.ceil(length / step - 1e-9)
+        return steps + 1e-3 * length
 
-    def steps(length):                               # whole steps of a leg that ends in a stop
-        return np.ceil(length / step - 1e-9)
+    best, back = cost(start[None], circles[0]), []
+    for prev, nxt in zip(circles[:-1], circles[1:]):
+        total = best[:, None] + cost(prev[:, None], nxt[None])         # (from, to)
+        back.append(np.argmin(total, axis=0))
+        best = total[back[-1], np.arange(len(nxt))]
+    j = int(np.argmin(best + cost(circles[-1], goal[None], last=True)))
+    idx = [j]
+    for bk in back[::-1]:
+        idx.append(int(bk[idx[-1]]))
+    way = [start, *(c[i] for c, i in zip(circles, idx[::-1])), goal]
+    return [np.stack([p, q]) for p, q in zip(way[:-1], way[1:])]
 
-    for _ in range(_TOUR_SWEEPS):
-        for i, (c, r) in enumerate(zip(centres, reach)):
-            prev = start if i == 0 else pts[i - 1]
-            cand = np.concatenate([pts[i][None], c + r * ring])
-            before, after = lengths(cand - prev), lengths((goal if i == len(pts) - 1
-                                                          else pts[i + 1]) - cand)
-            time = steps(before) + (after / step if i == len(pts) - 1 else steps(after))
-            pts[i] = cand[int(np.lexsort((before + after, time))[0])]
-    way = [np.asarray(start, dtype=float), *pts, np.asarray(goal, dtype=float)]
-    return [np.stack([a, b]) for a, b in zip(way[:-1], way[1:])]
+
+def _box_walk(legs: list[np.ndarray], step: float) -> np.ndarray:
+    """Positions (n, 2) of a walk in the box ``|a_i| <= step`` through the end points of
+    ``legs`` (each (P, 2); the last ends at the goal): every waypoint is reached exactly in the
+    ``ceil(Chebyshev length / step)`` steps of its leg, the goal as fast as the box allows, and
+    each step goes to the point closest to the goal among those that keep the next waypoint in
+    time (the rectangle ``|p - p_prev|_inf <= step``, ``|p - w|_inf <= k step``, k steps left):
+    same visit times as ``resample_path``, nearer the goal (which the reward pays for)."""
+    goal = legs[-1][-1]
+    out, pos = [], legs[0][0]
+
+    def towards(lo0, hi0, lo1, hi1):                 # the goal clipped to the rectangle
+        return np.array([min(max(goal[i], max(lo0[i], lo1[i])), min(hi0[i], hi1[i]))
+                         for i in range(2)])
+
+    for leg in legs[:-1]:
+        w = leg[-1]
+        d = w - pos
+        k = int(np.ceil(max(abs(d[0]), abs(d[1])) / step - 1e-9))
+        for left in range(k - 1, 0, -1):
+            pos = towards(pos - step, pos + step, w - left * step, w + left * step)
+            out.append(pos)
+        pos = w
+        out.append(pos)
+    for _ in range(10_000):                          # then straight for the goal at box speed
+        if pos[0] == goal[0] and pos[1] == goal[1]:
+            break
+        pos = np.minimum(np.maximum(goal, pos - step), pos + step)
+        out.append(pos)
+    return np.array(out)
 
 
 class NavigationExpert:
@@ -237,7 +265,10 @@ class NavigationExpert:
                         if total < best:
                             best, legs = total, cand
         self.legs = legs or []
-        self.plan = resample_path(self.legs, nav.V_MAX, self.norm) if legs else None
+        if legs and e.constraint != "gt1" and self.norm == "chebyshev":
+            self.plan = _box_walk(self.legs, nav.V_MAX)
+        else:
+            self.plan = resample_path(self.legs, nav.V_MAX, self.norm) if legs else None
         self._t = 0
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
