@@ -1,7 +1,8 @@
 """Regenerate the shipped demonstrations: ``python -m ilcl_lite.data.make_demos --task TASK``.
 
-For each task the scripted expert (``ilcl_lite.envs.experts``; the navigation expert varies its
-margins and acts with noise drawn from ``np.random.default_rng([base_seed, 2])``) is rolled out
+For each task the scripted expert (``ilcl_lite.envs.experts``; the navigation expert, the
+box-speed planner, varies its margins and acts with noise drawn from
+``np.random.default_rng([base_seed, 2])``) is rolled out
 on the train split from reset seeds drawn from ``np.random.default_rng([base_seed, 0])``; a
 rollout is kept only if it satisfies the GT constraint (robustness > 0, float64) until
 ``n_demos`` are kept (the paper's

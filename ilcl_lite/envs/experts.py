@@ -19,8 +19,10 @@ Navigation expert (``NavigationExpert``), a planner:
   first three demonstration layouts this raised the box-speed planner's return 5.5%, to
   2.5-4.0% below the best GT return found there).
 - The path is walked at the top speed ``V_MAX`` (``|a| = V_MAX``) with a stop exactly at every
-  leg end; the policy tracks these positions in closed loop (``action = target - position``)
-  and then holds the goal. ``margin = 0.02`` is the GT robustness the plan keeps.
+  leg end (GT2 with ``norm="chebyshev"``: ``_box_walk``, the same stops, each step as near the
+  goal as the box and the next stop allow); the policy tracks these positions in closed loop
+  (``action = target - position``) and then holds the goal. ``margin = 0.02`` is the GT
+  robustness the plan keeps.
 - ``norm="chebyshev"`` instead plans with Chebyshev lengths ``max(|dx|, |dy|)`` and walks at
   the top speed of the action box ``|a_i| <= V_MAX`` per axis (0.212 diagonally): the fastest
   path over the planner's graph.  The demonstrating expert uses it (``DEMO_NORM``): Eq. (3)
