@@ -30,7 +30,8 @@ def regularized_fitness(fitnesses, sizes, zeta: float, mean: float | None = None
     """Eq. (9): F - zeta * mean(F over the population) * (|V(phi)| - 2)^2.
 
     fitnesses: (P,) F_k of every tree of the population; sizes: (P,) node counts; ``mean``:
-    the population's mean F_k when ``fitnesses`` are only some of its trees (default: theirs).
+    the factor of the penalty, the population's mean F_k when ``fitnesses`` are only some of
+    its trees (default: theirs); 1.0 is ``MiningConfig.penalty_factor='one'``.
     """
     fitnesses = np.asarray(fitnesses, dtype=float)
     sizes = np.asarray(sizes, dtype=float)

@@ -114,6 +114,10 @@ class MiningConfig:
     """Best trees copied unchanged into the next generation."""
     zeta: float = 0.01
     """Tree-size penalty weight of Eq. (9)."""
+    penalty_factor: str = "mean"
+    """The factor of Eq. (9)'s size penalty: 'mean', the population's mean Eq. (6) fitness
+    (the paper's, ``zeta * mean(F) * (|V| - 2)^2``); 'one', 1 (``zeta * (|V| - 2)^2``: the
+    penalty in units of fitness, whatever the population scores)."""
     max_size: int = 15
     """Largest tree (node count) offspring may have."""
     expert_margin: float = 1e-6
@@ -176,6 +180,7 @@ class MiningConfig:
         if self.basis_dims is not None and self.basis_dims < 1:
             raise ValueError(f"MiningConfig.basis_dims must be >= 1 or None, got {self.basis_dims}")
         for name, allowed in (("returns", ("smallest", "regularized")),
+                              ("penalty_factor", ("mean", "one")),
                               ("exact_method", ("auto", "signatures", "shapes")),
                               ("thresholds", ("midway", "tight"))):
             if getattr(self, name) not in allowed:
@@ -454,6 +459,12 @@ def _smallest_best(results, data: MiningData, config: MiningConfig, ties: int = 
     return max(tied, key=lambda phi: _margin(phi, data)) if len(tied) > 1 else tied[0]
 
 
+def _regularized(fitnesses: np.ndarray, sizes: np.ndarray, config: MiningConfig) -> np.ndarray:
+    """Eq. (9) of a population, fitnesses (P,) and sizes (P,), with ``config.penalty_factor``."""
+    factor = None if config.penalty_factor == "mean" else 1.0
+    return regularized_fitness(fitnesses, sizes, config.zeta, mean=factor)
+
+
 def _stop(config: MiningConfig, generation: int, selected: FitResult, stale: int,
           best: FitResult, complete: int, elapsed: float, evaluations: int) -> str | None:
     """Why the search stops after ``generation`` (None: it goes on)."""
@@ -498,7 +509,7 @@ def _evolve(fitter: _Fitter, dims: np.ndarray, config: MiningConfig, rng: np.ran
     for generation in range(config.max_generations + 1):
         fitnesses = np.array([r.fitness for r in results])
         sizes = np.array([r.formula.size for r in results])
-        regularized = regularized_fitness(fitnesses, sizes, config.zeta)           # Eq. (9)
+        regularized = _regularized(fitnesses, sizes, config)                       # Eq. (9)
         order = sorted(range(len(results)),
                        key=lambda i: (-regularized[i], -fitnesses[i], sizes[i], i))
         best = min(fitter.cache.values(), key=_best_key)
