@@ -5,11 +5,11 @@ Every variant is one setting changed from the baseline (today's defaults, ``ILCL
 a dict of ``ILCLConfig`` overrides (:data:`VARIANTS`).  A cell (variant, task) is
 ``ilcl.learn(task, seeds=[0, 1], config=<budget overrides + variant overrides>,
 out_dir=<runs>/<variant>/<task>, resume=True)``: the two games in lockstep, one process per
-cell (``--jobs 2``: two cells at a time), every finished round on disk.  A cell already in the
-results file with the same config and seeds is skipped; a cell whose run was killed resumes from
-its last finished round.  The results file is rewritten after every cell (command, commit and
-wall time per cell).  A variant that changes nothing on a task (the wiping mining-step cap on
-the other three) reuses the baseline's cell there.
+cell (``--jobs 2``: two cells at a time, one torch thread each), every finished round on disk.
+A cell already in the results file with the same config and seeds is skipped; a cell whose run
+was killed resumes from its last finished round.  The results file is rewritten after every
+cell (command, commit and wall time per cell).  A variant that changes nothing on a task (the
+wiping mining-step cap on the other three) reuses the baseline's cell there.
 
 Settings are chosen on the train split only (the issue forbids tuning on the test split): the
 scores are each round's ``n_eval`` deterministic episodes under GT in the train environments,
@@ -54,6 +54,7 @@ from tqdm.auto import tqdm
 
 from ilcl_lite.configs import flat_sets, make_config, merge
 from ilcl_lite.data import load_demos
+from ilcl_lite.harness import torch_threads
 from ilcl_lite.ilcl import ORACLE_LABEL, PRESETS, ILCLConfig, learn, oracle_selection
 from ilcl_lite.task_specs import TASKS, get_task
 
@@ -114,10 +115,10 @@ def _same(over: dict) -> Callable[[str], dict]:
 BASELINE = "baseline"
 VARIANTS = [
     Variant(BASELINE, "(all)", "today's defaults, ILCLConfig()", _same({})),
-    Variant("margin0", "expert margin", "0 (the paper's rho > 0: 1e-6 of the range)",
-            _same({"mining": {"expert_margin": 1e-6}})),
-    Variant("maxmargin", "expert margin", "max-margin (rho > 0, thresholds midway)",
-            _same({"mining": {"expert_margin": 1e-6, "thresholds": "midway"}})),
+    Variant("margin0", "expert margin", "0 (the paper's rho > 0)",
+            _same({"mining": {"expert_margin": 0.0}})),
+    Variant("maxmargin", "expert margin", "max-margin (margin 0, thresholds midway)",
+            _same({"mining": {"expert_margin": 0.0, "thresholds": "midway"}})),
     Variant("anytime", "mining budget", "anytime search (MiningConfig(), margin 1%)",
             _same({"mining": ANYTIME})),
     Variant("zeta0.003", "zeta of Eq. (9)", "0.003", _same({"mining": {"zeta": 0.003}})),
@@ -211,12 +212,14 @@ def cell_record(results, variant: str, task: str, config: dict, wall: float,
             "wall_s": float(wall), "compute_s": compute, "trained_steps": steps * len(seeds)}
 
 
-def run_cell(variant: str, task: str, budget: str, runs: str) -> dict:
-    """Learn (resume) one cell: both seeds in lockstep into ``<runs>/<variant>/<task>/<seed>``."""
+def run_cell(variant: str, task: str, budget: str, runs: str, threads: int | None = None) -> dict:
+    """Learn (resume) one cell: both seeds in lockstep into ``<runs>/<variant>/<task>/<seed>``
+    (``threads``: torch threads of the process, None: torch's default)."""
     config = cell_config(variant, task, budget)
     t0 = time.perf_counter()
-    results = learn(task, budget=BUDGETS[budget][0], seeds=SEEDS, config=config,
-                    out_dir=Path(runs) / variant / task, resume=True, progress=False)
+    with torch_threads(threads):
+        results = learn(task, budget=BUDGETS[budget][0], seeds=SEEDS, config=config,
+                        out_dir=Path(runs) / variant / task, resume=True, progress=False)
     return cell_record(results, variant, task, config, time.perf_counter() - t0,
                        trained_steps(config, budget))
 
@@ -323,8 +326,9 @@ def render(data: dict, tasks_rule: list[str]) -> str:
     cells = data["cells"]
     lines = [f"# The unpinned settings of ILCL ({budget} budget)", "",
              f"Written by `{data['command']}` at commit {data['commit']}, {data['written']}; "
-             f"{sum(c['wall_s'] for c in cells.values()) / 3600:.2f} h of cell wall time in "
-             f"all (2 shared CPU cores). Each cell: `ilcl.learn(task, seeds={SEEDS}, "
+             f"{sum(c['compute_s'] for c in cells.values()) / 3600:.2f} h of ILCL in all "
+             f"(the rounds' recorded seconds summed over seeds and cells, resumed rounds "
+             f"included; 2 shared CPU cores). Each cell: `ilcl.learn(task, seeds={SEEDS}, "
              f"config=...)`, the seeds in lockstep, one process.", "",
              f"**Budget** (`{budget}`): the `{preset}` preset with "
              + ", ".join(f"`{s}`" for s in flat_sets(over))
@@ -352,13 +356,12 @@ def render(data: dict, tasks_rule: list[str]) -> str:
               "the atom must cut, with one difference: the interval also stops at an accepted "
               "learner whose verdict would flip, so where such a learner lies closer than the "
               "experts the threshold is midway to it instead (the rule never changes what the "
-              "tree accepts). It is paired with the paper's rho > 0 fit, so the margin comes "
-              "from the midpoint alone.",
-              "- *margin 0*: Eq. (6) needs rho > 0 on every expert, so a margin of exactly 0 "
-              "puts the fitted threshold on the expert's value, where rho = 0 rejects it; the "
-              "fit (`thresholds.MiningData`) refuses 0 for that reason, and the candidate is "
-              "its smallest margin, 1e-6 of the range (`MiningConfig`'s default, the paper's "
-              "rho > 0 up to rounding).",
+              "tree accepts). It is paired with margin 0, so the margin comes from the "
+              "midpoint alone.",
+              "- *margin 0*: `mining.expert_margin=0` is the paper's rho > 0. Eq. (6) rejects "
+              "an expert at rho = 0, so a threshold cannot sit on the expert's value: the fit "
+              "keeps its smallest margin, 1e-6 of the range (`MiningConfig.fit_margin`, the "
+              "same fit as `MiningConfig()`'s default margin).",
               f"- *Upsilon per task*: {UPSILON_SHARE:g} x the median, over the GT constraint's "
               "features (the ones mining may use), of each feature's range over the "
               "demonstrations, so a violation of a tenth of a typical constrained feature's "
@@ -373,13 +376,15 @@ def render(data: dict, tasks_rule: list[str]) -> str:
         lines += [f"## {task}", "", f"GT: `{get_task(task).gt_constraint}`. Eq. (13): the "
                   f"selected formula per seed, train VR % / REW / TR as mean (per seed); "
                   f"{ORACLE_LABEL}: the lowest-VR round over both seeds (reads GT); Eq. (6) "
-                  f"fitness of rounds 1.. per seed.", "",
+                  f"fitness of rounds 1.. per seed; ILCL min: the rounds' recorded seconds summed "
+                  f"over seeds; wall min: the call that finished the cell (short when it resumed "
+                  f"finished rounds).", "",
                   "| variant | Eq. (13) formula per seed | VR % | REW | TR | "
-                  f"{ORACLE_LABEL} | VR % | REW | fitness per round | wall min |",
-                  "|---|---|---:|---:|---:|---|---:|---:|---|---:|"]
+                  f"{ORACLE_LABEL} | VR % | REW | fitness per round | ILCL min | wall min |",
+                  "|---|---|---:|---:|---:|---|---:|---:|---|---:|---:|"]
         for name, c in rows:
             if c is None:
-                lines.append(f"| {name} | not run | | | | | | | | |")
+                lines.append(f"| {name} | not run | | | | | | | | | |")
                 continue
             ps = c["per_seed"]
             sel = "; ".join(f"{md_cell(s['selected']['formula_unicode'])} "
@@ -394,7 +399,7 @@ def render(data: dict, tasks_rule: list[str]) -> str:
             lines.append(f"| {name}{alias} | {sel} | {per('vr', 1)} | {per('rew', 3)} | "
                          f"{per('tr', 3)} | {md_cell(o['formula_unicode'])} (seed {o['seed']} "
                          f"r{o['round']}) | {o['train']['vr']:.1f} | {o['train']['rew']:.3f} | "
-                         f"{fit} | {c['wall_s'] / 60:.1f} |")
+                         f"{fit} | {c['compute_s'] / 60:.1f} | {c['wall_s'] / 60:.1f} |")
         lines.append("")
     lines += ["## Chosen defaults", "",
               f"Computed by `chosen_defaults` over {', '.join(tasks_rule)}: per setting, among "
@@ -494,10 +499,12 @@ def main(argv=None) -> None:
     else:
         with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn"),
                                  max_tasks_per_child=1) as pool:
-            futures = [pool.submit(run_cell, v, t, args.budget, runs) for v, t in jobs]
+            futures = [pool.submit(run_cell, v, t, args.budget, runs, 1) for v, t in jobs]
             for f in as_completed(futures):
                 done(f.result())
     bar.close()
+    if not todo and data["cells"]:
+        write(data, tasks_rule)                   # nothing to run: the table from the results
     for d in chosen_defaults(data["cells"], tasks_rule):
         print(f"{d['setting']}: {d['chosen'] or '–'} ({d['rule']})")
     print(f"wrote {md_path} and {json_path}")

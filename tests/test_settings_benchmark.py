@@ -170,3 +170,18 @@ def test_penalty_factor_of_eq9_mean_or_one():
     assert MiningConfig().penalty_factor == "mean"
     with pytest.raises(ValueError, match="penalty_factor"):
         MiningConfig(penalty_factor="max")
+
+
+def test_expert_margin_zero_is_the_papers_rho_above_zero():
+    from ilcl_lite.mining import mine
+
+    rng = np.random.default_rng(3)
+    experts = rng.uniform(0.3, 1.0, (6, 5, 1))             # x > 0.3 separates
+    learners = rng.uniform(0.0, 0.29, (8, 5, 1))
+    kw = dict(n_random=8, max_generations=1, progress=False)
+    zero = mine(experts, learners, config=MiningConfig.paper(expert_margin=0.0, **kw), seed=1)
+    tiny = mine(experts, learners, config=MiningConfig.paper(expert_margin=1e-6, **kw), seed=1)
+    assert MiningConfig(expert_margin=0.0).fit_margin == 1e-6
+    assert zero.fitness == 1.0 and zero.text == tiny.text
+    with pytest.raises(ValueError, match="expert_margin"):
+        MiningConfig(expert_margin=-0.01)

@@ -68,7 +68,7 @@ from .signatures import signature_search
 from .fitness import regularized_fitness
 from .operators import (basis_trees, crossover, mutation_a, mutation_r, random_tree, shape_key,
                         temporally_consistent)
-from .thresholds import FitResult, MiningData, fit_shape, readable_thresholds
+from .thresholds import DELTA, FitResult, MiningData, fit_shape, readable_thresholds
 
 __all__ = ["MiningConfig", "MiningResult", "SearchReport", "Generation", "mine"]
 logger = logging.getLogger(__name__)
@@ -122,7 +122,9 @@ class MiningConfig:
     """Largest tree (node count) offspring may have."""
     expert_margin: float = 1e-6
     """Robustness every expert keeps at the fitted thresholds, as a fraction of each feature's
-    data range (the paper's rho > 0 is the default, up to rounding)."""
+    data range (the paper's rho > 0 is the default, up to rounding). 0 is the paper's rho > 0
+    exactly as the fit can keep it: Eq. (6) rejects an expert at rho = 0, so the fit keeps its
+    smallest margin, ``thresholds.DELTA`` (1e-6 of the range; :meth:`fit_margin`)."""
     fit_method: str = "monotone"
     """Threshold fitting: 'monotone' (exact boundary search) or 'dual_annealing' (paper)."""
     fit_restarts: int = 32
@@ -152,6 +154,11 @@ class MiningConfig:
     exact_levels: int = 4
     """Features with at most this many distinct values on the data count as discrete."""
 
+    @property
+    def fit_margin(self) -> float:
+        """The expert margin the threshold fit keeps: ``expert_margin``, DELTA for 0."""
+        return self.expert_margin or DELTA
+
     @classmethod
     def paper(cls, **changes) -> "MiningConfig":
         """The paper's GA-TL-Mining: 5 generations, no exact search, the Eq. (9) winner, thresholds
@@ -172,8 +179,8 @@ class MiningConfig:
                              f"{self.max_size}] (0: off), got {self.exact_size!r}")
         if self.n_random < 0 or self.n_elite < 0 or self.zeta < 0:
             raise ValueError("MiningConfig.n_random, n_elite and zeta must be >= 0")
-        if not 0 < self.expert_margin < 0.5:
-            raise ValueError(f"MiningConfig.expert_margin must be in (0, 0.5), got "
+        if not 0 <= self.expert_margin < 0.5:
+            raise ValueError(f"MiningConfig.expert_margin must be in [0, 0.5), got "
                              f"{self.expert_margin}")
         if not 0 <= self.random_stop <= 1:
             raise ValueError(f"MiningConfig.random_stop must be in [0, 1], got {self.random_stop}")
@@ -280,7 +287,7 @@ _WORKER: dict = {}
 
 
 def _worker_init(experts, learners, config: MiningConfig, seed: int) -> None:
-    _WORKER.update(data=MiningData(experts, learners, config.expert_margin), config=config,
+    _WORKER.update(data=MiningData(experts, learners, config.fit_margin), config=config,
                    seed=seed)
 
 
@@ -299,7 +306,7 @@ class _Fitter:
     """Fits thresholds of many trees; caches by canonical shape."""
 
     def __init__(self, experts, learners, config: MiningConfig, seed: int):
-        self.data = MiningData(experts, learners, config.expert_margin)
+        self.data = MiningData(experts, learners, config.fit_margin)
         self.config, self.seed = config, seed
         self.cache: dict[Formula, FitResult] = {}
         self.pool = None
