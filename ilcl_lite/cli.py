@@ -3,6 +3,8 @@
     python -m ilcl_lite learn --task navigation-gt1 [--method ilcl] [--budget quick|paper]
                               [--seed 0 | --seeds 0 1 2] [--out DIR] [--resume] [--rounds N]
                               [--set KEY=VALUE ...] [--no-transfer]
+    python -m ilcl_lite learn --env-id ID --demos FILE.npz --features NAME ... [--task NAME]
+                              [--gt FORMULA] [...]
     python -m ilcl_lite evaluate DIR [--n 1000] [--split train|test] [--variant K]
 
 ``learn`` writes ``DIR/result.json`` (the learned formula as parseable text with the env's
@@ -23,6 +25,14 @@ values is refused.  ``--seeds 0 1 2`` (ILCL and ILCL-Delay) plays the games of t
 lockstep, one Logic-CRL ensemble per round and one for the transfer of every (seed, test
 environment) pair, into the run folders ``<out>/<seed>`` (default
 ``runs/[quick/]<task>/[<method>/]<seed>``, those of ``--seed``).
+
+``--env-id ID --demos FILE.npz --features NAME ...`` runs ILCL (or ILCL-Delay) on a task of
+your own: a gymnasium id (``module:Id`` imports ``module``, which registers ``Id``) whose
+observation is the named features, demonstrations in a ``.npz`` of ``states`` (N, T+1, k),
+``actions`` (N, T, m), ``rewards`` (N, T) (optionally ``seeds`` (N,)), their T the horizon;
+``--gt`` an optional ground truth, ``--task`` the name (default from the id).  The task is
+registered for this process (``ilcl_lite.register_task``); without GT VR / TR print "n/a", it
+has no test environments (no transfer).
 
 ``evaluate`` rebuilds an ILCL run from its rounds and rescores the selected policy under GT
 (train split by default), writing ``DIR/evaluation.json``.
@@ -45,7 +55,7 @@ import time
 from pathlib import Path
 
 from .harness import BUDGETS, RunFolderError, n_test_envs, score
-from .task_specs import TASKS, get_task
+from .task_specs import TASKS, TaskSpec, get_task
 
 __all__ = ["main", "default_out"]
 log = logging.getLogger("ilcl_lite")
@@ -90,7 +100,54 @@ def _resume_command(out: Path) -> str:
 
 
 def _metrics_line(name: str, m) -> str:
-    return f"{name:24s} VR {m.vr:5.1f}%  REW {m.rew:6.3f}  TR {m.tr:.4f}  (n={m.n})"
+    vr = "  n/a " if m.vr is None else f"{m.vr:5.1f}%"
+    rew = "   n/a" if m.rew is None else f"{m.rew:6.3f}"
+    tr = "n/a" if m.tr is None else f"{m.tr:.4f}"
+    own = "" if m.vr_own is None else f"  VR own {m.vr_own:5.1f}%"
+    return f"{name:24s} VR {vr}  REW {rew}  TR {tr}  (n={m.n}){own}"
+
+
+_FIELD_FLAGS = (("gt_constraint", "--gt"), ("feature_names", "--features"),
+                ("horizon", "--demos"), ("TaskSpec.name", "--task"))
+
+
+def _own_task(args):
+    """``(spec, demos)`` of ``--env-id/--demos/--features`` (registered for this process), or
+    the ``error:`` text naming the flag."""
+    from .data import Demos
+    from .registration import register_task, unregister_task
+
+    if args.demos is None:
+        return "--demos: give the demonstrations (.npz of states, actions, rewards) of --env-id"
+    if not args.features:
+        return "--features: name the features of the --env-id observation, in order"
+    if args.method not in ("ilcl", "ilcl-delay"):
+        return (f"--method: {args.method!r} runs on the paper's tasks only; a task of your own "
+                f"(--env-id) runs with ilcl or ilcl-delay")
+    path = Path(args.demos)
+    if not path.is_file():
+        return f"--demos {path}: no such file"
+    try:
+        raw = Demos.from_npz(path)
+    except ValueError as e:
+        return f"--demos {e}"
+    name = args.task or args.env_id.split(":")[-1].split("/")[-1].lower()
+    if not args.task and name.rsplit("-v", 1)[-1].isdigit():
+        name = name.rsplit("-v", 1)[0]
+    try:
+        spec = register_task(TaskSpec(name=name, env_id=args.env_id,
+                                      feature_names=tuple(args.features),
+                                      horizon_train=raw.horizon, gt_constraint=args.gt),
+                             replace=True)
+    except ValueError as e:
+        flag = next((f for key, f in _FIELD_FLAGS if key in str(e)), "--env-id")
+        return f"{flag}: {e}"
+    try:
+        from .data import check_demos
+        return spec, check_demos(spec, raw)
+    except ValueError as e:
+        unregister_task(spec.name)
+        return f"--demos {path}: {e}"
 
 
 def _figures(result, out: Path) -> None:
@@ -121,7 +178,8 @@ def _figures(result, out: Path) -> None:
         plt.close(fig)
     names = get_task(result.task).feature_names
     log_trajectories(out / "trajectories.rrd", ro.states, phi, names=names,
-                     application_id=f"ilcl_lite_{result.method}")
+                     application_id=f"ilcl_lite_{result.method}",
+                     positions=(0, 1) if len(names) > 1 else (0, 0))
 
 
 def _learn(args) -> int:
@@ -129,7 +187,22 @@ def _learn(args) -> int:
     from .methods import LOCKSTEP, get_config, get_learn
 
     learn = get_learn(args.method)
-    spec = get_task(args.task)
+    own = None
+    if args.env_id is not None:
+        own = _own_task(args)
+        if isinstance(own, str):
+            return _error(own)
+        spec = own[0]
+    elif args.demos is not None or args.features or args.gt is not None:
+        return _error("--env-id: --demos, --features and --gt describe a task of your own; "
+                      "give its gymnasium id with --env-id")
+    elif args.task is None:
+        return _error("--task: give a task (" + ", ".join(sorted(TASKS)) + ") or --env-id")
+    elif args.task not in TASKS:
+        return _error(f"argument --task: invalid choice: {args.task!r} (choose from "
+                      f"{', '.join(sorted(TASKS))}; or --env-id for a task of your own)")
+    else:
+        spec = get_task(args.task)
     lockstep = args.seeds is not None
     if lockstep and args.method not in LOCKSTEP:
         return _error(f"--seeds: method {args.method!r} learns one seed per run; use --seed")
@@ -143,6 +216,8 @@ def _learn(args) -> int:
     else:
         outs = [root or default_out(spec.name, args.seed, args.budget, args.method)]
     kwargs = dict(budget=args.budget, progress=not args.quiet)
+    if own is not None:
+        kwargs.update(demos=own[1])
     if lockstep:
         kwargs.update(seeds=seeds, out_dir=root)
     else:
@@ -199,7 +274,8 @@ def _learn(args) -> int:
         return 130
     t_learn = time.perf_counter() - t0
     results = results if lockstep else [results]
-    if not args.no_transfer:
+    transfer_to = not args.no_transfer and n_test_envs(spec) > 0
+    if transfer_to:
         if lockstep:
             from .ilcl import transfer
 
@@ -208,14 +284,16 @@ def _learn(args) -> int:
             transfers = [results[0].transfer(progress=not args.quiet, out_dir=outs[0])]
     t_transfer = time.perf_counter() - t0 - t_learn
     for i, (result, out) in enumerate(zip(results, outs)):
-        print(f"{args.method} on {args.task} ({args.budget}, seed {result.seed}): "
+        print(f"{args.method} on {spec.name} ({args.budget}, seed {result.seed}): "
               f"{result.wall_time:.0f}s" + (f" (seeds {' '.join(map(str, seeds))} in lockstep)"
                                             if lockstep else ""))
         if result.constraint is not None:
             print(f"learned constraint: {result.extra.get('formula_unicode', result.constraint)}")
-        print(f"ground truth:       {spec.gt_constraint}")
+        print(f"ground truth:       {spec.gt_constraint or 'n/a'}")
         print(_metrics_line("train split", result.metrics["train"]))
-        if not args.no_transfer:
+        if not args.no_transfer and not transfer_to:
+            print("test split: n/a (the task has no test environments)")
+        if transfer_to:
             for v, m in transfers[i]["per_env"].items():
                 print(_metrics_line(f"test env {v}", m))
             print(_metrics_line("test split (mean)", transfers[i]["mean"]))
@@ -323,7 +401,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m ilcl_lite", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
     lp = sub.add_parser("learn", help="learn a constraint from the task's demonstrations")
-    lp.add_argument("--task", required=True, choices=sorted(TASKS))
+    lp.add_argument("--task", help=f"the task: {', '.join(sorted(TASKS))} (with --env-id: the "
+                                   f"name of your own task, default from the id)")
+    lp.add_argument("--env-id", help="gymnasium id of a task of your own (module:Id imports "
+                                     "module); needs --demos and --features")
+    lp.add_argument("--demos", help="with --env-id: .npz of states (N, T+1, k), actions "
+                                    "(N, T, m), rewards (N, T), optionally seeds (N,)")
+    lp.add_argument("--features", nargs="+", metavar="NAME",
+                    help="with --env-id: the names of the observation's entries, in order")
+    lp.add_argument("--gt", metavar="FORMULA",
+                    help="with --env-id: the ground-truth constraint (optional)")
     lp.add_argument("--method", default="ilcl", choices=list(METHODS))
     lp.add_argument("--budget", default="quick", choices=BUDGETS)
     seed = lp.add_mutually_exclusive_group()

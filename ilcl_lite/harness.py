@@ -17,6 +17,11 @@ Every method's ``learn(task, budget=..., seed=..., config=None, progress=True)``
   is the mean over environments of VR, REW and TR.  :func:`score_transfers` does it for several
   runs with all (run, environment) pairs trained in one call (ILCL: one Logic-CRL ensemble).
 
+A task of your own (``ilcl_lite.register_task``) has no scripted expert: :func:`score` takes
+the ``demos`` given to ``learn`` as the REW top reference of the train split, the lower
+reference is :func:`lower_rewards` with those demos (``ilcl_lite.metrics`` states the rule),
+VR / TR are None without a GT, and a test environment's REW is None (no demonstrations there).
+
 Budgets are named presets (:data:`BUDGETS`): ``quick`` (minutes on 2 cores, what CI and
 ``make demo`` run) and ``paper`` (the paper's counts).
 """
@@ -33,14 +38,15 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .metrics import Metrics, evaluate
-from .task_specs import TaskSpec, get_task
+from .metrics import Metrics, evaluate, normalized_reward, truncated_robustness, violation_rate
+from .task_specs import TaskSpec, get_task, is_paper_task
 
 __all__ = ["BUDGETS", "check_budget", "expert_rewards", "lower_rewards", "score",
            "score_transfer", "score_transfers", "transfer_seed",
            "mean_metrics", "metrics_json", "read_transfer_record", "transfer_seconds",
            "differing_keys", "claim_run_folder", "adopt_new_defaults", "read_json",
-           "RunFolderError", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED"]
+           "RunFolderError", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED",
+           "N_LOWER"]
 
 BUDGETS = ("quick", "paper")
 EVAL_SEED = 20_000
@@ -98,6 +104,8 @@ def check_budget(budget: str) -> str:
 def n_test_envs(task: str | TaskSpec) -> int:
     """Number of fixed novel test environments of a task (``variant=0..n-1``)."""
     spec = get_task(task)
+    if not is_paper_task(spec.name):
+        return len(spec.test_envs)
     if spec.name.startswith("navigation"):
         from .envs.navigation import N_TEST_VARIANTS
     elif spec.name == "wiping":
@@ -128,6 +136,9 @@ def expert_rewards(task: str | TaskSpec, split: str = "train", variant: int | No
     Otherwise ``n`` expert rollouts in that split/variant (cached).
     """
     spec = get_task(task)
+    if not is_paper_task(spec.name):
+        raise ValueError(f"task {spec.name!r} has no scripted expert: its REW reference is the "
+                         f"demonstrations given to learn (score(..., demos=))")
     if split == "train" and variant is None:
         from .data import load_demos
         return load_demos(spec.name).rewards.sum(axis=1)
@@ -164,21 +175,70 @@ def _lower_rewards(spec: TaskSpec, split: str, variant: int | None,
     return out
 
 
+N_LOWER = 20
+"""Episodes of the lower reference of a task without reset seeds in its demos."""
+
+
 def lower_rewards(task: str | TaskSpec, split: str = "train", variant: int | None = None,
-                  n: int = 20, seed: int = EVAL_SEED) -> np.ndarray:
+                  n: int = N_LOWER, seed: int = EVAL_SEED, demos=None) -> np.ndarray:
     """Episode rewards of uniformly random actions, the REW zero of an environment (cached).
 
     One episode from each initial state of :func:`expert_rewards` (the same reset seeds: the
     shipped demonstrations' for the train split without a variant, else ``seed .. seed+n-1``),
-    actions from ``default_rng([reset_seed, LOWER_STREAM])``; (n,) or (n_demos,).
+    actions from ``default_rng([reset_seed, LOWER_STREAM])``; (n,) or (n_demos,).  A task of
+    your own: the seeds of ``demos`` if it carries them (all >= 0) and the env reset with them
+    reproduces their first states, else ``seed .. seed+n-1`` (:func:`lower_reference`).
     """
     spec = get_task(task)
+    if not is_paper_task(spec.name):
+        return lower_reference(spec, demos, split, variant, n, seed)[0]
     if split == "train" and variant is None:
         from .data import load_demos
         seeds = load_demos(spec.name).seeds
     else:
         seeds = int(seed) + np.arange(int(n))
     return _lower_rewards(spec, split, variant, tuple(int(s) for s in seeds))
+
+
+def lower_reference(task: str | TaskSpec, demos=None, split: str = "train",
+                    variant: int | None = None, n: int = N_LOWER,
+                    seed: int = EVAL_SEED) -> tuple[np.ndarray, str]:
+    """A registered task's lower REW reference: ``(episode rewards (L,), which)``, ``which``
+    saying where the random episodes start (``"the demonstrations' initial states"`` or
+    ``"env resets seeded <seed>..<seed+n-1>"``); see ``ilcl_lite.metrics``."""
+    spec = get_task(task)
+    if demos is not None and split == "train" and variant is None and \
+            len(demos.seeds) and (np.asarray(demos.seeds) >= 0).all():
+        seeds = tuple(int(s) for s in demos.seeds)
+        first = tuple(map(tuple, np.asarray(demos.states)[:, 0].round(12)))
+        out = _own_lower(spec, split, variant, seeds, first)
+        if out is not None:
+            return out, "the demonstrations' initial states"
+    seeds = tuple(int(seed) + i for i in range(int(n)))
+    return (_own_lower(spec, split, variant, seeds, None),
+            f"env resets seeded {seeds[0]}..{seeds[-1]}")
+
+
+@lru_cache(maxsize=64)
+def _own_lower(spec: TaskSpec, split: str, variant: int | None, seeds: tuple[int, ...],
+               first: tuple | None) -> np.ndarray | None:
+    """Random-action returns from the resets ``seeds``; None if ``first`` (the expected first
+    states) is given and a reset does not reproduce it."""
+    from .envs.experts import rollout
+    from .registration import make_task_env
+
+    env = make_task_env(spec.name, split=split,
+                        **({} if variant is None else {"variant": variant}))
+    out = []
+    try:
+        for i, s in enumerate(seeds):
+            tr = rollout(env, _UniformRandom(s), seed=s)
+            if first is not None and not np.allclose(tr.states[0], first[i], atol=1e-9):
+                return None
+            out.append(tr.rewards.sum())
+    finally:
+        env.close()
+    return np.array(out)
 
 
 def torch_threads(n: int | None):
@@ -190,28 +250,51 @@ def torch_threads(n: int | None):
 
 
 def score(policy, task: str | TaskSpec, split: str = "train", variant: int | None = None,
-          n: int = 100, seed: int = EVAL_SEED) -> Metrics:
-    """VR / REW / TR of ``n`` deterministic episodes of ``policy`` under the task's GT formula."""
+          n: int = 100, seed: int = EVAL_SEED, demos=None) -> Metrics:
+    """VR / REW / TR of ``n`` deterministic episodes of ``policy`` under the task's GT formula,
+    and ``vr_own``, the VR under the policy's own constraint (a policy whose samples carry
+    ``rho``, Logic-CRL's).  A task of your own: REW against ``demos`` (the train split only,
+    else None), VR / TR None without a GT (see the module docstring)."""
     spec = get_task(task)
     env_kwargs = {"split": split, **({} if variant is None else {"variant": variant})}
     with torch_threads(1):
         ro = policy.sample(n, seed=seed, **env_kwargs)
-    return evaluate(spec.gt_formula(), ro.states, ro.rewards, expert_rewards(spec, split, variant),
-                    lower_rewards(spec, split, variant))
+    own_rho = getattr(ro, "rho", None)
+    own = None if own_rho is None else violation_rate(np.atleast_1d(own_rho))
+    if is_paper_task(spec.name):
+        m = evaluate(spec.gt_formula(), ro.states, ro.rewards,
+                     expert_rewards(spec, split, variant), lower_rewards(spec, split, variant))
+        return Metrics(m.vr, m.rew, m.tr, m.n, vr_own=own)
+    vr = tr = rew = None
+    if spec.has_gt:
+        from .logic import robustness
+        rho = np.atleast_1d(robustness(spec.gt_formula(), np.asarray(ro.states)))
+        vr, tr = violation_rate(rho), truncated_robustness(rho)
+    if demos is not None and split == "train" and variant is None:
+        rew = normalized_reward(ro.rewards, demos.rewards,
+                                lower_rewards(spec, demos=demos))
+    return Metrics(vr, rew, tr, len(ro.states), vr_own=own)
 
 
 def mean_metrics(items: list[Metrics]) -> Metrics:
     """Mean VR, REW and TR over environments (``n`` is the total number of episodes)."""
     if not items:
         raise ValueError("no metrics to average")
-    return Metrics(vr=float(np.mean([m.vr for m in items])),
-                   rew=float(np.mean([m.rew for m in items])),
-                   tr=float(np.mean([m.tr for m in items])), n=int(sum(m.n for m in items)))
+
+    def mean(name):             # None if any is None (no GT, no reference): not averaged
+        xs = [getattr(m, name) for m in items]
+        return None if any(x is None for x in xs) else float(np.mean(xs))
+
+    return Metrics(vr=mean("vr"), rew=mean("rew"), tr=mean("tr"),
+                   n=int(sum(m.n for m in items)), vr_own=mean("vr_own"))
 
 
 def _chosen_variants(spec: TaskSpec, variants) -> list[int]:
     """The test environments of ``variants``: how many (the first k), which, or None (all)."""
     n_all = n_test_envs(spec)
+    if n_all == 0:
+        raise ValueError(f"task {spec.name!r} has no test environments (TaskSpec.test_envs); "
+                         f"there is nothing to transfer to")
     if variants is None:
         return list(range(n_all))
     if isinstance(variants, int):
@@ -328,7 +411,8 @@ def read_transfer_record(out_dir, variant: int, n: int, seed: int,
     try:
         if d["n"] != n or d["seed"] != seed:
             return None
-        return Metrics(d["VR"], d["REW"], d["TR"], d["n"]), float(d.get("seconds", 0.0))
+        return (Metrics(d["VR"], d["REW"], d["TR"], d["n"], vr_own=d.get("VR_own")),
+                float(d.get("seconds", 0.0)))
     except (KeyError, TypeError, ValueError) as e:
         raise RunFolderError.damaged(path, e, fix) from e
 
@@ -390,8 +474,14 @@ def transfer_seconds(out_dir, split: str = "test") -> float:
 
 
 def metrics_json(m: Metrics | None):
-    """``{"VR", "REW", "TR", "n"}`` of ``m`` (None stays None): the layout of every JSON record."""
-    return None if m is None else {"VR": m.vr, "REW": m.rew, "TR": m.tr, "n": m.n}
+    """``{"VR", "REW", "TR", "n"}`` of ``m`` (None stays None), and ``"VR_own"`` when known:
+    the layout of every JSON record."""
+    if m is None:
+        return None
+    out = {"VR": m.vr, "REW": m.rew, "TR": m.tr, "n": m.n}
+    if m.vr_own is not None:
+        out["VR_own"] = m.vr_own
+    return out
 
 
 @dataclass

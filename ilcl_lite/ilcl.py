@@ -22,6 +22,12 @@ constraint in each fixed test environment and scores VR / REW / TR against GT th
 environments (and, for the results of several seeds, every (seed, environment) pair) are the
 members of one Logic-CRL ensemble (``rl.train`` with a list of seeds).
 
+A task of your own (``ilcl_lite.register_task``): ``learn(name, demos=Demos.from_arrays(...))``.
+Without a GT the rounds carry their formula, fitness, REW against the demonstrations and
+``VR_own`` (the policy's VR under its own constraint), VR / TR are None and there is no oracle;
+``dims="gt"`` means every feature; there is no scripted expert, so ``learner_filter=True`` is
+refused (``expert_returns`` needs one).
+
 ``learn(task, seeds=[0, 1, 2])`` plays the games of the seeds in lockstep: every round mines
 per seed, then one Logic-CRL ensemble trains the round's policies of all seeds (a member per
 seed, its own formula, replay initialisation and round seed), into the same per-seed run
@@ -90,14 +96,14 @@ import torch
 from tqdm.auto import tqdm
 
 from .configs import make_config, merge
-from .data import load_demos
+from .data import Demos, check_demos, load_demos
 from .harness import (MethodResult, RunFolderError, adopt_new_defaults, claim_run_folder,
                       metrics_json, read_json, score, score_transfers)
 from .logic import TRUE, Formula, parse, pretty, robustness, to_text
 from .metrics import Metrics
 from .mining import MiningConfig, mine
 from .rl import CRLConfig, PerMember, Policy, train
-from .task_specs import TaskSpec, get_task
+from .task_specs import TaskSpec, get_task, is_paper_task
 
 __all__ = ["ILCLConfig", "ILCLResult", "Round", "Choice", "learn", "learn_delay", "transfer",
            "expert_action_error", "expert_returns", "learner_mask", "oracle_selection",
@@ -272,6 +278,9 @@ def expert_returns(task: str | TaskSpec, initial_states, seed: int,
     from .envs import make_expert, make_task_env, rollout
 
     spec = get_task(task)
+    if not is_paper_task(spec.name):
+        raise ValueError(f"task {spec.name!r} has no scripted expert: expert_returns (and "
+                         f"learner_filter) need one")
     first = np.asarray(initial_states, dtype=float)
     if first.ndim != 2 or first.shape[1] != spec.state_dim or len(first) == 0:
         raise ValueError(f"initial_states must be (N, {spec.state_dim}) with N >= 1, got shape "
@@ -369,6 +378,8 @@ def _mining_dims(cfg: ILCLConfig, spec) -> np.ndarray:
     if cfg.dims == "all":
         return np.arange(spec.state_dim)
     if cfg.dims == "gt":
+        if not spec.has_gt:                      # a task of your own without GT: every feature
+            return np.arange(spec.state_dim)
         return np.array(spec.gt_features)
     return np.asarray(cfg.dims, dtype=int)
 
@@ -403,6 +414,7 @@ def _save_round(out: Path, r: Round, samples, reference, names,
                         rewards=samples[2], **extra)
     info = {"k": r.k, "formula": to_text(r.formula, names), "fitness": r.fitness,
             "VR": r.metrics.vr, "REW": r.metrics.rew, "TR": r.metrics.tr, "n": r.metrics.n,
+            "VR_own": r.metrics.vr_own,
             "action_error": r.action_error, "n_learner_total": r.n_learner_total,
             "n_mined": r.n_mined, "n_above_expert": r.n_above_expert,
             "seconds": r.seconds, "mining_seconds": r.mining_seconds,
@@ -423,7 +435,8 @@ def _load_round(out: Path, k: int, names, need_reference: bool = False):
     info = read_json(d / "round.json", fix)
     try:
         kw = dict(formula=parse(info["formula"], names=names), fitness=float(info["fitness"]),
-                  metrics=Metrics(info["VR"], info["REW"], info["TR"], info["n"]),
+                  metrics=Metrics(info["VR"], info["REW"], info["TR"], info["n"],
+                                  vr_own=info.get("VR_own")),
                   action_error=info["action_error"], n_learner_total=info["n_learner_total"],
                   seconds=info["seconds"], mining_seconds=info["mining_seconds"],
                   n_mined=_opt_int(info.get("n_mined")),
@@ -497,7 +510,8 @@ class _Game:
 def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: int = 0,
           config: ILCLConfig | Mapping | None = None, progress: bool = True, out_dir=None,
           resume: bool = False, method: str = "ilcl", rounds: int | None = None,
-          seeds: Sequence[int] | None = None) -> ILCLResult | list[ILCLResult]:
+          seeds: Sequence[int] | None = None,
+          demos: Demos | str | Path | None = None) -> ILCLResult | list[ILCLResult]:
     """Run ILCL on ``task``; returns the ``ILCLResult`` (selected constraint, policy, history).
 
     ``config``: None, a dict of overrides (nested for ``crl``, ``mining``, ..., what ``--set``
@@ -516,9 +530,17 @@ def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: 
     first; seeds at the same round train together.  A member's RL depends on its ensemble (the
     actors' sampling noise is one stream, ``rl.sac_lagrangian``): round k of seed s in lockstep
     is not the round of ``learn(seed=s)``; ``round.json`` records the seeds it trained with.
+
+    ``demos``: the demonstrations (a ``Demos``, e.g. ``Demos.from_arrays(...)``, or a ``.npz``
+    path for ``Demos.from_npz``), checked against the task; default the shipped ones of a paper
+    task (a task of your own has none: pass them).
     """
     spec = get_task(task)
     cfg = _config(config, budget, method)
+    demos = _demos_of(spec, demos)
+    if cfg.learner_filter and not is_paper_task(spec.name):
+        raise ValueError(f"learner_filter=True needs the scripted expert's returns, and task "
+                         f"{spec.name!r} has no scripted expert; leave learner_filter False")
     if rounds is not None:
         cfg = replace(cfg, rounds=rounds)
     many = seeds is not None
@@ -528,7 +550,6 @@ def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: 
             raise ValueError(f"seeds must be distinct and at least one, got {seeds}")
     else:
         seeds = [int(seed)]
-    demos = load_demos(spec.name)
     games = []
     for s in seeds:
         out = None if out_dir is None else Path(out_dir) / str(s) if many else Path(out_dir)
@@ -556,6 +577,21 @@ def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: 
     wall = time.perf_counter() - t_start
     results = [_result(method, spec, g.seed, budget, cfg, g.rounds, wall) for g in games]
     return results if many else results[0]
+
+
+def _demos_of(spec: TaskSpec, demos) -> Demos:
+    """The demonstrations of a run: the shipped ones of a paper task by default, else ``demos``
+    (a Demos or a .npz path) checked against the task."""
+    if demos is None:
+        if not is_paper_task(spec.name):
+            raise ValueError(f"task {spec.name!r} has no shipped demonstrations: pass "
+                             f"demos=Demos.from_arrays(states, actions, rewards) (or a .npz path)")
+        return load_demos(spec.name)
+    if isinstance(demos, (str, Path)):
+        return Demos.from_npz(demos, task=spec)
+    if not isinstance(demos, Demos):
+        raise ValueError(f"demos must be a Demos or a .npz path, got {type(demos).__name__}")
+    return check_demos(spec, demos)
 
 
 def _claim(out: Path, method: str, spec: TaskSpec, budget: str, seed: int, cfg: ILCLConfig,
@@ -589,8 +625,13 @@ def _finish(g: _Game, r: Round, samples, ref, names, bar, save: bool = True,
     if save and g.out is not None:
         _save_round(g.out, r, samples, ref, names, lockstep)
     bar.update(1)
-    bar.set_postfix(seed=g.seed, phi=pretty(r.formula, names)[:40], VR=f"{r.metrics.vr:.0f}%",
-                    REW=f"{r.metrics.rew:.2f}")
+    bar.set_postfix(seed=g.seed, phi=pretty(r.formula, names)[:40],
+                    VR=_fmt(r.metrics.vr, "%.0f%%"), REW=_fmt(r.metrics.rew, "%.2f"))
+
+
+def _fmt(x, fmt: str) -> str:
+    """``fmt % x``, "n/a" for None (no GT, no reference)."""
+    return "n/a" if x is None else fmt % x
 
 
 def _play_round(group: list[_Game], k: int, cfg: ILCLConfig, spec: TaskSpec, demos,
@@ -623,7 +664,7 @@ def _play_round(group: list[_Game], k: int, cfg: ILCLConfig, spec: TaskSpec, dem
         crl = replace(cfg.crl, progress=progress)
     crl_seeds = [round_seed(g.seed, k) for g in group]
     t0 = time.perf_counter()
-    policies = train(spec.env_id, phis, crl, demos=demos, feasible=PerMember(feasible),
+    policies = train(spec.make_id, phis, crl, demos=demos, feasible=PerMember(feasible),
                      seed=crl_seeds)
     train_s = (time.perf_counter() - t0) / len(group)
     for i, (g, policy, crl_seed) in enumerate(zip(group, policies, crl_seeds)):
@@ -636,21 +677,25 @@ def _play_round(group: list[_Game], k: int, cfg: ILCLConfig, spec: TaskSpec, dem
         ref = None if ref is None else ref[keep]
         above = None if ref is None else int(learner_mask(samples[2].sum(axis=1), ref).sum())
         r = Round(k=k, formula=phis[i], fitness=fits[i], policy=policy, metrics=score(
-            policy, spec, n=cfg.n_eval), action_error=expert_action_error(
+            policy, spec, n=cfg.n_eval, demos=demos), action_error=expert_action_error(
             policy, demos, cfg.select_samples, seed=crl_seed),
             n_learner_total=int(sum(len(s[0]) for s in g.learner) + len(samples[0])),
             seconds=mining_s[i] + train_s + time.perf_counter() - t0,
             mining_seconds=mining_s[i], n_mined=n_mined[i], n_above_expert=above)
-        log.info("seed %d round %d: %s fitness %.3f VR %.1f%% REW %.3f error %.4f mined %s, "
+        log.info("seed %d round %d: %s fitness %.3f VR %s REW %s error %.4f mined %s, "
                  "%s of %d above the expert (%.0fs)", g.seed, k, to_text(phis[i], names),
-                 fits[i], r.metrics.vr, r.metrics.rew, r.action_error, n_mined[i], above,
+                 fits[i], _fmt(r.metrics.vr, "%.1f%%"), _fmt(r.metrics.rew, "%.3f"),
+                 r.action_error, n_mined[i], above,
                  len(samples[0]), r.seconds)
         _finish(g, r, samples, ref, names, bar, lockstep=[x.seed for x in group])
 
 
 def _reference(spec: TaskSpec, initial_states, seed: int, required: bool):
     """:func:`expert_returns` of a round's samples; without ``required`` (the filter off) a
-    sampler whose episodes it cannot rebuild gives None (the count is then unknown)."""
+    sampler whose episodes it cannot rebuild gives None (the count is then unknown), as does a
+    task of your own (no scripted expert)."""
+    if not is_paper_task(spec.name) and not required:
+        return None
     try:
         return expert_returns(spec, initial_states, seed, LEARNER_ENVS)
     except ValueError:
@@ -689,14 +734,15 @@ def mining_set(learner, reference, learner_filter: bool, k: int) -> np.ndarray:
 def learn_delay(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: int = 0,
                 config: ILCLConfig | Mapping | None = None, progress: bool = True, out_dir=None,
                 resume: bool = False, rounds: int | None = None,
-                seeds: Sequence[int] | None = None) -> ILCLResult | list[ILCLResult]:
+                seeds: Sequence[int] | None = None,
+                demos: Demos | str | Path | None = None) -> ILCLResult | list[ILCLResult]:
     """ILCL-Delay: ILCL with the trajectory cost charged at the last step only (ablation); its
     presets are :data:`DELAY_PRESETS` (an ``ILCLConfig`` given is switched to the delay)."""
     if isinstance(config, ILCLConfig) and not config.crl.delay:
         config = replace(config, crl=replace(config.crl, delay=True),
                          transfer_crl=replace(config.transfer_crl, delay=True))
     return learn(task, budget, seed, config, progress, out_dir, resume, method="ilcl-delay",
-                 rounds=rounds, seeds=seeds)
+                 rounds=rounds, seeds=seeds, demos=demos)
 
 
 def _allow_more_rounds(out: Path, meta: dict) -> None:
@@ -729,7 +775,7 @@ class _Traj:
 def transfer_trainer(task: str | TaskSpec, formula: Formula, crl: CRLConfig):
     """``train_fresh(env_kwargs, seed) -> Policy``: a fresh Logic-CRL policy under ``formula`` in
     one environment of ``task`` (no demonstrations: they come from the train split)."""
-    env_id = get_task(task).env_id
+    env_id = get_task(task).make_id
 
     def train_fresh(env_kwargs: dict, fresh_seed: int) -> Policy:
         return train(env_id, formula, crl, seed=fresh_seed, env_kwargs=env_kwargs)
@@ -745,7 +791,8 @@ def _result(method: str, spec: TaskSpec, seed: int, budget: str, cfg: ILCLConfig
     history = [{"round": r.k, "formula": to_text(r.formula, names),
                 "formula_unicode": pretty(r.formula, names), "fitness": r.fitness,
                 "VR": r.metrics.vr, "REW": r.metrics.rew, "TR": r.metrics.tr, "n": r.metrics.n,
-                "action_error": r.action_error, "n_learner": r.n_learner_total,
+                "VR_own": r.metrics.vr_own, "action_error": r.action_error,
+                "n_learner": r.n_learner_total,
                 "n_mined": r.n_mined, "n_above_expert": r.n_above_expert,
                 "seconds": r.seconds, "mining_seconds": r.mining_seconds} for r in rounds]
     result = ILCLResult(
@@ -758,6 +805,9 @@ def _result(method: str, spec: TaskSpec, seed: int, budget: str, cfg: ILCLConfig
                "formula_unicode": pretty(best.formula, names),
                "gt_formula": spec.gt_constraint, "selected_round": selected,
                "config": cfg.to_json()})
+    if not spec.has_gt:                 # Table I's oracle reads GT: none without one
+        result.extra["oracle"] = None
+        return result
     oracle = oracle_selection(result)
     result.extra["oracle"] = {
         "label": ORACLE_LABEL, "round": oracle.round, "formula": oracle.formula,
@@ -800,7 +850,7 @@ def transfer(result, task: str | TaskSpec | None = None, split: str = "test",
     formulas = [r.formula for r in results]
 
     def train_members(members) -> list[Policy]:
-        return train(spec.env_id, [formulas[i] for i, _, _ in members], crl,
+        return train(spec.make_id, [formulas[i] for i, _, _ in members], crl,
                      seed=[s for _, _, s in members], env_kwargs=[kw for _, kw, _ in members])
 
     out = score_transfers(train_members, spec, [(r.seed, o) for r, o in zip(results, outs)],

@@ -13,6 +13,24 @@
   the zero point of the D4RL and Atari normalised scores.  A plain ratio to the expert's mean
   has no fixed zero where returns can be negative or near zero (wiping's are both).
 - **TR**: mean truncated negative robustness, ``mean(max(-rho(xi, phi_GT), 0))``.
+- **VR_own**: the VR of a Logic-CRL policy under its *own* (learned) constraint, the one
+  violation rate a task without GT has (``Metrics.vr_own``; None for policies without one).
+
+A task of your own (``ilcl_lite.register_task``) has no scripted expert, and maybe no GT:
+
+- without GT, VR and TR are None (printed "n/a"), never a made-up number;
+- REW of the train split is the same formula with the *demonstrations* as the top reference::
+
+      REW = (mean_i R_i - mean_j R_low_j) / (mean_j R_demo_j - mean_j R_low_j)
+
+  ``R_demo``: the episode rewards of the demonstrations given to ``learn``; ``R_low``: uniformly
+  random actions from the demonstrations' initial states when the env can be reset to them
+  (the demos carry reset ``seeds`` and ``env.reset(seed)`` reproduces their first states), else
+  from ``N_LOWER`` env resets seeded ``EVAL_SEED + i`` (the initial-state distribution the
+  learners are scored on; ``harness.lower_rewards``).  Random actions keep the zero point of the
+  paper's tasks; the plain ratio ``mean R / mean R_demo`` was not taken because it has no
+  fixed zero where returns are negative or near zero.  A test environment has no
+  demonstrations, so its REW is None there.
 
 Pure functions on arrays: ``rho`` (N,) robustness values, ``rewards`` (N, T) step rewards or
 (N,) episode rewards, ``states`` (N, T+1, k).
@@ -75,12 +93,15 @@ def normalized_reward(rewards, expert_rewards, lower_rewards) -> float:
 
 @dataclass(frozen=True)
 class Metrics:
-    """VR [%], REW (expert = 1, lower reference = 0), TR, and the number of episodes."""
+    """VR [%], REW (expert = 1, lower reference = 0), TR, and the number of episodes; VR and
+    TR are None without a GT, REW without a reference; ``vr_own``: VR [%] under the policy's
+    own constraint (None: unknown)."""
 
-    vr: float
-    rew: float
-    tr: float
+    vr: float | None
+    rew: float | None
+    tr: float | None
     n: int
+    vr_own: float | None = None
 
 
 def evaluate(phi, states, rewards, expert_rewards, lower_rewards) -> Metrics:

@@ -11,37 +11,63 @@ Feature names follow the paper's symbols: ``pR_dist`` is p^R_dist, ``Ax`` is ^A 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
 
-__all__ = ["TaskSpec", "TASKS", "get_task"]
+__all__ = ["TaskSpec", "TASKS", "REGISTERED", "get_task", "is_paper_task", "task_names"]
 
 
 @dataclass(frozen=True)
 class TaskSpec:
-    """A benchmark task: names, GT constraint (Table I) and sizes (section V-A)."""
+    """A task: names, GT constraint and sizes.  The paper's four (section V-A, Table I) are in
+    :data:`TASKS`; ``ilcl_lite.register_task(TaskSpec(...))`` adds one of your own (a gymnasium
+    env, its feature names, demonstrations you pass to ``learn``; GT and test envs optional)."""
 
     name: str
-    """Task name used by the CLI, the data folders and the loaders."""
+    """Task name used by the CLI, the data folders, the loaders and the run folders."""
     env_id: str
-    """Registered gymnasium id."""
+    """Registered gymnasium id (``"module:Id"`` imports ``module`` first, as ``gym.make``)."""
     feature_names: tuple[str, ...]
-    """Name of every state dimension, in state-vector order."""
-    gt_constraint: str
-    """Ground-truth pTLTL constraint of Table I, in our text syntax."""
+    """Name of every state dimension, in state-vector order (what the formulas read)."""
     horizon_train: int
     """Episode length T of the train split (the demonstrations' setting)."""
-    horizon_test: int
-    """Episode length T of the test split (novel environments)."""
-    n_demos: int
-    """Number of expert demonstrations the paper trains on."""
+    gt_constraint: str | None = None
+    """Ground-truth pTLTL constraint (Table I for the paper's tasks), in our text syntax; None
+    for a task without one (no GT-based VR / TR then)."""
+    horizon_test: int | None = None
+    """Episode length T of the test split (None: ``horizon_train``)."""
+    n_demos: int = 0
+    """Number of expert demonstrations the paper trains on (0: a registered task's own)."""
+    features: Callable[[Any], Any] | None = field(default=None, compare=False)
+    """Registered tasks: observation -> features (k,) in ``feature_names`` order (None: the
+    observation is the feature vector)."""
+    env_kwargs: Mapping = field(default_factory=dict, hash=False)
+    """Registered tasks: ``gym.make(env_id, **env_kwargs)`` for the train split."""
+    test_envs: tuple = field(default=(), hash=False)
+    """Registered tasks: the test environments, each a gymnasium id or ``(id, kwargs)``
+    (``variant=v`` is the v-th; ``register_task`` stores them as ``(id, dict)`` pairs)."""
 
     @property
     def state_dim(self) -> int:
         return len(self.feature_names)
 
+    @property
+    def has_gt(self) -> bool:
+        return self.gt_constraint is not None
+
+    @property
+    def make_id(self) -> str:
+        """The gymnasium id the agents make (``split=`` / ``variant=`` kwargs): ``env_id`` for
+        the paper's tasks, the wrapper ``register_task`` registers for yours (features, fixed
+        horizon, train / test environments)."""
+        return self.env_id if is_paper_task(self.name) else f"ilcl_lite/task-{self.name}-v0"
+
     def gt_formula(self):
         """The GT constraint parsed with this task's feature names."""
         from .logic import parse
+        if self.gt_constraint is None:
+            raise ValueError(f"task {self.name!r} has no ground-truth constraint "
+                             f"(TaskSpec.gt_constraint is None)")
         return parse(self.gt_constraint, names=self.feature_names)
 
     @property
@@ -102,12 +128,31 @@ TASKS: dict[str, TaskSpec] = {
 }
 
 
+REGISTERED: dict[str, TaskSpec] = {}
+"""The tasks ``ilcl_lite.register_task`` added in this process (name -> TaskSpec)."""
+
+
+def is_paper_task(name: str) -> bool:
+    """True for the four tasks of the paper (:data:`TASKS`)."""
+    return name in TASKS
+
+
+def task_names() -> list[str]:
+    """The paper's task names, then the registered ones."""
+    return [*TASKS, *REGISTERED]
+
+
 def get_task(task: str | TaskSpec) -> TaskSpec:
-    """The TaskSpec of a task name (``navigation-gt1``, ``navigation-gt2``, ``wiping``, ``peg``);
-    a TaskSpec is returned as is, so every function taking ``task`` accepts either."""
+    """The TaskSpec of a task name (the paper's ``navigation-gt1``, ``navigation-gt2``,
+    ``wiping``, ``peg``, or one ``register_task`` added); a TaskSpec is returned as is (one of
+    your own must be registered first), so every function taking ``task`` accepts either."""
     if isinstance(task, TaskSpec):
-        return task
+        if not is_paper_task(task.name) and REGISTERED.get(task.name) != task:
+            raise ValueError(f"task {task.name!r} is not registered: call "
+                             f"ilcl_lite.register_task(spec) first")
+        return REGISTERED.get(task.name, task)
     try:
-        return TASKS[task]
+        return TASKS[task] if task in TASKS else REGISTERED[task]
     except (KeyError, TypeError):
-        raise ValueError(f"unknown task {task!r}; known tasks: {', '.join(TASKS)}") from None
+        raise ValueError(f"unknown task {task!r}; known tasks: {', '.join(task_names())} "
+                         f"(ilcl_lite.register_task adds your own)") from None

@@ -15,6 +15,12 @@ the GT ``robustness`` (N,), and metadata: ``task``, ``env_id``, ``env_config`` (
 constructor arguments), ``feature_names``, ``gt_constraint``, ``kind``, ``base_seed``,
 ``n_attempts`` and ``acceptance_rate``. ``python -m ilcl_lite.data.make_demos --task ...``
 regenerates them bit-for-bit.
+
+Demonstrations of a task of your own (``ilcl_lite.register_task``) come from arrays:
+``Demos.from_arrays(states, actions, rewards, task=name)`` (or ``Demos.from_npz(path, task=)``
+for a ``.npz`` holding ``states``, ``actions``, ``rewards`` and optionally ``seeds``), checked
+by :func:`check_demos`: shapes, finite values, the task's horizon, feature count and action
+dimension, each refusal a ValueError naming the problem.
 """
 
 from __future__ import annotations
@@ -32,7 +38,8 @@ import numpy as np
 
 from ..task_specs import get_task
 
-__all__ = ["Demos", "load_demos", "load_unconstrained", "data_dir", "demo_path", "save_npz"]
+__all__ = ["Demos", "load_demos", "load_unconstrained", "data_dir", "demo_path", "save_npz",
+           "check_demos"]
 
 _KINDS = {"expert": "demos.npz", "unconstrained": "unconstrained.npz"}
 _REPO = Path(__file__).resolve().parents[2]
@@ -98,6 +105,75 @@ class Demos:
         h.update(np.ascontiguousarray(self.actions).tobytes())
         return h.hexdigest()[:16]
 
+    @classmethod
+    def from_arrays(cls, states, actions, rewards, *, task=None, seeds=None) -> "Demos":
+        """Demonstrations of your own: states (N, T+1, k), actions (N, T, m), rewards (N, T);
+        ``seeds`` (N,): the ``env.reset(seed=)`` of each (optional; -1 where unknown).
+
+        Checked for shapes and finite values, and with ``task`` (a name or TaskSpec) against it
+        (:func:`check_demos`: horizon, feature count, action dimension); the GT robustness is
+        computed when the task has a GT (NaN otherwise).  A ValueError names the problem.
+        """
+        arrays = {}
+        for name, x, ndim in (("states", states, 3), ("actions", actions, 3),
+                              ("rewards", rewards, 2)):
+            try:
+                a = np.asarray(x, dtype=np.float64)
+            except (TypeError, ValueError) as e:
+                raise ValueError(f"demos: {name} is not a numeric array ({e})") from None
+            if a.ndim != ndim:
+                want = {"states": "(N, T+1, k)", "actions": "(N, T, m)", "rewards": "(N, T)"}
+                raise ValueError(f"demos: {name} must be {want[name]}, got shape {a.shape}")
+            bad = ~np.isfinite(a)
+            if bad.any():
+                i = tuple(int(j) for j in np.argwhere(bad)[0])
+                raise ValueError(f"demos: {name} has {int(bad.sum())} NaN/inf value(s), the "
+                                 f"first at index {i} (trajectory {i[0]})")
+            arrays[name] = a
+        s_, a_, r_ = arrays["states"], arrays["actions"], arrays["rewards"]
+        n = len(s_)
+        if n == 0:
+            raise ValueError("demos: no trajectories (N = 0)")
+        if len(a_) != n or len(r_) != n:
+            raise ValueError(f"demos: {n} state sequences but {len(a_)} action and {len(r_)} "
+                             f"reward sequences")
+        T = a_.shape[1]
+        if s_.shape[1] != T + 1 or r_.shape[1] != T:
+            raise ValueError(f"demos: states {s_.shape} must have T+1 steps for actions "
+                             f"{a_.shape} and rewards {r_.shape} of T = {T} steps")
+        if seeds is None:
+            sd = np.full(n, -1, dtype=np.int64)
+        else:
+            sd = np.asarray(seeds)
+            if sd.shape != (n,) or not np.issubdtype(sd.dtype, np.integer):
+                raise ValueError(f"demos: seeds must be ({n},) ints, got {sd.dtype} {sd.shape}")
+            sd = sd.astype(np.int64)
+        name = "" if task is None else get_task(task).name
+        demos = cls(task=name, kind="expert", states=s_, actions=a_, rewards=r_, seeds=sd,
+                    robustness=np.full(n, np.nan))
+        return demos if task is None else check_demos(task, demos)
+
+    @classmethod
+    def from_npz(cls, path, *, task=None) -> "Demos":
+        """:meth:`from_arrays` of a ``.npz`` holding ``states``, ``actions``, ``rewards`` (and
+        optionally ``seeds``)."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                d = {k: z[k] for k in z.files}
+        except (OSError, ValueError, zipfile.BadZipFile, zlib.error, EOFError) as e:
+            raise ValueError(f"cannot read demonstrations from {path} "
+                             f"({type(e).__name__}: {e})") from None
+        missing = {"states", "actions", "rewards"} - set(d)
+        if missing:
+            raise ValueError(f"{path}: no {', '.join(sorted(missing))} array (a demos file "
+                             f"holds states (N, T+1, k), actions (N, T, m), rewards (N, T))")
+        try:
+            return cls.from_arrays(d["states"], d["actions"], d["rewards"], task=task,
+                                   seeds=d.get("seeds"))
+        except ValueError as e:
+            raise ValueError(f"{path}: {e}") from None
+
     def to_arrays(self) -> dict[str, np.ndarray]:
         spec = get_task(self.task)
         return {
@@ -107,11 +183,41 @@ class Demos:
             "env_id": np.array(spec.env_id),
             "env_config": np.array(json.dumps(self.env_config, sort_keys=True)),
             "feature_names": np.array(spec.feature_names),
-            "gt_constraint": np.array(spec.gt_constraint),
+            "gt_constraint": np.array(spec.gt_constraint or ""),
             "base_seed": np.array(self.base_seed, dtype=np.int64),
             "n_attempts": np.array(self.n_attempts, dtype=np.int64),
             "acceptance_rate": np.array(self.acceptance_rate, dtype=np.float64),
         }
+
+
+def check_demos(task, demos: "Demos") -> "Demos":
+    """``demos`` checked against ``task``: horizon ``horizon_train``, ``len(feature_names)``
+    state features, the env's action dimension; returns them named after the task, with the GT
+    robustness (N,) when the task has a GT.  A ValueError names the mismatch."""
+    from dataclasses import replace
+
+    spec = get_task(task)
+    n, t1, k = demos.states.shape
+    if demos.horizon != spec.horizon_train:
+        raise ValueError(f"demos: horizon T = {demos.horizon} (actions {demos.actions.shape}) "
+                         f"but task {spec.name!r} has horizon_train = {spec.horizon_train}")
+    if k != spec.state_dim:
+        raise ValueError(f"demos: states have {k} features but task {spec.name!r} names "
+                         f"{spec.state_dim} ({', '.join(spec.feature_names)})")
+    from ..registration import make_task_env
+    env = make_task_env(spec.name, split="train")
+    m = env.action_space.shape[0]
+    env.close()
+    if demos.actions.shape[2] != m:
+        raise ValueError(f"demos: actions have dimension {demos.actions.shape[2]} but the env "
+                         f"of task {spec.name!r} takes {m}")
+    if demos.task not in ("", spec.name):
+        raise ValueError(f"demos of task {demos.task!r} given for task {spec.name!r}")
+    rho = demos.robustness
+    if spec.has_gt and np.isnan(rho).any():
+        from ..logic import robustness
+        rho = np.atleast_1d(robustness(spec.gt_formula(), demos.states)).astype(np.float64)
+    return replace(demos, task=spec.name, robustness=rho)
 
 
 def save_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> None:
