@@ -267,3 +267,17 @@ def test_cli_env_id_demos_features(tmp_path, capsys):
         lines = err.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: ") and flag in lines[0], err
         assert not {"line-cli", "line-cli2"} & set(ilcl_lite.task_specs.REGISTERED)
+
+
+def test_shipped_loaders_and_baselines_name_the_way_in(line_task, line_nogt):
+    from ilcl_lite.data import load_demos
+    from ilcl_lite.methods import get_learn
+
+    with pytest.raises(ValueError, match="task of your own.*Demos.from_arrays"):
+        load_demos("line-nogt")
+    with pytest.raises(ValueError, match="task of your own.*ilcl, ilcl-delay"):
+        get_learn("icrl")("line", budget="quick", progress=False)
+    with pytest.raises(ValueError, match="no ground-truth constraint"):
+        get_learn("icrl")("line-nogt", budget="quick", progress=False)
+    with pytest.raises(ValueError, match="no scripted expert"):
+        harness.expert_rewards("line-nogt")

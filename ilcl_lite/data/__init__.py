@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..task_specs import get_task
+from ..task_specs import get_task, is_paper_task
 
 __all__ = ["Demos", "load_demos", "load_unconstrained", "data_dir", "demo_path", "save_npz",
            "check_demos"]
@@ -239,6 +239,10 @@ def save_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> None:
 
 def _load(task: str, kind: str, path) -> Demos:
     spec = get_task(task)
+    if path is None and not is_paper_task(spec.name):
+        raise ValueError(f"task {spec.name!r} is a task of your own: it has no shipped {kind} "
+                         f"rollouts; pass demos=Demos.from_arrays(...) to learn (the methods "
+                         f"that run on such a task: ilcl, ilcl-delay)")
     path = Path(path) if path is not None else demo_path(task, kind)
     if not path.exists():
         raise ValueError(f"no {kind} rollouts for task {task!r} at {path}; "
