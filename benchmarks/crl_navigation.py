@@ -6,11 +6,13 @@ seed=[0, 1, 2])``, one member per seed in one process) with ``CRLConfig()`` defa
 paper-budget settings of a round, except ``total_steps``) and the demonstrations in the replay;
 every member is scored under GT every ``--every`` env steps on ``--n-eval`` deterministic
 train-split episodes (the checkpoint is the live policy, not a best-so-far).  Prints a line per
-checkpoint, the mean over seeds per checkpoint, and writes the table to
-``benchmarks/results/crl_navigation.md``.
+checkpoint (with the members' mean training return and multiplier), the mean over seeds per
+checkpoint, and writes the table to ``benchmarks/results/crl_navigation.md``.  ``--set
+key=value`` (repeatable) overrides ``CRLConfig`` fields, e.g. ``--set hidden=256 --set
+reward_cap=0``; the table then goes to ``crl_navigation_<key>-<value>_....md`` beside it.
 
     python benchmarks/crl_navigation.py [--steps 120000] [--every 20000] [--seeds 0 1 2]
-        [--n-eval 200]
+        [--n-eval 200] [--set key=value ...]
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ilcl_lite.configs import SetError, flat_sets, parse_sets
 from ilcl_lite.data import load_demos
 from ilcl_lite.harness import lower_rewards
 from ilcl_lite.metrics import evaluate
@@ -32,12 +35,14 @@ TASK = "navigation-gt1"
 RESULTS = Path(__file__).resolve().parent / "results" / "crl_navigation.md"
 # Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
 NEEDS: list[str] = []
-WRITES: list[str] = ["benchmarks/results/crl_navigation.md"]
+WRITES: list[str] = ["benchmarks/results/crl_navigation.md",
+                     "benchmarks/results/crl_navigation_<settings>.md"]
 
 
-def curves(seeds: list[int], steps: int, every: int, n_eval: int) -> tuple[list, float]:
-    """Checkpoints [{step, vr, rew, tr, seconds}] per seed of one Logic-CRL ensemble under GT,
-    and the wall time of the training."""
+def curves(seeds: list[int], steps: int, every: int, n_eval: int,
+           overrides: dict | None = None) -> tuple[list, float]:
+    """Checkpoints [{step, vr, rew, tr, return, lambda, seconds}] per seed of one Logic-CRL
+    ensemble under GT (``overrides``: CRLConfig fields), and the wall time of the training."""
     spec = get_task(TASK)
     phi, demos = spec.gt_formula(), load_demos(TASK)
     marks, out, t0 = list(range(every, steps + 1, every)), [[] for _ in seeds], time.perf_counter()
@@ -49,13 +54,16 @@ def curves(seeds: list[int], steps: int, every: int, n_eval: int) -> tuple[list,
                 ro = stats["policy"].sample(n_eval, seed=10_000)
                 m = evaluate(phi, ro.states, ro.rewards, demos.rewards, lower_rewards(TASK))
                 curve.append({"step": int(stats["step"]), "vr": m.vr, "rew": m.rew, "tr": m.tr,
+                              "return": float(ro.rewards.sum(1).mean()),
+                              "lambda": float(stats["lambda"]),
                               "seconds": time.perf_counter() - t0})
                 print(f"seed {seed} step {stats['step']:7d}: VR {m.vr:5.1f}%  REW {m.rew:.3f}  "
-                      f"TR {m.tr:.4f}  ({curve[-1]['seconds']:.0f}s)", flush=True)
+                      f"TR {m.tr:.4f}  return {curve[-1]['return']:.2f}  lambda "
+                      f"{curve[-1]['lambda']:.2f}  ({curve[-1]['seconds']:.0f}s)", flush=True)
         return False
 
-    train(spec.env_id, phi, CRLConfig(total_steps=steps, progress=False), demos=demos,
-          seed=list(seeds), callback=checkpoint)
+    cfg = CRLConfig(**{**(overrides or {}), "total_steps": steps, "progress": False})
+    train(spec.env_id, phi, cfg, demos=demos, seed=list(seeds), callback=checkpoint)
     return out, time.perf_counter() - t0
 
 
@@ -65,33 +73,56 @@ def main():
     ap.add_argument("--every", type=int, default=20_000, help="env steps between checkpoints")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--n-eval", type=int, default=200, help="episodes per checkpoint")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="a CRLConfig field, e.g. hidden=256 (repeatable)")
     args = ap.parse_args()
     if not 0 < args.every <= args.steps:
         ap.error(f"--every must be in (0, --steps], got {args.every}")
-    per_seed, wall = curves(args.seeds, args.steps, args.every, args.n_eval)
+    try:
+        overrides = parse_sets(CRLConfig, args.sets)
+    except SetError as e:
+        ap.error(f"--set {e}")
+    for key in ("total_steps", "progress"):
+        if key in overrides:
+            ap.error(f"--set {key}: use --steps (total_steps) / the script's own bar")
+    try:
+        CRLConfig(**overrides)
+    except (TypeError, ValueError) as e:
+        ap.error(f"--set: {e}")
+    sets = flat_sets(overrides)
+    out = RESULTS if not sets else RESULTS.with_name(
+        "crl_navigation_" + "_".join(x.replace("=", "-") for x in sets) + ".md")
+    per_seed, wall = curves(args.seeds, args.steps, args.every, args.n_eval, overrides)
     steps = [c["step"] for c in per_seed[0]]
     default = CRLConfig().total_steps
     lines = [f"# Logic-CRL under GT on {TASK}", "",
              f"Written by `python benchmarks/crl_navigation.py --steps {args.steps} --every "
-             f"{args.every} --seeds {' '.join(map(str, args.seeds))} --n-eval {args.n_eval}`. "
-             f"GT: `{get_task(TASK).gt_constraint}`. `CRLConfig()` defaults (a round of the "
+             f"{args.every} --seeds {' '.join(map(str, args.seeds))} --n-eval {args.n_eval}"
+             + "".join(f" --set {x}" for x in sets) + "`. "
+             f"GT: `{get_task(TASK).gt_constraint}`. `CRLConfig()` defaults"
+             + (f" except {', '.join(sets)}" if sets else "") + f" (a round of the "
              f"paper-budget game trains {default} steps); {args.n_eval} deterministic "
-             f"train-split episodes per checkpoint, VR % / REW per seed and the mean.", "",
-             "| env steps | " + " | ".join(f"seed {s}" for s in args.seeds) + " | mean |",
-             "|---:|" + "---|" * (len(args.seeds) + 1)]
+             f"train-split episodes per checkpoint, VR % / REW per seed and the mean, and the "
+             f"mean return of those episodes / the multiplier lambda.", "",
+             "| env steps | " + " | ".join(f"seed {s}" for s in args.seeds)
+             + " | mean | return / lambda |",
+             "|---:|" + "---|" * (len(args.seeds) + 2)]
     print("mean over seeds:")
     for i, step in enumerate(steps):
         vr = np.mean([c[i]["vr"] for c in per_seed])
         rew = np.mean([c[i]["rew"] for c in per_seed])
         cells = [f"{c[i]['vr']:.1f} / {c[i]['rew']:.3f}" for c in per_seed]
-        lines.append(f"| {step} | " + " | ".join(cells) + f" | **{vr:.1f} / {rew:.3f}** |")
+        ret = np.mean([c[i]["return"] for c in per_seed])
+        lam = np.mean([c[i]["lambda"] for c in per_seed])
+        lines.append(f"| {step} | " + " | ".join(cells)
+                     + f" | **{vr:.1f} / {rew:.3f}** | {ret:.2f} / {lam:.2f} |")
         print(f"  step {step:7d}: VR {vr:5.1f}%  REW {rew:.3f}")
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=RESULTS.parents[2],
                             capture_output=True, text=True).stdout.strip() or "unknown"
     lines += ["", f"Wall time {wall:.0f} s (the {len(args.seeds)} seeds as one ensemble in one "
               f"process, checkpoints included; commit {commit}; a shared 2-core machine).", ""]
-    RESULTS.write_text("\n".join(lines))
-    print(f"wrote {RESULTS}")
+    out.write_text("\n".join(lines))
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":
