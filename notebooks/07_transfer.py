@@ -112,11 +112,19 @@ for v in common:
           f"constraint VR {fr.vr:.1f}% -> {verdict}.")
 if not common:
     print("no test environment was scored by both sections")
+v0 = next(iter(tr["per_env"]))
+own = Policy.load(run_dir / "transfer" / f"test_{v0}.pt").sample(50, seed=6000, split="test",
+                                                                  variant=v0)
+own_vr = 100 * np.mean(own.rho <= 0)          # rho: robustness of the policy's own formula
+print(f"In test env {v0} the fresh policy violates the formula it was trained under in "
+      f"{own_vr:.0f}% of 50 episodes (GT: {tr['per_env'][v0].vr:.0f}%).")
 if m.vr > 20:
     print(f"At the {budget} budget the transferred policies violate GT in {m.vr:.0f}% of test "
-          f"episodes on average: the learned constraint is not yet GT (section 1 prints both), "
-          f"and a fresh policy at this budget does not learn even the constraint it is given to "
-          f"zero violations. The paper-budget transfers: benchmarks/results/ilcl_navigation.md.")
+          f"episodes on average: the learned constraint is "
+          f"{'GT' if pretty(result.formula, names) == pretty(phi_gt, names) else 'not GT'} "
+          f"(section 1 prints both)"
+          + (", and the fresh policy does not even keep its own constraint" if own_vr > 10
+             else "") + ". The paper-budget transfers: benchmarks/results/ilcl_navigation.md.")
 
 # %% [markdown]
 # ## 4. Transferred policies at work
