@@ -5,7 +5,10 @@ Every variant is one setting changed from the baseline (today's defaults, ``ILCL
 a dict of ``ILCLConfig`` overrides (:data:`VARIANTS`).  A cell (variant, task) is
 ``ilcl.learn(task, seeds=[0, 1], config=<budget overrides + variant overrides>,
 out_dir=<runs>/<variant>/<task>, resume=True)``: the two games in lockstep, one process per
-cell (``--jobs 2``: two cells at a time, one torch thread each), every finished round on disk.
+cell (``--jobs 2``: two cells at a time), every finished round on disk.  Every cell uses one
+torch thread whatever ``--jobs``, so its floating point does not depend on it: the game is
+chaotic (in the smoke run, wiping seed 0's round-1 thresholds mined 1e-9 apart gave train VR
+100% and 86%).
 A cell already in the results file with the same config and seeds is skipped; a cell whose run
 was killed resumes from its last finished round.  The results file is rewritten after every
 cell (command, commit and wall time per cell).  A variant that changes nothing on a task (the
@@ -212,9 +215,9 @@ def cell_record(results, variant: str, task: str, config: dict, wall: float,
             "wall_s": float(wall), "compute_s": compute, "trained_steps": steps * len(seeds)}
 
 
-def run_cell(variant: str, task: str, budget: str, runs: str, threads: int | None = None) -> dict:
+def run_cell(variant: str, task: str, budget: str, runs: str, threads: int | None = 1) -> dict:
     """Learn (resume) one cell: both seeds in lockstep into ``<runs>/<variant>/<task>/<seed>``
-    (``threads``: torch threads of the process, None: torch's default)."""
+    with ``threads`` torch threads (None: torch's default)."""
     config = cell_config(variant, task, budget)
     t0 = time.perf_counter()
     with torch_threads(threads):
@@ -499,7 +502,7 @@ def main(argv=None) -> None:
     else:
         with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn"),
                                  max_tasks_per_child=1) as pool:
-            futures = [pool.submit(run_cell, v, t, args.budget, runs, 1) for v, t in jobs]
+            futures = [pool.submit(run_cell, v, t, args.budget, runs) for v, t in jobs]
             for f in as_completed(futures):
                 done(f.result())
     bar.close()
