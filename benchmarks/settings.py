@@ -322,6 +322,14 @@ def _f(x, digits=1) -> str:
     return "–" if x is None else f"{x:.{digits}f}"
 
 
+def _runs_by(cells: dict) -> dict[str, set]:
+    """The commands that ran the cells -> the commits they ran at."""
+    out: dict[str, set] = {}
+    for c in cells.values():
+        out.setdefault(c.get("command", "?"), set()).add(c.get("commit", "?"))
+    return out
+
+
 def render(data: dict, tasks_rule: list[str]) -> str:
     """settings.md from settings.json's ``data``."""
     budget = data["budget"]
@@ -332,12 +340,17 @@ def render(data: dict, tasks_rule: list[str]) -> str:
              f"{sum(c['compute_s'] for c in cells.values()) / 3600:.2f} h of ILCL in all "
              f"(the rounds' recorded seconds summed over seeds and cells, resumed rounds "
              f"included; 2 shared CPU cores). Each cell: `ilcl.learn(task, seeds={SEEDS}, "
-             f"config=...)`, the seeds in lockstep, one process.", "",
+             f"config=...)`, the seeds in lockstep, one process. The cells were run by "
+             + "; ".join(f"`{cmd}` at {', '.join(sorted(commits))}" for cmd, commits in
+                         _runs_by(cells).items()) + ".", "",
              f"**Budget** (`{budget}`): the `{preset}` preset with "
              + ", ".join(f"`{s}`" for s in flat_sets(over))
              + ". No transfer: settings are chosen on the train split only (each round's "
                "`n_eval` deterministic episodes under GT); the issue forbids tuning on the "
-               "test split.", "",
+               "test split."
+             + (" A smoke test of the script, not evidence: the quick preset mines 2 "
+                "generations, so `wipe_cap4` (4) is no cap here." if budget == "tiny" else ""),
+             "",
              "**Variants**, each one setting changed from the baseline (today's defaults, "
              "`ILCLConfig()`: `MiningConfig.paper(expert_margin=0.01)`, zeta 0.01, Upsilon 1, "
              "no reward cap):", "",
@@ -494,7 +507,7 @@ def main(argv=None) -> None:
                   f" REW {record['oracle']['train']['rew']:.3f} | {record['wall_s'] / 60:.1f} min")
         bar.update()
 
-    bar = tqdm(total=len(todo), desc="settings cells", unit="cell")
+    bar = tqdm(total=len(todo), desc="settings cells", unit="cell", disable=not todo)
     jobs = [k.split("/") for k in todo]
     if args.jobs == 1:
         for v, t in jobs:
