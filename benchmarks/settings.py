@@ -165,10 +165,16 @@ def trained_steps(config: dict, budget: str) -> int:
     return int(cfg.reward_only_steps + cfg.rounds * cfg.crl.total_steps)
 
 
+@functools.lru_cache(maxsize=None)
+def demos_of(task: str) -> str:
+    """The fingerprint of ``task``'s demonstrations (a cell learned on others is stale)."""
+    return load_demos(get_task(task).name).fingerprint()
+
+
 def plan(variants: list[str], tasks: list[str], budget: str, done: dict) -> list[dict]:
     """The cells to report, in order: ``{"variant", "task", "runs_as", "config", "status"}``
-    (status: "done" when the results hold it with this config and seeds, "alias" when it
-    reuses the baseline's cell, else "todo")."""
+    (status: "done" when the results hold it with this config, seeds and demonstrations,
+    "alias" when it reuses the baseline's cell, else "todo")."""
     out = []
     for v in variants:
         for t in tasks:
@@ -176,7 +182,8 @@ def plan(variants: list[str], tasks: list[str], budget: str, done: dict) -> list
             config = cell_config(*src, budget)
             key = f"{src[0]}/{src[1]}"
             held = done.get(key)
-            fresh = held is not None and held["config"] == config and held["seeds"] == SEEDS
+            fresh = held is not None and held["config"] == config and held["seeds"] == SEEDS \
+                and held.get("demos") == demos_of(t)
             status = "alias" if src != (v, t) else "done" if fresh else "todo"
             out.append({"variant": v, "task": t, "runs_as": key, "config": config,
                         "status": status})
@@ -223,8 +230,10 @@ def run_cell(variant: str, task: str, budget: str, runs: str, threads: int | Non
     with torch_threads(threads):
         results = learn(task, budget=BUDGETS[budget][0], seeds=SEEDS, config=config,
                         out_dir=Path(runs) / variant / task, resume=True, progress=False)
-    return cell_record(results, variant, task, config, time.perf_counter() - t0,
-                       trained_steps(config, budget))
+    record = cell_record(results, variant, task, config, time.perf_counter() - t0,
+                         trained_steps(config, budget))
+    record["demos"] = demos_of(task)
+    return record
 
 
 # ---------------------------------------------------------------------------------------------

@@ -34,12 +34,15 @@ def test_the_plan_merges_budget_and_variant_and_reuses_the_baseline(settings):
     assert (alias["status"], alias["runs_as"]) == ("alias", "baseline/navigation-gt1")
     assert {c["status"] for k, c in by.items() if k != ("wipe_cap4", "navigation-gt1")} == \
         {"todo"}
-    done = {"baseline/wiping": {"config": by["baseline", "wiping"]["config"],
-                                "seeds": settings.SEEDS},
-            "zeta0.003/wiping": {"config": {"rounds": 9}, "seeds": settings.SEEDS}}
-    again = {(c["variant"], c["task"]): c["status"]
-             for c in settings.plan(["baseline", "zeta0.003"], ["wiping"], "reduced", done)}
-    assert again == {("baseline", "wiping"): "done", ("zeta0.003", "wiping"): "todo"}
+    held = {"seeds": settings.SEEDS, "demos": load_demos("wiping").fingerprint()}
+    done = {"baseline/wiping": {"config": by["baseline", "wiping"]["config"], **held},
+            "zeta0.003/wiping": {"config": {"rounds": 9}, **held},
+            "smallest/wiping": {"config": settings.cell_config("smallest", "wiping", "reduced"),
+                                **held, "demos": "0" * 16}}               # other demos: stale
+    names = ["baseline", "zeta0.003", "smallest"]
+    again = {c["variant"]: c["status"]
+             for c in settings.plan(names, ["wiping"], "reduced", done)}
+    assert again == {"baseline": "done", "zeta0.003": "todo", "smallest": "todo"}
     # every variant builds a valid ILCLConfig on every task, and the steps follow the budget
     for v in settings.VARIANTS:
         for t in TASKS:
@@ -120,6 +123,7 @@ def test_cells_are_written_one_by_one_and_finished_ones_skipped(settings, monkey
     c = data["cells"]["baseline/navigation-gt1"]
     assert c["command"].startswith("python benchmarks/settings.py --budget tiny")
     assert c["commit"] and c["wall_s"] >= 0 and c["compute_s"] == 8.0
+    assert c["demos"] == load_demos("navigation-gt1").fingerprint()
     assert c["selected_mean"]["vr"] == 7.5 and [s["seed"] for s in c["per_seed"]] == [0, 1]
     assert c["oracle"]["seed"] == 0 and c["oracle"]["train"]["vr"] == 5.0
     assert c["per_seed"][0]["fitness"][1] == 0.8
