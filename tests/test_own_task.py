@@ -281,3 +281,14 @@ def test_shipped_loaders_and_baselines_name_the_way_in(line_task, line_nogt):
         get_learn("icrl")("line-nogt", budget="quick", progress=False)
     with pytest.raises(ValueError, match="no scripted expert"):
         harness.expert_rewards("line-nogt")
+
+
+def test_ilcl_delay_runs_on_an_own_task(line_nogt, tmp_path):
+    from ilcl_lite.ilcl import learn_delay
+
+    S, A, R, _ = demonstrate(6)
+    res = learn_delay("line-nogt", config=TINY, demos=Demos.from_arrays(S, A, R),
+                      out_dir=tmp_path, progress=False)
+    assert res.method == "ilcl-delay" and len(res.history) == 2
+    meta = json.loads((tmp_path / "run.json").read_text())
+    assert meta["task"] == "line-nogt" and meta["config"]["crl"]["delay"] is True
