@@ -293,8 +293,9 @@ def load(path: Path, budget: str) -> dict:
 
 def rates(budget: str) -> dict[str, float]:
     """Measured seconds per trained env step per task (rounds' seconds, mining and evaluation
-    included, over the SAC env steps of every seed): this budget's finished cells, else the
-    tiny smoke run's; ``"*"`` the mean over the measured tasks."""
+    included, over the SAC env steps of every seed), the least disturbed (smallest) over the
+    task's cells, since the machine is shared: this budget's finished cells, else the tiny
+    smoke run's; ``"*"`` the mean over the measured tasks."""
     for b in dict.fromkeys([budget, "tiny"]):
         path = paths(b)[0]
         if not path.exists():
@@ -302,7 +303,7 @@ def rates(budget: str) -> dict[str, float]:
         per: dict[str, list] = {}
         for c in json.loads(path.read_text()).get("cells", {}).values():
             per.setdefault(c["task"], []).append((c["compute_s"], c["trained_steps"]))
-        out = {t: sum(s for s, _ in v) / sum(n for _, n in v) for t, v in per.items()}
+        out = {t: min(s / n for s, n in v) for t, v in per.items()}
         if out:
             out["*"] = float(np.mean(list(out.values())))
             out["source"] = b

@@ -148,12 +148,13 @@ def test_cells_are_written_one_by_one_and_finished_ones_skipped(settings, monkey
 def test_dry_run_estimates_from_the_measured_rate(settings, monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(settings, "RESULTS", tmp_path)
     monkeypatch.setattr(settings, "learn", lambda *a, **k: pytest.fail("dry run learned"))
-    tiny = {"budget": "tiny", "cells": {"baseline/peg": {
-        "task": "peg", "compute_s": 100.0, "trained_steps": 10_000}}}
+    tiny = {"budget": "tiny", "cells": {
+        "baseline/peg": {"task": "peg", "compute_s": 100.0, "trained_steps": 10_000},
+        "smallest/peg": {"task": "peg", "compute_s": 500.0, "trained_steps": 10_000}}}
     (tmp_path / "settings_tiny.json").write_text(json.dumps(tiny))
     settings.main(["--tasks", "peg", "--variants", "baseline,zeta0.003", "--dry-run"])
     out = capsys.readouterr().out
-    hours = 2 * 2 * 105_000 * 0.01 / 3600                  # 2 cells x 2 seeds x steps x s/step
+    hours = 2 * 2 * 105_000 * 0.01 / 3600   # 2 cells x 2 seeds x steps x the smallest s/step
     assert f"estimated {hours:.1f} core-hours for the 2 cells" in out
     assert "peg 10.00 ms" in out
 
