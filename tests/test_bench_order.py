@@ -87,15 +87,35 @@ def test_make_test_diagnostics_runs_the_diagnostics_marker():
     assert re.search(r"-m pytest .*-m diagnostics tests", out), out
 
 
+def writer_of(rel: str, writers: dict[str, str]) -> str | None:
+    """The script declaring ``rel``: exactly, or by a declared name with ``<placeholder>`` parts
+    (each standing for one path component's worth of characters, no ``/``)."""
+    if rel in writers:
+        return writers[rel]
+    for declared_path, script in writers.items():
+        parts = re.split(r"<[^>]+>", declared_path)
+        if len(parts) > 1 and re.fullmatch("[^/]+".join(map(re.escape, parts)), rel):
+            return script
+    return None
+
+
+def test_a_placeholder_stands_for_one_name_part():
+    writers = {"benchmarks/results/crl_<settings>.md": "benchmarks/crl.py"}
+    assert writer_of("benchmarks/results/crl_hidden-256.md", writers) == "benchmarks/crl.py"
+    assert writer_of("benchmarks/results/crl_a/b.md", writers) is None
+    assert writer_of("benchmarks/results/crl.md", writers) is None
+
+
 def test_results_are_declared_by_the_script_they_name():
     writers = {w: s for s in LASTING + DIAGNOSTICS for w in declared(s)[1]}
     for folder, kind in ((BENCH / "results", LASTING),
                          (BENCH / "diagnostics" / "results", DIAGNOSTICS)):
         for path in sorted(folder.glob("*")):
             rel = path.relative_to(REPO).as_posix()
-            assert writers.get(rel) in kind, f"{rel}: no script of {folder} declares it"
+            writer = writer_of(rel, writers)
+            assert writer in kind, f"{rel}: no script of {folder} declares it"
             named = SCRIPT.findall(path.read_text())
-            assert writers[rel] in named, f"{rel} does not name {writers[rel]}"
+            assert writer in named, f"{rel} does not name {writer}"
             assert all((REPO / s).is_file() for s in named), f"{rel} names {named}"
 
 
