@@ -12,6 +12,7 @@ Eq. (13)'s choice, ``oracle`` the seed's lowest-VR round (``ilcl.oracle_selectio
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 from pathlib import Path
@@ -24,6 +25,24 @@ from ilcl_lite.ilcl import ORACLE_LABEL, learn, oracle_selection, transfer
 from ilcl_lite.metrics import Metrics
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+def results_files(folder: Path, stem: str, budget: str, main_budget: str) -> tuple[Path, Path]:
+    """``(<stem>.json, <stem>.md)`` in ``folder`` for ``main_budget``, else
+    ``<stem>_<budget>.*`` (a smoke run never overwrites the main results)."""
+    name = stem if budget == main_budget else f"{stem}_{budget}"
+    return folder / f"{name}.json", folder / f"{name}.md"
+
+
+def load_results(path: Path, budget: str, key: str) -> dict:
+    """The results json at ``path`` (``{"budget": budget, key: {}}`` if absent); exits with an
+    error line if it holds another budget's results."""
+    if not path.exists():
+        return {"budget": budget, key: {}}
+    data = json.loads(path.read_text())
+    if data.get("budget") != budget:
+        raise SystemExit(f"error: {path} holds the {data.get('budget')!r} budget, not {budget!r}")
+    return data
 
 
 def commit() -> str:

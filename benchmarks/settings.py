@@ -52,7 +52,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 from _ilcl import cell as md_cell
-from _ilcl import commit
+from _ilcl import commit, load_results, results_files
 from tqdm.auto import tqdm
 
 from ilcl_lite.configs import flat_sets, make_config, merge
@@ -278,17 +278,11 @@ def chosen_defaults(cells: dict, tasks: list[str]) -> list[dict]:
 
 # ---------------------------------------------------------------------------------------------
 def paths(budget: str) -> tuple[Path, Path]:
-    stem = "settings" if budget == "reduced" else f"settings_{budget}"
-    return RESULTS / f"{stem}.json", RESULTS / f"{stem}.md"
+    return results_files(RESULTS, "settings", budget, "reduced")
 
 
 def load(path: Path, budget: str) -> dict:
-    if not path.exists():
-        return {"budget": budget, "cells": {}}
-    data = json.loads(path.read_text())
-    if data.get("budget") != budget:
-        raise SystemExit(f"error: {path} holds the {data.get('budget')!r} budget, not {budget!r}")
-    return data
+    return load_results(path, budget, "cells")
 
 
 def rates(budget: str) -> dict[str, float]:

@@ -40,7 +40,8 @@ from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
-from _ilcl import cell, commit, oracle_of, rounds_table, spread, task_records, transfer_table
+from _ilcl import (cell, commit, load_results, oracle_of, results_files, rounds_table, spread,
+                   task_records, transfer_table)
 
 from ilcl_lite.data import load_demos
 from ilcl_lite.ilcl import ORACLE_LABEL
@@ -134,17 +135,11 @@ def task_entry(task: str, records: list[dict]) -> dict:
 
 
 def paths(budget: str) -> tuple[Path, Path]:
-    stem = "table1" if budget == "paper" else f"table1_{budget}"
-    return RESULTS / f"{stem}.json", RESULTS / f"{stem}.md"
+    return results_files(RESULTS, "table1", budget, "paper")
 
 
 def load(path: Path, budget: str) -> dict:
-    if not path.exists():
-        return {"budget": budget, "tasks": {}}
-    data = json.loads(path.read_text())
-    if data.get("budget") != budget:
-        raise SystemExit(f"error: {path} holds the {data.get('budget')!r} budget, not {budget!r}")
-    return data
+    return load_results(path, budget, "tasks")
 
 
 def _metric_row(name: str, formula: str, vals: dict[str, str]) -> str:
