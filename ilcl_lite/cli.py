@@ -1,6 +1,6 @@
 """``python -m ilcl_lite``: learn a constraint, transfer it, rescore a run.
 
-    python -m ilcl_lite learn --task navigation-gt1 [--method ilcl] [--budget quick|paper]
+    python -m ilcl_lite learn --task navigation-gt1 [--method ilcl] [--budget quick|class|paper]
                               [--seed 0 | --seeds 0 1 2] [--out DIR] [--resume] [--rounds N]
                               [--set KEY=VALUE ...] [--no-transfer]
     python -m ilcl_lite learn --env-id ID --demos FILE.npz --features NAME ... [--task NAME]
@@ -62,8 +62,8 @@ log = logging.getLogger("ilcl_lite")
 
 
 def default_out(task: str, seed: int, budget: str, method: str = "ilcl") -> Path:
-    """``runs/[quick/]<task>/[<method>/]<seed>``."""
-    root = Path("runs") / ("quick" if budget == "quick" else "") / task
+    """``runs/[quick/|class/]<task>/[<method>/]<seed>``."""
+    root = Path("runs") / ("" if budget == "paper" else budget) / task
     return (root if method == "ilcl" else root / method) / str(seed)
 
 
@@ -235,6 +235,9 @@ def _learn(args) -> int:
             return _error(f"--rounds must be >= 1, got {args.rounds}")
         kwargs.update(rounds=args.rounds)
     cls, presets = get_config(args.method)
+    if args.budget not in presets:
+        return _error(f"--budget {args.budget}: method {args.method!r} has the budgets "
+                      + ", ".join(b for b in BUDGETS if b in presets))
     try:
         overrides = parse_sets(cls, args.set)
     except SetError as e:

@@ -1,9 +1,10 @@
 """One preset mechanism for every method's config, and ``--set key=value`` overrides.
 
 Every method module (``ilcl``, ``baselines.*``) holds a config dataclass and ``PRESETS``, a dict
-``budget -> overrides`` (``quick`` | ``paper``); its ``learn(..., budget=, config=)`` builds the
-config with :func:`make_config`: the dataclass defaults, then ``PRESETS[budget]``, then the
-caller's ``config`` (None, a dict of overrides, or an instance used as is).  Overrides are nested
+``budget -> overrides`` (the budgets it has of ``quick`` | ``class`` | ``paper``; another budget is
+refused naming them); its ``learn(..., budget=, config=)`` builds the config with
+:func:`make_config`: the dataclass defaults, then ``PRESETS[budget]``, then the caller's
+``config`` (None, a dict of overrides, or an instance used as is).  Overrides are nested
 dicts: a field holding a config dataclass (ILCL's ``crl``, ``mining``; the baselines' ``ppo``)
 takes a dict of *its* fields, merged into the preset's, at any depth.
 
@@ -79,9 +80,12 @@ def make_config(cls, config, budget: str, presets: Mapping[str, Mapping]):
     ``cls`` (used as is).  A key of a nested config given at the top level (the flat layout of
     older versions) is refused with the nested spelling; unknown keys raise a ValueError.
     """
-    from .harness import check_budget
+    from .harness import BUDGETS, check_budget
 
     check_budget(budget)
+    if budget not in presets:
+        have = ", ".join(b for b in BUDGETS if b in presets)
+        raise ValueError(f"budget {budget!r} is not a budget of {cls.__name__} (it has: {have})")
     if isinstance(config, cls):
         return config
     if config is not None and not isinstance(config, Mapping):

@@ -23,7 +23,8 @@ reference is :func:`lower_rewards` with those demos (``ilcl_lite.metrics`` state
 VR / TR are None without a GT, and a test environment's REW is None (no demonstrations there).
 
 Budgets are named presets (:data:`BUDGETS`): ``quick`` (minutes on 2 cores, what CI and
-``make demo`` run) and ``paper`` (the paper's counts).
+``make demo`` run), ``class`` (ILCL only: a lesson's run, <= 20 min) and ``paper`` (the paper's
+counts); a method's ``PRESETS`` name the budgets it has.
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ __all__ = ["BUDGETS", "check_budget", "expert_rewards", "lower_rewards", "score"
            "RunFolderError", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED",
            "N_LOWER"]
 
-BUDGETS = ("quick", "paper")
+BUDGETS = ("quick", "class", "paper")
 EVAL_SEED = 20_000
 """Reset seed of the evaluation episodes (disjoint from training seeds and demo seeds)."""
 

@@ -176,10 +176,15 @@ PRESETS = {
               "mining": {"n_random": 40, "max_generations": 2}, "crl": {"total_steps": 12_000},
               "reward_only_steps": 6_000, "transfer_crl": {"total_steps": 8_000},
               "transfer_variants": 1, "n_transfer_eval": 50},
+    "class": {"rounds": 3, "n_learner": 60, "n_eval": 200, "select_samples": 10,
+              "mining": {"n_random": 100, "max_generations": 3}, "crl": {"total_steps": 20_000},
+              "reward_only_steps": 10_000, "transfer_crl": {"total_steps": 12_000},
+              "transfer_variants": 2, "n_transfer_eval": 100},
     "paper": {},
 }
 """Budget presets of ILCL (``configs.make_config``): ``quick`` (a few minutes on 2 cores; CI and
-``make demo``), ``paper`` (the defaults)."""
+``make demo``), ``class`` (a lesson's run, <= 20 min on 2 cores with its transfers; COURSE.md has
+the measured time), ``paper`` (the defaults)."""
 DELAY = {"crl": {"delay": True}, "transfer_crl": {"delay": True}}
 """ILCL-Delay's overrides: the trajectory cost charged at the last step only."""
 DELAY_PRESETS = {budget: merge(p, DELAY) for budget, p in PRESETS.items()}
