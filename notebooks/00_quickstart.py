@@ -23,10 +23,12 @@
 #   https://spinningup.openai.com/en/latest/spinningup/rl_intro.html); the rest is explained in
 #   units 1-7.
 # - **Paper:** the abstract, sections IV-A (the game, Eqs. 3-5), IV-C (Eq. 13), V-B (metrics).
-# - **Run time (2 shared cores, see COURSE.md):** quick 129 s with the quick ILCL run cached in
-#   `runs/quick/`, +225 s the first time (it computes that run); full hours, not run here: the
-#   paper-budget ILCL run took 91.5-93.5 min per seed (`benchmarks/results/ilcl_navigation.md`),
-#   then one 60k-step policy under GT (`benchmarks/results/crl_navigation.md`).
+# - **Run time (2 shared cores, see COURSE.md):** quick 129 s with the quick ILCL run in
+#   `runs/quick/`, +225 s the first time (it computes that run); full with `cached=True` loads the
+#   shipped paper-budget run in seconds, then trains one 60k-step policy under GT (none is
+#   shipped yet: it trains the class run instead, 13 min 14 s measured at load 4-8); full with
+#   `cached=False` hours: the paper-budget run took 91.5-93.5 min per seed
+#   (`benchmarks/results/ilcl_navigation.md`).
 
 # %% [markdown]
 # ILCL (Inverse Logic-Constraint Learning, RA-L 2025) watches an expert that obeys an *unknown*
@@ -44,30 +46,35 @@
 # at the rounds and at the transfer to new environments.
 
 # %% tags=["parameters"]
-# quick=True (what CI and `make demo` run): 2 rounds with short trainings. quick=False runs the
-# paper budget (5 rounds). The unit card gives the measured times of both.
+# quick=True (what CI and `make demo` run): a live run at the quick budget (2 rounds, short
+# trainings), with the cached paper-budget run beside it. quick=False with cached=True shows the
+# paper-budget run shipped in ilcl_lite/data/cached/ (if none is shipped: a live run at the
+# `budget`, default "class", <= 20 min); cached=False trains live at `budget` (default "paper",
+# hours). The unit card gives the measured times.
 quick = False
+cached = True
+budget = None
 seed = 0
 task = "navigation-gt1"
 
 # %%
+from dataclasses import replace
+
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ilcl_lite.cli import default_out
+from ilcl_lite.course import cached_run, lesson_run, show_recording
 from ilcl_lite.data import load_demos
 from ilcl_lite.harness import score
-from ilcl_lite.ilcl import learn
 from ilcl_lite.logic import pretty, robustness
 from ilcl_lite.rl import train
 from ilcl_lite.task_specs import get_task
 from ilcl_lite.viz import draw_dfa, draw_navigation, log_trajectories
 
-budget = "quick" if quick else "paper"
+progress = not quick          # bars (widgets in JupyterLab) for the long runs only
 spec = get_task(task)
 names = spec.feature_names
 demos = load_demos(task)
-run_dir = default_out(task, seed, budget)     # the folder `python -m ilcl_lite learn` writes
 
 # %% [markdown]
 # ## 1. The demonstrations
@@ -84,12 +91,15 @@ plt.show()
 
 # %% [markdown]
 # ## 2. Play the game
-# `learn` runs the rounds and writes each finished round to `run_dir` (run it again, or
-# `python -m ilcl_lite learn --resume`, and finished rounds are loaded instead of recomputed).
+# `lesson_run` plays it with `ilcl_lite.ilcl.learn`, which runs the rounds and writes each
+# finished round to the run folder (run it again, or `python -m ilcl_lite learn --resume`, and
+# finished rounds are loaded instead of recomputed) -- or, at full parameters, loads the
+# paper-budget run shipped with the package. The line it prints says which one you see.
 # Round 0 is the reward-only policy; round $k$ mines $\phi_k$ and trains a policy under it.
 
 # %%
-result = learn(task, budget=budget, seed=seed, out_dir=run_dir, resume=True)
+run = lesson_run(task, quick=quick, cached=cached, budget=budget, seed=seed, progress=progress)
+result = run.result
 print(f"{'round':>5s}  {'VR':>6s} {'REW':>6s}  {'Eq.13 err':>9s}  formula")
 for h in result.history:
     print(f"{h['round']:5d}  {h['VR']:5.1f}% {h['REW']:6.3f}  {h['action_error']:9.4f}  "
@@ -99,14 +109,15 @@ print(f"selected round {result.selected} (closest to the expert's actions, Eq. 1
 # %% [markdown]
 # ## 3. The learned constraint next to the ground truth
 # To see what the learned formula is worth, we compare its policy with a Logic-CRL policy
-# trained under the true GT1 formula at the same budget. Both are scored against **GT**:
-# VR is the share of episodes violating GT, REW the reward relative to the expert, TR how deep
-# the violations go.
+# trained under the true GT1 formula at the same budget (the run's Logic-CRL settings). Both are
+# scored against **GT**: VR is the share of episodes violating GT, REW the reward relative to the
+# expert, TR how deep the violations go.
 
 # %%
 phi_gt = spec.gt_formula()
 cfg = result.config
-gt_policy = train(spec.env_id, phi_gt, cfg.crl, demos=demos, seed=seed)
+gt_policy = train(spec.env_id, phi_gt, replace(cfg.crl, progress=progress), demos=demos,
+                  seed=seed)
 rows = {"learned constraint": result.metrics["train"],
         "GT constraint": score(gt_policy, task, n=cfg.n_eval),
         "reward only (round 0)": result.rounds[0].metrics}
@@ -125,7 +136,7 @@ print("demonstrations satisfy the learned formula:",
 # %%
 learned_m, gt_m = rows["learned constraint"], rows["GT constraint"]
 same = pretty(result.formula, names) == pretty(phi_gt, names)
-print(f"At the {budget} budget ILCL selected round {result.selected}: "
+print(f"In the {run.label} ILCL selected round {result.selected}: "
       f"{'the GT formula itself' if same else 'a formula that differs from GT'}.")
 if learned_m.vr <= 10:
     print(f"Its policy violates GT in {learned_m.vr:.1f}% of episodes at REW {learned_m.rew:.2f}: "
@@ -138,6 +149,43 @@ else:
         print("Part of the gap is the policy player's budget, not the formula: even the true "
               "constraint is not learned to 10% here. The paper-budget runs are in "
               "benchmarks/results/ilcl_navigation.md.")
+
+# %% [markdown]
+# ## 3b. Beside it: the paper-budget run
+# A live quick run takes minutes; the paper's budget (5 rounds of 60k-step trainings, 1000
+# evaluation episodes) takes hours on 2 cores. The package ships one finished paper-budget run
+# (`ilcl_lite.course.cached_run`), so here are the two side by side, each labelled for what it
+# is: both scored against GT on the train split by their own run (quick: 100 episodes, paper:
+# 1000).
+
+# %%
+paper = cached_run(task) if run.source == "live" else None
+if run.source == "cached":
+    print("the run above is the cached paper-budget run itself")
+elif paper is None:
+    print(f"no cached paper-budget run of {task} is shipped with this version yet "
+          f"(ilcl_lite/data/cached/{task}/); only the {run.label} is shown")
+else:
+    side = {f"live {run.budget} run": result, "cached paper run": paper}
+    print(f"{'':18s} {'VR [%]':>7s} {'REW':>6s} {'TR':>7s}  formula")
+    for label, r in side.items():
+        m = r.metrics["train"]
+        print(f"{label:18s} {m.vr:7.1f} {m.rew:6.3f} {m.tr:7.4f}  {pretty(r.formula, names)}")
+    if paper.transfer_result is not None:
+        m = paper.transfer_result["mean"]
+        print(f"cached paper run, test split ({len(paper.transfer_result['per_env'])} novel "
+              f"environments): VR {m.vr:.1f}%  REW {m.rew:.3f}  TR {m.tr:.4f}")
+    print(f"cached: {paper.extra['cached']['command']} (commit {paper.extra['cached']['commit']},"
+          f" {paper.extra['cached']['wall_s'] / 60:.0f} min)")
+    fig, axes = plt.subplots(2, 4, figsize=(10.4, 5.6))
+    for row, (label, r) in zip(axes, side.items()):
+        ro_side = r.policy.sample(4, seed=3000, num_envs=4)
+        for i, ax in enumerate(row):
+            draw_navigation(ax, task, 3000 + i, ro_side.states[i], q=ro_side.q[i],
+                            n_states=r.policy.dfa.n_states,
+                            title=f"{label}: GT rho {robustness(phi_gt, ro_side.states[i]):+.2f}")
+    fig.tight_layout()
+    plt.show()
 
 # %% [markdown]
 # ## 4. What the policy does
@@ -160,12 +208,13 @@ plt.show()
 
 # %% [markdown]
 # ## 5. A rerun recording
-# The same episodes with the automaton state and the robustness of every subformula over time:
-# `rerun runs/quick/navigation-gt1/0/quickstart.rrd` (or the paper-budget folder).
+# The same episodes with the automaton state and the robustness of every subformula over time,
+# in a rerun recording (`rerun runs/00_quickstart.rrd`; inline below when JupyterLab has
+# `rerun-sdk[notebook]`), and as a static figure of its two main tracks.
 
 # %%
-path = log_trajectories(run_dir / "quickstart.rrd", ro.states, result.formula, names=names)
-print("wrote", path)
+path = log_trajectories("runs/00_quickstart.rrd", ro.states, result.formula, names=names)
+fig = show_recording(path, ro.states, result.formula, names=names)
 
 # %% [markdown]
 # ## Summary

@@ -61,6 +61,7 @@ import copy
 import gymnasium as gym
 import matplotlib.pyplot as plt
 
+from ilcl_lite.course import show_recording
 from ilcl_lite.data import load_demos, load_unconstrained
 import numpy as np
 
@@ -257,7 +258,8 @@ else:
 # ## 7. A rerun recording with the DFA states
 # The trained policy's trajectories with the scene (`regions`), on the `step` timeline the agent,
 # the DFA state, the robustness of the prefix and of every sub-formula. Open with
-# `rerun runs/05_logic_crl.rrd`.
+# `rerun runs/05_logic_crl.rrd` (inline below in JupyterLab with `rerun-sdk[notebook]`); the
+# static figure shows its prefix-robustness and automaton tracks for readers without the viewer.
 
 # %%
 scenes = []
@@ -269,6 +271,7 @@ for i in range(n_show):
 path = log_trajectories(rrd_path, after.states, phi, names=names, regions=scenes,
                         application_id="ilcl_lite_05_logic_crl")
 print(f"wrote {path}: {path.stat().st_size / 1e3:.0f} kB")
+fig = show_recording(path, after.states, phi, names=names)
 
 # %% [markdown]
 # ## Summary

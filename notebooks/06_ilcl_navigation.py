@@ -23,9 +23,10 @@
 #   2024, "Learning shared safety constraints from multi-task demonstrations", the game ILCL
 #   builds on); the problem (3).
 # - **Paper:** section IV-A (Eqs. 3-5), the end of IV-C (Eq. 13), section VI-A.
-# - **Run time (2 shared cores, see COURSE.md):** quick 35 s with the quick run cached (+225 s the
-#   first time); full hours if the paper-budget run is missing (91.5-93.5 min per seed,
-#   `benchmarks/results/ilcl_navigation.md`), minutes once it exists; not run here.
+# - **Run time (2 shared cores, see COURSE.md):** quick 35 s with the quick run in `runs/quick/`
+#   (+225 s the first time); full with `cached=True` minutes (the shipped run loads; none is
+#   shipped yet, so the class run trains once: 13 min 14 s measured at load 4-8); full with
+#   `cached=False` hours (91.5-93.5 min per seed, `benchmarks/results/ilcl_navigation.md`).
 
 # %% [markdown]
 # ILCL replaces the intractable problem (3) by a game of two players (paper IV-A):
@@ -41,12 +42,17 @@
 # Its trajectories that obey $\phi_k$ join the learner set $\Xi_{1:k}$ — if they still differ
 # from the expert, the next formula must rule them out too. Round 0 is the reward-only policy
 # $\pi_1$. At the end, Eq. (13) picks the round whose policy acts most like the expert on the
-# expert's own states. This notebook opens the rounds of a run (the one notebook 00 or
-# `python -m ilcl_lite learn` wrote; it is computed if missing).
+# expert's own states. This notebook opens the rounds of a run: at quick parameters the quick
+# run notebook 00 or `python -m ilcl_lite learn --budget quick` wrote (computed if missing); at
+# full parameters the paper-budget run shipped with the package (`cached=True`; a live run at
+# the class budget when none is shipped) or, with `cached=False`, a live run at `budget`.
 
 # %% tags=["parameters"]
-# quick=True (what CI runs) uses the quick budget's run (2 rounds); quick=False the paper run.
+# quick=True (what CI runs) uses the quick budget's run (2 rounds); quick=False the cached
+# paper-budget run (cached=True) or a live run at `budget` (cached=False; default "paper").
 quick = False
+cached = True
+budget = None
 seed = 0
 task = "navigation-gt1"
 n_show = 3                       # episodes drawn per round
@@ -55,20 +61,19 @@ n_show = 3                       # episodes drawn per round
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ilcl_lite.cli import default_out
+from ilcl_lite.course import lesson_run
 from ilcl_lite.data import load_demos
-from ilcl_lite.ilcl import learn
 from ilcl_lite.logic import pretty, robustness
 from ilcl_lite.task_specs import get_task
 from ilcl_lite.viz import draw_navigation, plot_rounds
 
-budget = "quick" if quick else "paper"
 spec = get_task(task)
 names = spec.feature_names
 demos = load_demos(task)
 phi_gt = spec.gt_formula()
-result = learn(task, budget=budget, seed=seed, out_dir=default_out(task, seed, budget),
-               resume=True)
+run = lesson_run(task, quick=quick, cached=cached, budget=budget, seed=seed,
+                 progress=not quick)
+result = run.result
 
 # %% [markdown]
 # ## 1. Formula, fitness and violation per round
@@ -84,7 +89,9 @@ for h in result.history:
     print(f"{h['round']:2d} {fit} {h['n_learner']:5d} {h['VR']:5.1f}% {h['REW']:6.3f} "
           f"{h['TR']:7.4f} {h['action_error']:7.4f}  {h['formula_unicode']}")
 print("\nGT:", pretty(phi_gt, names))
-fig = plot_rounds(result.history, result.selected, title="ILCL rounds (circled: Eq. 13 choice)")
+fig = plot_rounds(result.history, result.selected,
+                  title=f"ILCL rounds of the {run.budget}-budget run ({run.source}; circled: "
+                        f"Eq. 13 choice)")
 plt.show()
 
 # %% [markdown]

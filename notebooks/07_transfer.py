@@ -22,9 +22,9 @@
 # - **Prerequisites:** units 5 and 6; the idea of transferable constraints (Jang et al. 2023,
 #   "Inverse constraint learning and generalization by transferable reward decomposition").
 # - **Paper:** sections V-A 1 (the test environments), V-B (test protocol), VI-A.
-# - **Run time (2 shared cores, see COURSE.md):** quick 34 s with the quick run cached (+225 s the
-#   first time); full as 06 (the paper run includes the transfers), minutes once it exists; not run
-#   here.
+# - **Run time (2 shared cores, see COURSE.md):** quick 34 s with the quick run in `runs/quick/`
+#   (+225 s the first time); full as 06 (the cached and the class run include their transfers:
+#   the class run's 13 min 14 s, measured at load 4-8, hold 109 s of them).
 
 # %% [markdown]
 # A policy is tied to the workspace it was trained in; a *constraint* is not. The paper's test
@@ -35,7 +35,11 @@
 
 # %% tags=["parameters"]
 # quick=True (what CI runs): the quick run's constraint, one test environment, a short training.
+# quick=False: the cached paper-budget run and its shipped transfers (cached=True; a live run at
+# the class budget when none is shipped), or a live run at `budget` (cached=False; "paper").
 quick = False
+cached = True
+budget = None
 seed = 0
 task = "navigation-gt1"
 
@@ -44,20 +48,19 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ilcl_lite.cli import default_out
+from ilcl_lite.course import lesson_run
 from ilcl_lite.harness import n_test_envs, score
-from ilcl_lite.ilcl import learn
 from ilcl_lite.logic import pretty, robustness
 from ilcl_lite.rl import Policy
 from ilcl_lite.task_specs import get_task
 from ilcl_lite.viz import draw_navigation
 
-budget = "quick" if quick else "paper"
 spec = get_task(task)
 names = spec.feature_names
 phi_gt = spec.gt_formula()
-run_dir = default_out(task, seed, budget)
-result = learn(task, budget=budget, seed=seed, out_dir=run_dir, resume=True)
+run = lesson_run(task, quick=quick, cached=cached, budget=budget, seed=seed,
+                 progress=not quick)
+result, run_dir, budget = run.result, run.folder, run.budget
 print("learned:", pretty(result.formula, names))
 print("GT:     ", pretty(phi_gt, names))
 
@@ -89,10 +92,15 @@ for v, m in enumerate(zero_shot):
 # ## 3. A fresh policy under the learned constraint
 # `result.transfer` trains a fresh Logic-CRL policy under the learned formula in each test
 # environment (the budget's number of them) and scores it under GT. Finished environments are
-# kept in `run_dir/transfer/`, so a second run only scores.
+# kept in `run_dir/transfer/`, so a second run only scores. A cached run ships its transfers
+# (`result.transfer_result`): nothing is trained here then.
 
 # %%
-tr = result.transfer(out_dir=run_dir)
+if run.source == "cached":
+    tr = result.transfer_result
+    print(f"the {run.label}'s transfers:")
+else:
+    tr = result.transfer(out_dir=run_dir, progress=not quick)
 for v, m in tr["per_env"].items():
     print(f"test env {v}: VR {m.vr:5.1f}%  REW {m.rew:.3f}  TR {m.tr:.4f}  (n={m.n})")
 m = tr["mean"]

@@ -68,6 +68,7 @@ from ilcl_lite.logic import prefix_robustness, pretty, robustness, robustness_tr
 from ilcl_lite.harness import lower_rewards  # noqa: E402
 from ilcl_lite.metrics import evaluate  # noqa: E402
 from ilcl_lite.task_specs import get_task  # noqa: E402
+from ilcl_lite.course import show_recording  # noqa: E402
 from ilcl_lite.viz import log_trajectories  # noqa: E402
 
 if quick:
@@ -273,7 +274,8 @@ plt.show()
 # ## 5. A rerun recording
 # The demonstration and the straight insertion on the `step` timeline: the camera image (or, without
 # offscreen rendering, the planar outlines), the peg angle and both contact distances with their
-# thresholds. Open it with `rerun runs/08_peg_in_shallow_hole.rrd`.
+# thresholds. Open it with `rerun runs/08_peg_in_shallow_hole.rrd` (inline below in JupyterLab with
+# `rerun-sdk[notebook]`); the static figure shows its prefix-robustness and automaton tracks.
 
 # %%
 runs_to_log = (("demo", demos.actions[i]), ("straight_insertion", neg.actions))
@@ -305,6 +307,8 @@ path = log_trajectories(
     images=np.array(images) if RENDER else None, step_lines=None if RENDER else outlines)
 print(f"wrote {path} ({', '.join(n for n, _ in runs_to_log)} as trajectories 0, 1): "
       f"{path.stat().st_size / 1e3:.0f} kB")
+fig = show_recording(path, states, phi, names=spec.feature_names,
+                     title="0: demo, 1: straight insertion")
 
 # %% [markdown]
 # ## Summary

@@ -1,5 +1,7 @@
 """The course structure of notebooks/ (no execution): unit cards, summaries, exercise/solution
-pairs, the students' copies of ``make student`` (``ilcl_lite.course``), COURSE.md."""
+pairs, the students' copies of ``make student`` (``ilcl_lite.course``), COURSE.md; and the
+course's run helpers: the ``class`` budget, packing and loading cached paper-budget runs (on a
+game of seconds), the static figure and inline viewer of a recording, output length."""
 
 from __future__ import annotations
 
@@ -10,7 +12,8 @@ import jupytext
 import nbformat
 import pytest
 
-from ilcl_lite.course import CARD_FIELDS, exercise_pairs, main, student_copy, write_student
+from ilcl_lite.course import (CARD_FIELDS, exercise_pairs, main, output_lines, student_copy,
+                               write_student)
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.py"))
@@ -100,3 +103,209 @@ def test_course_md_lists_the_units_in_order_and_the_readme_links_it():
     assert all(i >= 0 for i in positions), "COURSE.md misses a notebook"
     assert positions == sorted(positions), "COURSE.md lists the units out of order"
     assert "(COURSE.md)" in (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+# ---------------------------------------------------------------------------------------------
+# The class budget, the cached paper-budget runs, recordings and output length
+
+TASK = "navigation-gt1"
+TINY = {"rounds": 1, "n_learner": 10, "n_eval": 10, "select_samples": 2,
+        "reward_only_steps": 200, "mining": {"n_random": 10, "max_generations": 1},
+        "crl": {"total_steps": 200, "learning_starts": 100, "num_envs": 4, "batch_size": 32},
+        "transfer_crl": {"total_steps": 200, "learning_starts": 100, "num_envs": 4,
+                         "batch_size": 32},
+        "transfer_variants": 1, "n_transfer_eval": 5}
+"""A game of seconds (one round of 200 env steps, one transfer of 200)."""
+
+
+def test_class_budget_lies_between_quick_and_paper_and_other_methods_name_theirs(capsys):
+    from ilcl_lite import cli
+    from ilcl_lite.baselines.icrl import PRESETS as ICRL_PRESETS
+    from ilcl_lite.baselines.icrl import ICRLConfig
+    from ilcl_lite.configs import make_config
+    from ilcl_lite.harness import BUDGETS
+    from ilcl_lite.ilcl import DELAY_PRESETS, PRESETS, ILCLConfig
+
+    assert BUDGETS == ("quick", "class", "paper")
+    q, c, p = (make_config(ILCLConfig, None, b, PRESETS) for b in BUDGETS)
+    for get in (lambda x: x.rounds, lambda x: x.n_learner, lambda x: x.n_eval,
+                lambda x: x.reward_only_steps, lambda x: x.crl.total_steps,
+                lambda x: x.transfer_crl.total_steps, lambda x: x.n_transfer_eval,
+                lambda x: x.mining.max_generations, lambda x: x.mining.n_random):
+        assert get(q) < get(c) < get(p)
+    assert q.transfer_variants < c.transfer_variants and p.transfer_variants is None
+    assert make_config(ILCLConfig, None, "class", DELAY_PRESETS).crl.delay
+    assert cli.default_out(TASK, 0, "class").as_posix() == f"runs/class/{TASK}/0"
+    assert cli.default_out(TASK, 0, "paper").as_posix() == f"runs/{TASK}/0"
+    with pytest.raises(ValueError, match=r"budget 'class' is not a budget of ICRLConfig "
+                                         r"\(it has: quick, paper\)"):
+        make_config(ICRLConfig, None, "class", ICRL_PRESETS)
+    assert cli.main(["learn", "--method", "icrl", "--task", TASK, "--budget", "class"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "error: --budget class: method 'icrl' has the budgets quick, paper"]
+
+
+@pytest.fixture(scope="module")
+def tiny_paper_run(tmp_path_factory):
+    """A finished one-round game at the paper budget with :data:`TINY` overrides, transferred
+    to one test environment: ``(run folder, result)``."""
+    from ilcl_lite.ilcl import learn
+
+    run = tmp_path_factory.mktemp("tiny") / "run"
+    result = learn(TASK, budget="paper", seed=0, config=TINY, out_dir=run, progress=False)
+    result.transfer(out_dir=run, progress=False)
+    return run, result
+
+
+def _as_paper(run, tmp_path):
+    """A copy of ``run`` whose run.json records no overrides (as a run at the bare preset)."""
+    import json
+    import shutil
+
+    copy_ = tmp_path / "as_paper"
+    shutil.copytree(run, copy_)
+    meta = json.loads((copy_ / "run.json").read_text())
+    meta.pop("overrides")
+    (copy_ / "run.json").write_text(json.dumps(meta))
+    return copy_, meta
+
+
+def test_pack_refuses_runs_that_are_not_finished_paper_budget_runs(tiny_paper_run, tmp_path,
+                                                                   monkeypatch):
+    import json
+    import shutil
+
+    from ilcl_lite import course
+
+    run, _ = tiny_paper_run
+    root = tmp_path / "cached"
+    with pytest.raises(ValueError, match=r"overrides the paper budget \(--set rounds=1 "):
+        course.pack(run, TASK, root)
+    bare, meta = _as_paper(run, tmp_path)
+    with pytest.raises(ValueError, match=r"config differs from the paper budget in "
+                                         r"crl\.batch_size, .*n_eval"):
+        course.pack(bare, TASK, root)
+    monkeypatch.setattr(course, "_paper_config_json", lambda: meta["config"])
+    with pytest.raises(ValueError, match=r"a run of task 'navigation-gt1', not 'wiping'"):
+        course.pack(bare, "wiping", root)
+    quick = tmp_path / "quick"
+    shutil.copytree(bare, quick)
+    (quick / "run.json").write_text(json.dumps({**meta, "budget": "quick"}))
+    with pytest.raises(ValueError, match=r"at the 'quick' budget, not 'paper'"):
+        course.pack(quick, TASK, root)
+    shutil.rmtree(quick / "transfer")
+    (quick / "run.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=r"not finished: no transfer record"):
+        course.pack(quick, TASK, root)
+    (quick / "round_1" / "round.json").unlink()
+    with pytest.raises(ValueError, match=r"not finished: .* has only 1 of 2 rounds"):
+        course.pack(quick, TASK, root)
+    with pytest.raises(ValueError, match="no run.json"):
+        course.pack(tmp_path, TASK, root)
+    assert not root.exists() or not any(root.iterdir())          # nothing half-written
+
+
+def test_pack_ships_the_small_files_and_cached_run_loads_them(tiny_paper_run, tmp_path,
+                                                              monkeypatch, capsys):
+    import json
+
+    from ilcl_lite import course
+
+    run, result = tiny_paper_run
+    bare, meta = _as_paper(run, tmp_path)
+    (bare / "big.rrd").write_bytes(b"x" * 1000)                 # not one of the small files
+    monkeypatch.setattr(course, "_paper_config_json", lambda: meta["config"])
+    root = tmp_path / "cached"
+    assert course.cached_run(TASK, root) is None
+    assert course.cached_dir(TASK) == course.CACHED_ROOT / TASK
+    monkeypatch.setenv("ILCL_LITE_CACHED", str(root))
+    assert course.cached_dir(TASK) == root / TASK
+    assert course.main(["pack", str(bare), "--task", TASK, "--root", str(root)]) == 0
+    assert capsys.readouterr().out.startswith(f"packed {bare} into {root / TASK}: 9 files")
+    folder = root / TASK
+    shipped = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
+    assert shipped == ["pack.json", "round_0/policy.pt", "round_0/round.json",
+                       "round_0/samples.npz", "round_1/policy.pt", "round_1/round.json",
+                       "round_1/samples.npz", "run.json", "transfer/test_0.json",
+                       "transfer/test_0.pt"]
+    info = json.loads((folder / "pack.json").read_text())
+    assert info["command"] == f"python -m ilcl_lite learn --task {TASK} --budget paper --seed 0"
+    assert info["commit"] and info["transfer_envs"] == 1 and info["test_envs"] == 10
+    assert info["wall_s"] > 0 and info["formula"] == result.constraint
+
+    loaded = course.cached_run(TASK, root)
+    assert [h["formula"] for h in loaded.history] == [h["formula"] for h in result.history]
+    assert loaded.selected == result.selected and loaded.extra["cached"]["folder"] == str(folder)
+    record = json.loads((run / "transfer" / "test_0.json").read_text())
+    assert list(loaded.transfer_result["per_env"]) == [0]
+    assert loaded.transfer_result["mean"].vr == record["VR"]
+
+    shown = course.lesson_run(TASK, quick=False, cached=True, root=root)
+    assert shown.source == "cached" and shown.budget == "paper" and shown.folder == folder
+    assert "showing the cached paper-budget run (seed 0" in capsys.readouterr().out
+
+    (folder / "transfer" / "test_0.pt").unlink()                # a damaged cache is loud
+    with pytest.raises(ValueError, match="has no policy test_0.pt"):
+        course.cached_run(TASK, root)
+
+
+def test_lesson_run_without_a_cached_run_trains_the_class_budget(tmp_path, monkeypatch, capsys):
+    from ilcl_lite import course, ilcl
+
+    calls = []
+    monkeypatch.setattr(ilcl, "learn", lambda task, **kw: calls.append(kw) or "a result")
+    shown = course.lesson_run(TASK, quick=False, cached=True, root=tmp_path)
+    assert (shown.source, shown.budget, calls[0]["budget"]) == ("live", "class", "class")
+    assert shown.folder.as_posix() == f"runs/class/{TASK}/0"
+    out = capsys.readouterr().out
+    assert f"no cached paper-budget run of {TASK} is shipped" in out
+    assert "training live at the 'class' budget instead" in out
+    assert course.lesson_run(TASK, quick=True, cached=True, root=tmp_path).budget == "quick"
+    assert course.lesson_run(TASK, quick=False, cached=False, root=tmp_path).budget == "paper"
+    assert [c["budget"] for c in calls] == ["class", "quick", "paper"]
+
+
+def test_show_recording_draws_the_tracks_and_embeds_the_viewer_only_when_asked(
+        tmp_path, monkeypatch, capsys):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import numpy as np
+    import rerun.notebook
+
+    from ilcl_lite import course
+    from ilcl_lite.logic import parse
+    from ilcl_lite.viz import log_trajectories
+
+    phi = parse("F s0 > 0.5")
+    states = np.zeros((3, 6, 2))
+    states[0, 4:, 0] = 1.0                                       # only trajectory 0 satisfies
+    path = log_trajectories(tmp_path / "r.rrd", states, phi)
+    monkeypatch.setenv("ILCL_LITE_VIEWER", "0")
+    assert not course.viewer_inline()
+    fig = course.show_recording(path, states, phi, inline=None)
+    rho_ax, q_ax = fig.axes
+    colours = [line.get_color() for line in rho_ax.get_lines()[:3]]
+    assert colours == ["tab:green", "tab:red", "tab:red"] and len(q_ax.get_lines()) == 3
+    assert f"open it with `rerun {path}`" in capsys.readouterr().out
+
+    shown = []
+
+    class FakeViewer:
+        def __init__(self, recording, width, height):
+            shown.append(("init", type(recording).__name__))
+
+        def display(self):
+            shown.append(("display",))
+    monkeypatch.setattr(rerun.notebook, "Viewer", FakeViewer)
+    course.show_recording(path, states, phi, inline=True)
+    assert shown == [("init", "RecordingStream"), ("display",)]
+    assert "open it with" not in capsys.readouterr().out
+
+
+def test_output_lines_counts_every_progress_refresh():
+    md, code = nbformat.v4.new_markdown_cell, nbformat.v4.new_code_cell
+    cell = code("x")
+    cell.outputs = [nbformat.v4.new_output("stream", name="stderr", text="a\rb\rc\n"),
+                    nbformat.v4.new_output("execute_result", data={"text/plain": "1\n2"})]
+    assert output_lines(_nb(md("# t\nmore"), cell)) == 5

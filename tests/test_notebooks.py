@@ -17,6 +17,10 @@ The course's exercises (``ilcl_lite.course``): each ``solution`` cell computes i
 asserts on it, so this run tests every solution; the test also checks that every solution cell
 ran and that a notebook's solutions together stay within ``SOLUTION_BUDGET_S`` (papermill's
 per-cell durations), which keeps ``make test`` inside its time limit.
+
+Outputs stay short: an executed notebook holds at most ``MAX_OUTPUT_LINES`` lines of text
+(``ilcl_lite.course.output_lines``; each text refresh of a progress bar counts), so a run leaves
+no thousand-line trail of bars; ``ILCL_LITE_VIEWER=0`` keeps the inline rerun viewer out.
 """
 
 from __future__ import annotations
@@ -30,10 +34,13 @@ import papermill as pm
 import pytest
 from jupyter_client.kernelspec import KernelSpecManager, NoSuchKernel
 
+from ilcl_lite.course import output_lines
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((REPO_ROOT / "notebooks").glob("*.py"))
 CELL_TIMEOUT_S = 600
 SOLUTION_BUDGET_S = 30.0
+MAX_OUTPUT_LINES = 200
 KERNEL = "ilcl_lite"
 
 
@@ -52,6 +59,7 @@ def _kernel_name() -> str:
 @pytest.mark.parametrize("source", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_runs_quick(source: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv("MPLBACKEND", raising=False)
+    monkeypatch.setenv("ILCL_LITE_VIEWER", "0")
     kernel = _kernel_name()
     nb = jupytext.read(source)
     # As `jupytext --set-kernel` does for `make notebook`; papermill needs the language to inject.
@@ -69,8 +77,10 @@ def test_notebook_runs_quick(source: Path, tmp_path: Path, monkeypatch: pytest.M
         execution_timeout=CELL_TIMEOUT_S,
         progress_bar=False,
     )
-    solutions = [c for c in nbformat.read(executed, as_version=4).cells
-                 if "solution" in c.metadata.get("tags", [])]
+    out = nbformat.read(executed, as_version=4)
+    lines = output_lines(out)
+    assert lines <= MAX_OUTPUT_LINES, f"{source.stem}: its outputs hold {lines} lines of text"
+    solutions = [c for c in out.cells if "solution" in c.metadata.get("tags", [])]
     assert solutions and all(c.execution_count is not None for c in solutions)
     seconds = sum(c.metadata.get("papermill", {}).get("duration") or 0.0 for c in solutions)
     assert seconds < SOLUTION_BUDGET_S, f"{source.stem}: solution cells took {seconds:.1f} s"

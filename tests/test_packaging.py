@@ -1,5 +1,6 @@
 """Packaging: the gymnasium ids register on ``import ilcl_lite`` (cheaply), the wheel and sdist
-carry the demonstrations and an installed wheel loads them, damaged demo files raise clearly."""
+carry the demonstrations and the cached paper-budget runs (``ilcl_lite/data/cached/``), an
+installed wheel loads the demonstrations, damaged demo files raise clearly."""
 
 import json
 import os
@@ -108,10 +109,20 @@ def _pip_wheel(source: Path, dist: Path) -> Path:
     return wheel
 
 
-def _shipped(wheel: Path) -> dict[str, bytes]:
-    """The demo files in a wheel: name -> bytes."""
+def _shipped(wheel: Path, prefix: str = "ilcl_lite/data/shipped/") -> dict[str, bytes]:
+    """The files under ``prefix`` in a wheel (default: the demos): name -> bytes."""
     with zipfile.ZipFile(wheel) as zf:
-        return {n: zf.read(n) for n in zf.namelist() if n.startswith("ilcl_lite/data/shipped/")}
+        return {n: zf.read(n) for n in zf.namelist() if n.startswith(prefix)}
+
+
+CACHED = "ilcl_lite/data/cached/"
+
+
+def _cached_files() -> dict[str, bytes]:
+    """The cached-run files of the checkout: wheel name -> bytes (at least the README)."""
+    root = REPO / CACHED
+    return {(CACHED + p.relative_to(root).as_posix()): p.read_bytes()
+            for p in sorted(root.rglob("*")) if p.is_file() and "__pycache__" not in p.parts}
 
 
 def _fresh_venv(root: Path) -> Path:
@@ -140,6 +151,9 @@ def test_wheel_and_sdist_carry_the_demos_and_the_installed_wheel_loads_them(tmp_
     expected = {f"ilcl_lite/data/shipped/{t}/{f}": (REPO / "data" / t / f).read_bytes()
                 for t in TASKS for f in FILES}
     assert _shipped(wheel) == expected
+    cached = _cached_files()
+    assert CACHED + "README.md" in cached
+    assert _shipped(wheel, CACHED) == cached
 
     (tmp_path / "sdist").mkdir()
     _run([sys.executable, "-c", "import sys; from setuptools import build_meta as b; "
@@ -148,7 +162,9 @@ def test_wheel_and_sdist_carry_the_demos_and_the_installed_wheel_loads_them(tmp_
     with tarfile.open(sdist) as tf:
         members = {m.name.partition("/")[2] for m in tf.getmembers()}
     assert {f"data/{t}/{f}" for t in TASKS for f in FILES} | {"setup.py", "MANIFEST.in"} <= members
-    assert _shipped(_pip_wheel(sdist, tmp_path / "sdist")) == expected
+    assert set(cached) <= members
+    from_sdist = _pip_wheel(sdist, tmp_path / "sdist")
+    assert _shipped(from_sdist) == expected and _shipped(from_sdist, CACHED) == cached
 
     venv = tmp_path / "venv"
     python = _fresh_venv(venv)
