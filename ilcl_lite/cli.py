@@ -6,6 +6,10 @@
     python -m ilcl_lite learn --env-id ID --demos FILE.npz --features NAME ... [--task NAME]
                               [--gt FORMULA] [...]
     python -m ilcl_lite evaluate DIR [--n 1000] [--split train|test] [--variant K]
+    python -m ilcl_lite study --tasks all --methods all --seeds 0 1 2 --budget paper
+                              [--backend local|ray] [--workers 2] [--address auto]
+                              [--out runs/study] [--dry-run] [--set [METHOD:]KEY=VALUE ...]
+    python -m ilcl_lite study collect [--out runs/study] [--results-dir benchmarks/results]
 
 ``learn`` writes ``DIR/result.json`` (the learned formula as parseable text with the env's
 feature names, its unicode form, VR / REW / TR per round and after transfer), figures
@@ -33,6 +37,10 @@ observation is the named features, demonstrations in a ``.npz`` of ``states`` (N
 ``--gt`` an optional ground truth, ``--task`` the name (default from the id).  The task is
 registered for this process (``ilcl_lite.register_task``); without GT VR / TR print "n/a", it
 has no test environments (no transfer).
+
+``study`` runs every (task, method, seed) of Fig. 5 / Fig. 6 as the run folder ``learn``
+writes, under ``--out`` (resumable: finished cells are loaded), and ``study collect`` writes
+``fig5.md`` / ``.json`` / ``.png`` and ``fig6.png`` from them (``ilcl_lite.study``).
 
 ``evaluate`` rebuilds an ILCL run from its rounds and rescores the selected policy under GT
 (train split by default), writing ``DIR/evaluation.json``.
@@ -398,6 +406,31 @@ def _evaluate(args) -> int:
     return 0
 
 
+def _study(args, argv) -> int:
+    """``study`` / ``study collect``: ``ilcl_lite.study`` with the flags parsed here."""
+    from .study import StudyError, collect, parse_names, study
+
+    command = "python -m ilcl_lite " + shlex.join(sys.argv[1:] if argv is None else argv)
+    try:
+        if args.action == "collect":
+            out = args.out or ("runs/quick/study" if args.budget == "quick" else "runs/study")
+            collect(out, args.results_dir, command=command)
+            return 0
+        if args.budget is None:
+            return _error("--budget: give the budget of the study's cells (quick or paper)")
+        from .methods import METHODS
+
+        tasks = parse_names(args.tasks, list(TASKS), "--tasks")
+        methods = parse_names(args.methods, list(METHODS), "--methods")
+        failed = study(tasks, methods, args.seeds, args.budget, out=args.out,
+                       backend=args.backend, workers=args.workers, address=args.address,
+                       sets=args.set, dry_run=args.dry_run, command=command,
+                       progress=not args.quiet)
+    except StudyError as e:
+        return _error(str(e))
+    return 1 if failed else 0
+
+
 def main(argv=None) -> int:
     from .methods import METHODS
 
@@ -438,7 +471,33 @@ def main(argv=None) -> int:
     ep.add_argument("--n", type=int, default=1000, help="episodes")
     ep.add_argument("--split", default="train", choices=("train", "test"))
     ep.add_argument("--variant", type=int, help="test environment (default 0 on the test split)")
+    sp = sub.add_parser("study", help="Fig. 5 / Fig. 6: every method on every task (run or "
+                                      "collect)")
+    sp.add_argument("action", nargs="?", default="run", choices=("run", "collect"),
+                    help="run the cells (default) or collect the figures from them")
+    sp.add_argument("--tasks", default="all", help="comma-separated task names or all")
+    sp.add_argument("--methods", default="all", help="comma-separated method names or all")
+    sp.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    sp.add_argument("--budget", choices=BUDGETS,
+                    help="budget preset of every cell (required to run; collect: picks the "
+                         "default --out)")
+    sp.add_argument("--backend", default="local", choices=("local", "ray"))
+    sp.add_argument("--workers", type=int, default=1,
+                    help="local: processes at a time; ray without --address: its CPUs")
+    sp.add_argument("--address", help="ray: a running cluster's address, or auto")
+    sp.add_argument("--out", help="root of the cells' run folders (default runs/study, "
+                                  "runs/quick/study at the quick budget)")
+    sp.add_argument("--dry-run", action="store_true",
+                    help="print the plan and the estimated core-hours, run nothing")
+    sp.add_argument("--set", action="append", default=[], metavar="[METHOD:]KEY=VALUE",
+                    help="override a config field of every planned method that has it (or of "
+                         "METHOD only); passed to its learn --set")
+    sp.add_argument("--results-dir", default="benchmarks/results",
+                    help="collect: where fig5.md/.json/.png and fig6.png go")
+    sp.add_argument("--quiet", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
+    if args.command == "study":
+        return _study(args, argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         return _learn(args) if args.command == "learn" else _evaluate(args)
