@@ -428,6 +428,10 @@ def _study(args, argv) -> int:
                        progress=not args.quiet)
     except StudyError as e:
         return _error(str(e))
+    except KeyboardInterrupt:
+        print("\ninterrupted: the finished cells and rounds are on disk; the same command "
+              "continues the study", file=sys.stderr)
+        return 130
     return 1 if failed else 0
 
 

@@ -354,7 +354,18 @@ def _local(jobs: list[Job], workers: int):
                              max_tasks_per_child=1) as pool:
         futures = {pool.submit(run_job, job): job for job in jobs}
         for f in as_completed(futures):
-            yield futures[f], f.result()
+            try:
+                outcome = f.result()
+            except Exception as e:              # the worker died (killed, out of memory)
+                outcome = _crashed(e)
+            yield futures[f], outcome
+
+
+def _crashed(e: BaseException) -> dict:
+    """The outcome of a job whose process or Ray task died."""
+    why = (str(e).strip().splitlines() or [""])[0]
+    return {"rc": 1, "seconds": math.nan, "cpu_seconds": None,
+            "error": f"{type(e).__name__}: {why}"}
 
 
 def _ray(jobs: list[Job], workers: int, address: str | None):
@@ -374,7 +385,11 @@ def _ray(jobs: list[Job], workers: int, address: str | None):
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
-                yield pending.pop(ref), ray.get(ref)
+                try:
+                    outcome = ray.get(ref)
+                except Exception as e:          # ray.exceptions.RayError: the task died
+                    outcome = _crashed(e)
+                yield pending.pop(ref), outcome
     finally:
         if started:
             ray.shutdown()
@@ -630,6 +645,8 @@ def study(tasks: Sequence[str], methods: Sequence[str], seeds: Sequence[int], bu
     bar = tqdm(total=len(cells) - n_done, desc="study cells", unit="cell", disable=not progress)
     try:
         for job, outcome in run_jobs(jobs, backend, workers, address):
+            if outcome["rc"] == 130:              # learn was interrupted (Ctrl-C)
+                raise KeyboardInterrupt
             if outcome["rc"]:
                 failed += 1
                 bar.write(f"{job.task} / {job.method} / seeds {' '.join(map(str, job.seeds))}:"

@@ -78,6 +78,50 @@ demos = load_demos(TASK)
 SCENES = [int(s) for s in demos.seeds[:3]]      # reset seeds of three demonstrations
 
 # %% [markdown]
+# ## 0. The study: every method on every task (Fig. 5 / Fig. 6)
+# The paper's comparison comes from one command, `python -m ilcl_lite study --tasks all
+# --methods all --seeds 0 1 2 --budget paper` (hours per cell: it is run once and its results
+# are committed), and `python -m ilcl_lite study collect`, which writes
+# `benchmarks/results/fig5.{md,json,png}` and `fig6.png`. This cell reads those results; the
+# sections after it train live, on one task and one seed, at this notebook's budget.
+
+# %%
+import json
+from pathlib import Path
+
+FIG5 = Path("benchmarks/results/fig5.json")
+
+
+def fmt(x, spec):
+    return "  –  " if x is None else format(x, spec)
+
+
+if FIG5.exists():
+    fig5 = json.loads(FIG5.read_text())
+    print(f"study results: {fig5['command']} at {fig5['commit']}, {fig5['written']}")
+    for task, by_method in fig5["tasks"].items():
+        print(f"\n{task}: {'method':<12s} {'seeds':>5s}  train VR %  REW    test VR %  REW"
+              f"   budget")
+        for method, e in by_method.items():
+            tr, te = e["train"], e["test"]
+            print(f"{'':{len(task) + 2}s}{method:<12s} {e['seeds']:5d}  {fmt(tr['vr'], '8.1f')}  "
+                  f"{fmt(tr['rew'], '.2f')}  {fmt(te['vr'], '8.1f')}  {fmt(te['rew'], '.2f')}  "
+                  f"{e['budget']}")
+    claims = fig5["claims"]
+    print("\nthe paper's claims: " + ", ".join(
+        f"{sum(c['status'] == k for c in claims)} {k}" for k in ("PASS", "MISS", "NOT RUN"))
+          + " (benchmarks/results/fig5.md lists them)")
+    for c in claims:
+        if c["status"] == "MISS":
+            print(f"  MISS {c['claim']} ({c['task']}, {c['split']}): {c['detail']}")
+else:
+    print(f"{FIG5} is not there yet: the paper-budget study has not been run and committed, "
+          f"so this notebook shows no Fig. 5 numbers.")
+print(f"Live below: {', '.join(methods)}, ILCL, Option-GAIL and Hier-AIRL on {TASK}, seed "
+      f"{seed}, at the {budget} budget ({n_eval} evaluation episodes"
+      + ("; quick=True: barely trained, a demonstration of the pipeline)" if quick else ")"))
+
+# %% [markdown]
 # ## 1. Learn with each baseline
 # `learn(task, budget, seed)` is the common interface of every method (`ilcl_lite.harness`): it
 # returns the policy trained under the learned constraint, the train-split metrics and
@@ -267,7 +311,9 @@ for name, res in hier.items():
 #   memory, which a state cost does not have, so it must err one way or the other.
 # - Option-GAIL and Hier-AIRL get memory from options instead of logic; whether an option switch
 #   lines up with "green reached" is what the segmentation figures show.
-# - The paper-budget numbers of the baselines are in `benchmarks/results/baselines_navigation.md`.
+# - The paper-budget numbers of the baselines on navigation are in
+#   `benchmarks/results/baselines_navigation.md`; every method on every task, train and test
+#   (Fig. 5 / 6), in `benchmarks/results/fig5.md` once the study is run (section 0).
 #
 # ## Exercises
 

@@ -236,6 +236,20 @@ def test_a_failed_job_is_reported_and_the_study_goes_on(tmp_path, monkeypatch, c
     assert f"{NAV} / tcl / seed 1:" in out and "1 failed" in out
 
 
+def test_an_interrupted_job_stops_the_study(tmp_path, monkeypatch, capsys):
+    calls = []
+
+    def run_job(job):                    # learn returns 130 after Ctrl-C
+        calls.append(job.seeds)
+        return {"rc": 130, "seconds": 0.1, "error": ""}
+    monkeypatch.setattr(study, "run_job", run_job)
+    code = cli.main(["study", "--budget", "quick", "--tasks", NAV, "--methods", "tcl",
+                     "--seeds", "0", "1", "--out", str(tmp_path), "--quiet"])
+    assert code == 130 and calls == [(0,)]
+    assert "the same command continues the study" in capsys.readouterr().err
+    assert json.loads((tmp_path / "study.json").read_text())["calls"][-1]["jobs"] == 2
+
+
 def test_run_job_deletes_a_baselines_stale_transfer_records(tmp_path, monkeypatch):
     _, (job,) = study.plan([NAV], ["tcl"], [0], "quick", tmp_path)
     stale = job.root / "0" / "transfer"
