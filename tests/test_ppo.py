@@ -185,3 +185,26 @@ def test_flat_adam_anneals_like_setting_the_group_lr():
             opt.step()
     for p, q in zip(a1.parameters(), a2.parameters()):
         assert torch.allclose(p, q, atol=1e-7)
+
+
+def test_flat_adam_gradients_written_into_its_buffer():
+    """Gradients written into ``grad_views`` (a hand-written backward) and set as ``.grad``
+    step the parameters bitwise as autograd's gathered ones, grad clipping included."""
+    x = torch.randn(16, 3)
+    (a1, b1), (a2, b2) = _two_nets(), _two_nets()
+    gather = FlatAdam([(list(a1.parameters()), 1e-2), (list(b1.parameters()), 3e-3)],
+                      weight_decay=1e-3, eps=1e-5)
+    inplace = FlatAdam([(list(a2.parameters()), 1e-2), (list(b2.parameters()), 3e-3)],
+                       weight_decay=1e-3, eps=1e-5)
+    start = inplace.flat.clone()
+    for _ in range(5):
+        for a, b, opt in ((a1, b1, gather), (a2, b2, inplace)):
+            opt.zero_grad()
+            (5.0 * a(x).square().sum() + b(x).sum()).backward()
+        for p, view in zip(inplace.params, inplace.grad_views):
+            view.copy_(p.grad)
+            p.grad = view
+        gather.step(max_grad_norm=0.5)
+        inplace.step(max_grad_norm=0.5)
+    assert torch.equal(gather.flat, inplace.flat) and torch.equal(gather.v, inplace.v)
+    assert not torch.allclose(inplace.flat, start)                    # it did train

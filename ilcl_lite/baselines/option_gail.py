@@ -213,9 +213,18 @@ class OptionDiscriminator(nn.Module):
     def backprop(self, inp: torch.Tensor, head: torch.Tensor,
                  target: torch.Tensor) -> torch.Tensor:
         """The BCE of one minibatch (inputs (B, f+m), heads (B,), labels (B,)) with the
-        gradients of the network's parameters set by hand: the MLP's backward pass written
-        out (ReLU mask, head scatter), what ``loss.backward()`` computes at a fraction of
-        autograd's per-op overhead.  Returns the loss."""
+        gradients of the network's parameters set by hand; returns the loss."""
+        d = self._backprop(inp, head, target)
+        return F.binary_cross_entropy_with_logits(d, target)
+
+    @torch.no_grad()
+    def _backprop(self, inp: torch.Tensor, head: torch.Tensor,
+                  target: torch.Tensor) -> torch.Tensor:
+        """:meth:`backprop` without the loss: the MLP's backward pass written out (ReLU
+        mask as autograd's ``threshold_backward``, head scatter), what ``loss.backward()``
+        computes at a fraction of autograd's per-op overhead, the gradients written into
+        the optimiser's flat gradient buffer (``FlatAdam.grad_views``, set as the
+        ``.grad``).  Returns the logits (B,) of the heads."""
         layers = [layer for layer in self.net if isinstance(layer, nn.Linear)]
         acts, h = [inp], inp
         for i, lin in enumerate(layers):
@@ -224,15 +233,18 @@ class OptionDiscriminator(nn.Module):
                 h = h.relu_()
             acts.append(h)
         d = h.gather(1, head[:, None])[:, 0]
-        loss = F.binary_cross_entropy_with_logits(d, target)
         g = torch.zeros_like(h).scatter_(1, head[:, None],
                                          ((torch.sigmoid(d) - target) / len(d))[:, None])
+        views = iter(reversed(self.opt.grad_views))     # net.parameters(): W0, b0, W1, ...
         for i in range(len(layers) - 1, -1, -1):
             lin, a = layers[i], acts[i]
-            lin.weight.grad, lin.bias.grad = g.t() @ a, g.sum(0)
+            gb, gw = next(views), next(views)
+            torch.mm(g.t(), a, out=gw)
+            torch.sum(g, 0, out=gb)
+            lin.weight.grad, lin.bias.grad = gw, gb
             if i:
-                g = (g @ lin.weight).mul_(a > 0)
-        return loss
+                g = torch.ops.aten.threshold_backward(g @ lin.weight, a, 0)
+        return d
 
     def update(self, sample: Transitions, expert: Transitions, net: OptionPolicy,
                gen: torch.Generator) -> float:
@@ -243,7 +255,7 @@ class OptionDiscriminator(nn.Module):
         s, e = self.columns(sample, net), self.columns(expert, net)
         n_s, n_e = len(s[0]), len(e[0])
         by_hand = type(self).loss is OptionDiscriminator.loss
-        loss = torch.zeros(())
+        loss, last = torch.zeros(()), None
         self.train()
         for _ in range(self.cfg.disc_epochs):
             for idx in torch.randperm(n_s, generator=gen).split(self.cfg.disc_minibatch):
@@ -253,14 +265,16 @@ class OptionDiscriminator(nn.Module):
                     inp, head = (torch.cat([a, b]) for a, b in zip(mb_s, mb_e))
                     target = torch.cat([torch.ones(len(idx)), torch.zeros(len(j))])
                 for _ in range(self.cfg.disc_inner_steps):
-                    if by_hand:
-                        loss = self.backprop(inp, head, target)
+                    if by_hand:                         # the loss of the last step only
+                        last = self._backprop(inp, head, target), target
                     else:
                         loss = self.loss(mb_s, mb_e)
                         self.opt.zero_grad()
                         loss.backward()
                     self.opt.step()
         self.eval()
+        if by_hand and last is not None:
+            loss = F.binary_cross_entropy_with_logits(*last)
         return float(loss.detach())
 
     @torch.no_grad()

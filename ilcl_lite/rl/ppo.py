@@ -406,6 +406,11 @@ class FlatAdam:
         self.m, self.v = torch.zeros_like(self.flat), torch.zeros_like(self.flat)
         self.t = torch.zeros(())
         self.lr_scale = 1.0
+        # a (P,) gradient buffer: a hand-written backward pass that writes into grad_views and
+        # sets them as the parameters' .grad saves step() the gather
+        self.grad = torch.zeros_like(self.flat)
+        self.grad_views = [v.view_as(p) for p, v in zip(self.params,
+                                                         self.grad.split(self.sizes))]
 
     def zero_grad(self) -> None:
         for p in self.params:
@@ -414,6 +419,13 @@ class FlatAdam:
     @torch.no_grad()
     def step(self, max_grad_norm: float | None = None) -> None:
         grads = [p.grad for p in self.params]
+        if all(g is v for g, v in zip(grads, self.grad_views)):
+            g = self.grad                                 # written in place: no gather
+            if max_grad_norm is not None:
+                norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
+                g.mul_((max_grad_norm / (norm + 1e-6)).clamp_(max=1.0))
+            self._adam(g)
+            return
         skipped = []                # torch.optim leaves a parameter without a gradient alone
         if any(g is None for g in grads):
             for i, p in enumerate(self.params):
@@ -427,14 +439,18 @@ class FlatAdam:
         if max_grad_norm is not None:                   # nn.utils.clip_grad_norm_'s order
             norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
             g.mul_((max_grad_norm / (norm + 1e-6)).clamp_(max=1.0))
+        self._adam(g)
+        for sl, p0, m0, v0 in skipped:
+            self.flat[sl], self.m[sl], self.v[sl] = p0, m0, v0
+
+    def _adam(self, g: torch.Tensor) -> None:
+        """One fused Adam step of every segment on the flat gradient g (P,)."""
         self.t += 1
         for lr, a, b in self.segments:
             torch._fused_adam_([self.flat[a:b]], [g[a:b]], [self.m[a:b]], [self.v[a:b]], [],
                                [self.t], amsgrad=False, lr=lr * self.lr_scale,
                                beta1=self.beta1, beta2=self.beta2,
                                weight_decay=self.weight_decay, eps=self.eps, maximize=False)
-        for sl, p0, m0, v0 in skipped:
-            self.flat[sl], self.m[sl], self.v[sl] = p0, m0, v0
 
 
 def _transition_map(fn, states, actions, rewards=None) -> np.ndarray:
