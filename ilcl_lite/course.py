@@ -378,6 +378,10 @@ def lesson_run(task: str, *, quick: bool, cached: bool = True, budget: str | Non
 # Rerun recordings and notebook outputs
 
 
+_SHOWN: list = []
+"""The (recording, viewer) pairs :func:`show_recording` embedded in this kernel."""
+
+
 def viewer_inline() -> bool:
     """Whether :func:`show_recording` embeds the rerun viewer: inside a Jupyter kernel, with
     ``rerun-sdk[notebook]`` installed, and ``$ILCL_LITE_VIEWER`` not ``0`` (papermill runs of
@@ -406,7 +410,7 @@ def show_recording(path, states, phi=None, *, names=None, inline: bool | None = 
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from .logic import prefix_robustness, pretty, to_dfa
+    from .logic import prefix_robustness, to_dfa, to_text
 
     batch = np.asarray(states, dtype=float)
     batch = batch[None] if batch.ndim == 2 else batch
@@ -431,7 +435,7 @@ def show_recording(path, states, phi=None, *, names=None, inline: bool | None = 
         for j, ax in enumerate(axes):
             ax.plot(steps, batch[:, :, j].T, lw=1)
             ax.set(xlabel="step t", ylabel=(names[j] if names else f"feature {j}"))
-    label = title or (pretty(phi, names) if phi is not None else str(path))
+    label = title or (to_text(phi, names) if phi is not None else str(path))
     fig.suptitle(f"{Path(path).name}: {label} (green: satisfied, red: violated)"
                  if phi is not None else f"{Path(path).name}", fontsize=9)
     fig.tight_layout()
@@ -442,8 +446,10 @@ def show_recording(path, states, phi=None, *, names=None, inline: bool | None = 
 
         rec = rr.RecordingStream("ilcl_lite_notebook", recording_id=str(path))
         viewer = Viewer(recording=rec, width=width, height=height)
-        rec.log_file_from_path(Path(path))
         viewer.display()
+        rec.log_file_from_path(Path(path))
+        rec.flush(timeout_sec=30.0)
+        _SHOWN.append((rec, viewer))          # the viewer streams from rec: keep both alive
     else:
         print(f"recording {path}: open it with `rerun {path}` (inline in JupyterLab with "
               f"rerun-sdk[notebook] installed)")

@@ -98,7 +98,7 @@ for v, m in enumerate(zero_shot):
 # %%
 if run.source == "cached":
     tr = result.transfer_result
-    print(f"the {run.label}'s transfers:")
+    print(f"transfers shipped with the {run.label}:")
 else:
     tr = result.transfer(out_dir=run_dir, progress=not quick)
 for v, m in tr["per_env"].items():

@@ -297,10 +297,19 @@ def test_show_recording_draws_the_tracks_and_embeds_the_viewer_only_when_asked(
 
         def display(self):
             shown.append(("display",))
-    monkeypatch.setattr(rerun.notebook, "Viewer", FakeViewer)
-    course.show_recording(path, states, phi, inline=True)
+    with monkeypatch.context() as m:
+        m.setattr(rerun.notebook, "Viewer", FakeViewer)
+        course.show_recording(path, states, phi, inline=True)
     assert shown == [("init", "RecordingStream"), ("display",)]
     assert "open it with" not in capsys.readouterr().out
+    if rerun.notebook.HAS_NOTEBOOK:                  # rerun-sdk[notebook]: the real widget
+        import rerun_notebook
+
+        sent = []
+        monkeypatch.setattr(rerun_notebook.Viewer, "send_rrd",
+                            lambda self, data: sent.append(len(data)))
+        course.show_recording(path, states, phi, inline=True)
+        assert sum(sent) > 0                         # the recording reached the viewer
 
 
 def test_output_lines_counts_every_progress_refresh():
