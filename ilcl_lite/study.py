@@ -376,7 +376,12 @@ def _ray(jobs: list[Job], workers: int, address: str | None):
     started = not ray.is_initialized()
     if started:
         if address:
-            ray.init(address=address, log_to_driver=False)
+            try:
+                ray.init(address=address, log_to_driver=False)
+            except (ConnectionError, RuntimeError, ValueError) as e:
+                why = (str(e).strip().splitlines() or [type(e).__name__])[0]
+                raise StudyError("--address", f"cannot join the Ray cluster at {address!r} "
+                                              f"({why})") from None
         else:
             ray.init(num_cpus=workers, log_to_driver=False, include_dashboard=False)
     try:
@@ -627,7 +632,7 @@ def study(tasks: Sequence[str], methods: Sequence[str], seeds: Sequence[int], bu
                  + (f"  ~{est[0]:.2f} core-h ({est[1]})" if est else ""))
     for j in jobs:
         print_fn(f"  job ({j.cpus} cpu): {j.command}")
-    print_fn(f"estimated {hours:.2f} core-hours for the {len(cells) - n_done} cells to run "
+    print_fn(f"estimated {hours:.3g} core-hours for the {len(cells) - n_done} cells to run "
              f"(core-seconds per trained env step x the cells' trained steps); wall ~ "
              f"core-hours / {workers} worker(s) when the jobs are balanced")
     for m in ("option-gail", "hier-airl"):
@@ -641,7 +646,7 @@ def study(tasks: Sequence[str], methods: Sequence[str], seeds: Sequence[int], bu
         return 0
     command = command or "python -m ilcl_lite study"
     t0, started = time.perf_counter(), _now()
-    failed = 0
+    failed = finished = 0
     bar = tqdm(total=len(cells) - n_done, desc="study cells", unit="cell", disable=not progress)
     try:
         for job, outcome in run_jobs(jobs, backend, workers, address):
@@ -667,6 +672,7 @@ def study(tasks: Sequence[str], methods: Sequence[str], seeds: Sequence[int], bu
                                      for x in job.seeds)}
 
             _record(out, update)
+            finished += 1
             for s in job.seeds:
                 bar.write(cell_line(job.root / str(s), job.task, job.method, s))
                 bar.update(1)
@@ -675,7 +681,8 @@ def study(tasks: Sequence[str], methods: Sequence[str], seeds: Sequence[int], bu
         wall = time.perf_counter() - t0
         _record(out, lambda d: d["calls"].append(
             {"command": command, "commit": commit(), "started": started,
-             "wall_s": round(wall, 1), "jobs": len(jobs), "failed": failed}))
+             "wall_s": round(wall, 1), "jobs": len(jobs), "finished": finished,
+             "failed": failed}))
     print_fn(f"study: {len(jobs) - failed} of {len(jobs)} job(s) finished in {wall / 60:.1f} min"
              + (f"; {failed} failed (see their logs)" if failed else "")
              + f"; python -m ilcl_lite study collect --out {out} writes the figures")
@@ -813,6 +820,8 @@ def render(tasks: dict, claims: list[dict], meta: dict) -> str:
         lines += ["The cells were run by " + "; ".join(
             f"`{c}` at {', '.join(sorted(v['commits']))} (wall {v['wall_s'] / 3600:.2f} h)"
             for c, v in meta["runs"].items()) + ".", ""]
+    lines += ["`make bench` runs the study and this collect at the paper budget as "
+              "`benchmarks/study.py`.", ""]
     lines += ["VR % / REW / TR: mean ± std over the seeds (population std). Train: the "
               "policy of the run on the train split (ILCL: the Eq. (13) selection); test: the "
               "mean over the test environments of a fresh policy trained under the learned "
@@ -856,6 +865,10 @@ def _bars(ax, groups, series, values, errors, colors=None, hatches=None):
     ax.set_xticks(np.arange(len(groups)), groups, rotation=30, ha="right", fontsize=7)
 
 
+PNG_METADATA = {"Software": "python -m ilcl_lite study collect (benchmarks/study.py)"}
+"""Written into fig5.png / fig6.png: the command (and benchmark script) that made them."""
+
+
 def figures(tasks: dict, results_dir: Path) -> tuple[Path, Path]:
     """fig5.png (a row per task; VR / REW / TR; methods side by side, train solid and test
     hatched, error bars the std over seeds) and fig6.png (ILCL vs ILCL-Delay mean VR per
@@ -883,7 +896,7 @@ def figures(tasks: dict, results_dir: Path) -> tuple[Path, Path]:
             if r == 0 and c == 0:
                 ax.legend(fontsize=7)
     p5 = results_dir / "fig5.png"
-    fig.savefig(p5, dpi=120)
+    fig.savefig(p5, dpi=120, metadata=PNG_METADATA)
     plt.close(fig)
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), layout="constrained")
     for ax, split in zip(axes, ("train", "test")):
@@ -895,7 +908,7 @@ def figures(tasks: dict, results_dir: Path) -> tuple[Path, Path]:
         ax.set(title=f"{split}: mean VR %", ylim=(0, 105))
         ax.legend(fontsize=7)
     p6 = results_dir / "fig6.png"
-    fig.savefig(p6, dpi=120)
+    fig.savefig(p6, dpi=120, metadata=PNG_METADATA)
     plt.close(fig)
     return p5, p6
 
@@ -932,6 +945,7 @@ def collect(out=None, results_dir="benchmarks/results", command: str | None = No
             "runs": runs}
     p5, p6 = figures(tasks, results_dir)
     data = {**{k: v for k, v in meta.items() if k != "runs"},
+            "bench_script": "benchmarks/study.py",     # what `make bench` runs of the study
             "runs": {c: {"commits": sorted(v["commits"]), "wall_s": v["wall_s"]}
                      for c, v in runs.items()},
             "tasks": tasks, "claims": claims}

@@ -247,7 +247,23 @@ def test_an_interrupted_job_stops_the_study(tmp_path, monkeypatch, capsys):
                      "--seeds", "0", "1", "--out", str(tmp_path), "--quiet"])
     assert code == 130 and calls == [(0,)]
     assert "the same command continues the study" in capsys.readouterr().err
-    assert json.loads((tmp_path / "study.json").read_text())["calls"][-1]["jobs"] == 2
+    call = json.loads((tmp_path / "study.json").read_text())["calls"][-1]
+    assert call["jobs"] == 2 and call["finished"] == 0
+
+
+def test_an_unreachable_ray_cluster_names_address(tmp_path, monkeypatch, capsys):
+    ray = pytest.importorskip("ray", reason="Ray is the cluster extra (pip install .[cluster])")
+
+    def init(**kwargs):
+        raise ConnectionError("Could not find any running Ray instance.")
+    monkeypatch.setattr(ray, "init", init)
+    line = _error_line(capsys, "--budget", "quick", "--tasks", NAV, "--methods", "tcl",
+                       "--seeds", "0", "--backend", "ray", "--address", "auto", "--out",
+                       str(tmp_path), "--quiet")
+    assert line == ("error: --address: cannot join the Ray cluster at 'auto' (Could not find "
+                    "any running Ray instance.)")
+    call = json.loads((tmp_path / "study.json").read_text())["calls"][-1]
+    assert call["finished"] == 0 and call["jobs"] == 1
 
 
 def test_run_job_deletes_a_baselines_stale_transfer_records(tmp_path, monkeypatch):
@@ -284,6 +300,7 @@ def test_collect_schema_and_claims(tmp_path, capsys):
     assert d["tasks"][NAV]["hier-airl"]["budget"] == "quick (total_steps=1000, fresh_steps=1000)"
     assert "icrl" not in d["tasks"]["wiping"]
     assert d["commit"] and d["command"].startswith("python -m ilcl_lite study collect")
+    assert d["bench_script"] == "benchmarks/study.py"
     got = {(c["claim"], c["task"], c["split"]): (c["status"], c["detail"]) for c in d["claims"]}
     low = "ILCL has the lowest VR of the Fig. 5 methods"
     assert got[(low, NAV, "train")] == ("MISS", "ILCL 5.0% vs the lowest baseline hier-airl "
@@ -303,8 +320,10 @@ def test_collect_schema_and_claims(tmp_path, capsys):
     assert "- **MISS** ILCL has the lowest VR of the Fig. 5 methods — navigation-gt1, train: " \
            "ILCL 5.0% vs the lowest baseline hier-airl 3.0% (+2.0 points)" in md
     assert "| ilcl | quick | 2 | 5.0 ± 1.0 |" in md
+    assert "`benchmarks/study.py`" in md                           # test_bench_order's rule
     for name in ("fig5.png", "fig6.png"):
         assert (res / name).stat().st_size > 1000
+        assert b"benchmarks/study.py" in (res / name).read_bytes()  # in the PNG's metadata
     assert "PASS" in capsys.readouterr().out
 
 
@@ -346,3 +365,16 @@ def test_two_tiny_cells_through_a_local_ray(tmp_path, capsys):
     meta = json.loads((study.cell_folder(tmp_path, NAV, "ilcl-delay", 0) / "run.json")
                       .read_text())
     assert meta["config"]["crl"]["delay"] is True
+
+
+def test_the_bench_script_runs_the_study_then_collects(load_benchmark, monkeypatch):
+    bench = load_benchmark("study", "bench_study")
+    calls = []
+    monkeypatch.setattr(bench, "cli", lambda argv: calls.append(argv) or 1)  # a job failed
+    assert bench.main(["--tasks", "peg", "--methods", "tcl", "--seeds", "0"]) == 1
+    assert calls == [["study", "--budget", "paper", "--workers", "2", "--tasks", "peg",
+                      "--methods", "tcl", "--seeds", "0"],
+                     ["study", "collect", "--out", "runs/study"]]     # what finished is kept
+    calls.clear()
+    assert bench.main(["--budget", "quick", "--set", "tcl:total_steps=10"]) == 1
+    assert len(calls) == 1 and calls[0][-2:] == ["--set", "tcl:total_steps=10"]  # no collect
