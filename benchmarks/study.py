@@ -23,6 +23,7 @@ from ilcl_lite.cli import main as cli
 NEEDS: list[str] = []
 WRITES: list[str] = ["benchmarks/results/fig5.md", "benchmarks/results/fig5.json",
                      "benchmarks/results/fig5.png", "benchmarks/results/fig6.png",
+                     "benchmarks/results/fig5_curves.png",
                      "runs/study/<task>/<method>/<seed>/"]
 
 

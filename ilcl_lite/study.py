@@ -35,8 +35,9 @@ One idea: :func:`plan` the cells, :func:`run_jobs` them on a backend, :func:`col
   commands and the estimated core-hours (:func:`estimate`).
 - ``<out>/study.json`` records per finished cell the command, commit and seconds of the job
   that finished it, and every call's command, commit and wall time; :func:`collect` writes
-  ``fig5.md`` (tables and the paper's claims checked one by one), ``fig5.json``, ``fig5.png``
-  and ``fig6.png`` from the run folders into ``--results-dir``.
+  ``fig5.md`` (tables and the paper's claims checked one by one), ``fig5.json``, ``fig5.png``,
+  ``fig6.png`` and ``fig5_curves.png`` (the option baselines' learning curves) from the run
+  folders into ``--results-dir``.
 """
 
 from __future__ import annotations
@@ -67,6 +68,10 @@ __all__ = ["StudyError", "Cell", "Job", "FIG5_METHODS", "RATES", "parse_names", 
 FIG5_METHODS = ("ilcl", "icrl", "tcl", "mticl", "option-gail", "hier-airl")
 """The methods of Fig. 5, in the paper's order (ILCL-Delay is Fig. 6's ablation)."""
 BASELINES = FIG5_METHODS[1:]
+OPTION_METHODS = ("option-gail", "hier-airl")
+"""The baselines whose budget the issue sets by time (the paper's, or what fits 2 h a seed)."""
+CURVE_POINTS = 200
+"""Points per seed of a learning curve kept in fig5.json (and drawn)."""
 CLAIM_VR = 85.9
 """The paper's floor of the baselines' test VR (%): every one exceeds it but Hier-AIRL on
 wiping."""
@@ -635,7 +640,7 @@ def study(tasks: Sequence[str], methods: Sequence[str], seeds: Sequence[int], bu
     print_fn(f"estimated {hours:.3g} core-hours for the {len(cells) - n_done} cells to run "
              f"(core-seconds per trained env step x the cells' trained steps); wall ~ "
              f"core-hours / {workers} worker(s) when the jobs are balanced")
-    for m in ("option-gail", "hier-airl"):
+    for m in OPTION_METHODS:
         fits = fitting_steps(per, m, budget, per_method.get(m) or {})
         if fits:
             print_fn(f"note: {m} needs up to {fits[0]:.1f} core-h per seed at this budget, "
@@ -722,12 +727,16 @@ def gather(out) -> dict:
                     continue
                 d = found.setdefault(task, {}).setdefault(
                     method, {"seeds": [], "budgets": [], "train": [], "test": [],
-                             "seconds": []})
+                             "seconds": [], "curves": []})
                 d["seeds"].append(int(folder.name))
                 d["budgets"].append(_budget_label(meta))
                 d["train"].append(res.get("metrics", {}).get("train"))
                 d["test"].append((res.get("transfer") or {}).get("mean"))
                 d["seconds"].append(cell_seconds(folder) or 0.0)
+                d["curves"].append([(float(h["step"]), float(h["env_return"]))
+                                    for h in res.get("history", [])
+                                    if isinstance(h, dict) and h.get("step") is not None
+                                    and h.get("env_return") is not None])
     return found
 
 
@@ -743,8 +752,32 @@ def summarise(found: dict) -> dict:
                 entry[split] = {k: v[0] for k, v in stats.items()}
                 entry[f"{split}_std"] = {k: v[1] for k, v in stats.items()}
             entry["core_hours"] = sum(d["seconds"]) / 3600
+            if method in OPTION_METHODS:
+                entry["curves"] = {str(s): _thin(c) for s, c in zip(d["seeds"], d["curves"])}
+                entry["late_gain"] = late_gain(d["curves"])
             tasks.setdefault(task, {})[method] = entry
     return tasks
+
+
+def _thin(curve: list, most: int = CURVE_POINTS) -> list:
+    """Every k-th point of a curve (and its last), at most ``most`` + 1 points."""
+    k = max(1, -(-len(curve) // most))
+    return curve[::k] + ([curve[-1]] if curve and (len(curve) - 1) % k else [])
+
+
+def late_gain(curves: list[list[tuple[float, float]]]) -> float | None:
+    """How far a learning curve still climbs at its end: the mean over seeds of (mean return
+    of the curve's last fifth of iterations - that of the fifth before) / |the latter|; near 0
+    is a plateau.  None without curves of at least 10 points."""
+    gains = []
+    for c in curves:
+        if len(c) < 10:
+            continue
+        r = np.array([y for _, y in c])
+        k = len(r) // 5
+        last, before = r[-k:].mean(), r[-2 * k:-k].mean()
+        gains.append((last - before) / max(abs(before), 1e-9))
+    return float(np.mean(gains)) if gains else None
 
 
 def check_claims(tasks: dict) -> list[dict]:
@@ -848,7 +881,19 @@ def render(tasks: dict, claims: list[dict], meta: dict) -> str:
               f"passes).", ""]
     lines += [f"- **{c['status']}** {c['claim']} — {c['task']}, {c['split']}: {c['detail']}"
               for c in claims]
-    lines += ["", "![Fig. 5](fig5.png)", "", "![Fig. 6](fig6.png)", ""]
+    gains = [(t, m, e["late_gain"]) for t, by in tasks.items() for m, e in by.items()
+             if m in OPTION_METHODS]
+    if gains:
+        lines += ["", "## Option-GAIL and Hier-AIRL: did the budget reach the plateau?", "",
+                  "Learning curves in `fig5_curves.png` (the env return of the training "
+                  "episodes over env steps, per seed). Late gain: the mean return of the last "
+                  "fifth of iterations against the fifth before it (mean over seeds; near 0: a "
+                  "plateau).", ""]
+        lines += [f"- {t}, {m} ({tasks[t][m]['budget']}): late gain "
+                  + ("n/a (under 10 iterations)" if g is None else f"{g:+.1%}")
+                  for t, m, g in gains]
+    lines += ["", "![Fig. 5](fig5.png)", "", "![Fig. 6](fig6.png)", "",
+              "![learning curves](fig5_curves.png)", ""]
     return "\n".join(lines)
 
 
@@ -910,6 +955,24 @@ def figures(tasks: dict, results_dir: Path) -> tuple[Path, Path]:
     p6 = results_dir / "fig6.png"
     fig.savefig(p6, dpi=120, metadata=PNG_METADATA)
     plt.close(fig)
+    fig, axes = plt.subplots(1, len(names), figsize=(3.6 * len(names), 2.8), squeeze=False,
+                             layout="constrained")
+    for ax, task in zip(axes[0], names):
+        for m, color in zip(OPTION_METHODS, ("tab:purple", "tab:brown")):
+            for i, c in enumerate(((tasks.get(task, {}).get(m) or {}).get("curves") or {})
+                                  .values()):
+                if c:
+                    x, y = zip(*c)
+                    ax.plot(x, y, color=color, lw=1, alpha=0.8, label=m if i == 0 else None)
+        ax.set(title=task, xlabel="env steps", ylabel="env return (training)")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "no Option-GAIL / Hier-AIRL cell", ha="center",
+                    transform=ax.transAxes, fontsize=8)
+    pc = results_dir / "fig5_curves.png"
+    fig.savefig(pc, dpi=120, metadata=PNG_METADATA)
+    plt.close(fig)
     return p5, p6
 
 
@@ -953,6 +1016,7 @@ def collect(out=None, results_dir="benchmarks/results", command: str | None = No
     (results_dir / "fig5.json").write_text(json.dumps(data, indent=2) + "\n")
     for c in claims:
         print_fn(f"{c['status']:<7} {c['claim']} — {c['task']}, {c['split']}: {c['detail']}")
-    print_fn(f"wrote {results_dir / 'fig5.md'}, fig5.json, {p5.name}, {p6.name} from "
+    print_fn(f"wrote {results_dir / 'fig5.md'}, fig5.json, {p5.name}, {p6.name}, "
+             f"fig5_curves.png from "
              f"{meta['n_cells']} cells in {time.perf_counter() - t0:.1f}s")
     return data

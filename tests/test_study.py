@@ -35,7 +35,7 @@ def _m(vr, rew=0.9, tr=0.01, n=50):
 
 def _cell(out: Path, task: str, method: str, seed: int, train_vr: float, test_vr: float,
           budget: str = "quick", overrides: dict | None = None, seconds: float = 60.0,
-          transfer: bool = True) -> Path:
+          transfer: bool = True, history: list | None = None) -> Path:
     """A finished cell as ``learn`` leaves it: run.json, result.json (train metrics, history
     with the rounds' seconds, the transfer mean) and one transfer record."""
     folder = study.cell_folder(out, task, method, seed)
@@ -45,7 +45,8 @@ def _cell(out: Path, task: str, method: str, seed: int, train_vr: float, test_vr
     (folder / "run.json").write_text(json.dumps(meta))
     res = {"method": method, "task": task, "seed": seed, "budget": budget,
            "wall_time": seconds, "metrics": {"train": _m(train_vr)},
-           "history": [{"round": 0, "seconds": seconds / 2}, {"round": 1, "seconds": seconds / 2}]}
+           "history": history or [{"round": 0, "seconds": seconds / 2},
+                                  {"round": 1, "seconds": seconds / 2}]}
     if transfer:
         res["transfer"] = {"per_env": {"0": _m(test_vr)}, "mean": _m(test_vr)}
         (folder / "transfer").mkdir()
@@ -286,7 +287,9 @@ def test_collect_schema_and_claims(tmp_path, capsys):
         _cell(out, NAV, "ilcl-delay", s, 50.0, 100.0)
         _cell(out, NAV, "icrl", s, 40.0, 90.0)
         _cell(out, NAV, "hier-airl", s, 3.0, 80.0,
-              overrides={"total_steps": 1000, "fresh_steps": 1000})
+              overrides={"total_steps": 1000, "fresh_steps": 1000},
+              history=[{"step": 100 * (i + 1), "env_return": 1.0 + (i >= 8) * (1 + s)}
+                       for i in range(10)])                     # late gain +100% / +200%
         _cell(out, "wiping", "ilcl", s, 30.0, 30.0)
         _cell(out, "wiping", "ilcl-delay", s, 20.0, 40.0)
         _cell(out, "wiping", "hier-airl", s, 50.0, 50.0)
@@ -321,10 +324,27 @@ def test_collect_schema_and_claims(tmp_path, capsys):
            "ILCL 5.0% vs the lowest baseline hier-airl 3.0% (+2.0 points)" in md
     assert "| ilcl | quick | 2 | 5.0 ± 1.0 |" in md
     assert "`benchmarks/study.py`" in md                           # test_bench_order's rule
-    for name in ("fig5.png", "fig6.png"):
+    assert d["tasks"][NAV]["hier-airl"]["late_gain"] == pytest.approx(1.5)
+    assert d["tasks"][NAV]["hier-airl"]["curves"]["1"][-1] == [1000.0, 3.0]
+    assert "- navigation-gt1, hier-airl (quick (total_steps=1000, fresh_steps=1000)): late " \
+           "gain +150.0%" in md
+    for name in ("fig5.png", "fig6.png", "fig5_curves.png"):
         assert (res / name).stat().st_size > 1000
         assert b"benchmarks/study.py" in (res / name).read_bytes()  # in the PNG's metadata
     assert "PASS" in capsys.readouterr().out
+
+
+def test_late_gain_is_the_climb_of_the_last_fifth():
+    flat = [(i, 5.0) for i in range(10)]
+    rising = [(i, 1.0 if i < 8 else 3.0) for i in range(10)]
+    assert study.late_gain([flat]) == 0.0
+    assert study.late_gain([rising]) == pytest.approx(2.0)
+    assert study.late_gain([flat, rising]) == pytest.approx(1.0)
+    assert study.late_gain([flat[:9]]) is None
+    long = [(i, float(i)) for i in range(1001)]
+    thin = study._thin(long)
+    assert len(thin) <= 202 and thin[0] == (0, 0.0) and thin[-1] == (1000, 1000.0)
+    assert study._thin(flat) == flat
 
 
 # -- real runs --------------------------------------------------------------------------------
