@@ -989,6 +989,12 @@ def collect(out=None, results_dir="benchmarks/results", command: str | None = No
     if not found:
         raise StudyError("--out", f"{out} holds no finished cell (<task>/<method>/<seed>/ with "
                                   f"result.json); run the study first")
+    quick = sorted({f"{t}/{m}" for t, by in found.items() for m, d in by.items()
+                    if any(b.startswith("quick") for b in d["budgets"])})
+    if quick and Path(results_dir).resolve() == Path("benchmarks/results").resolve():
+        raise StudyError("--results-dir", f"{out} holds quick-budget cells ({', '.join(quick)});"
+                                          f" benchmarks/results is for the paper study's "
+                                          f"results: give another --results-dir")
     tasks = summarise(found)
     claims = check_claims(tasks)
     log = _read(_log_path(out)) or {}

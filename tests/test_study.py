@@ -334,6 +334,16 @@ def test_collect_schema_and_claims(tmp_path, capsys):
     assert "PASS" in capsys.readouterr().out
 
 
+def test_quick_cells_never_go_to_benchmarks_results(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)                  # benchmarks/results relative to the cwd
+    _cell(tmp_path / "runs", NAV, "tcl", 0, 1.0, 2.0)
+    line = _error_line(capsys, "collect", "--out", "runs")
+    assert line == (f"error: --results-dir: runs holds quick-budget cells ({NAV}/tcl); "
+                    f"benchmarks/results is for the paper study's results: give another "
+                    f"--results-dir")
+    assert not (tmp_path / "benchmarks").exists()
+
+
 def test_late_gain_is_the_climb_of_the_last_fifth():
     flat = [(i, 5.0) for i in range(10)]
     rising = [(i, 1.0 if i < 8 else 3.0) for i in range(10)]
