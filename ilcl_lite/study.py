@@ -232,9 +232,10 @@ def cell_status(folder: Path, task: str, method: str, seed: int, budget: str,
     if meta is not None:
         held = {k: meta.get(k) for k in want}
         held_over = meta.get("overrides") or {}
-        if held != want or held_over != (overrides or {}):
+        now_over = json.loads(json.dumps(overrides or {}))          # tuples as run.json's lists
+        if held != want or held_over != now_over:
             diff = sorted(k for k in want if held[k] != want[k]) + (
-                ["--set overrides"] if held_over != (overrides or {}) else [])
+                ["--set overrides"] if held_over != now_over else [])
             raise StudyError("--out", f"{folder} holds a run of other settings "
                                       f"({', '.join(diff)}); use another --out or the "
                                       f"settings it was started with")
@@ -252,7 +253,8 @@ def cell_status(folder: Path, task: str, method: str, seed: int, budget: str,
 
 def job_cpus(method: str, budget: str, overrides: dict) -> int:
     """The cores a job of ``method`` uses: the torch threads of its config (ILCL: Logic-CRL's
-    ``crl.torch_threads``; baselines: ``ppo.torch_threads``), 1 if unset; what Ray reserves."""
+    ``crl.torch_threads``; baselines: ``ppo.torch_threads``); what Ray reserves.  Every
+    shipped config sets 1; None (torch's default: every core) counts as 1 too."""
     from .configs import make_config
 
     cls, presets = get_config(method)

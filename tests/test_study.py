@@ -106,6 +106,12 @@ def test_partial_and_done_cells(tmp_path):
     assert [c.status for c in cells] == ["done", "partial", "todo"]
     assert cells[1].rounds == (1, 3)                               # quick: 2 rounds + pi_1
     assert [j.seeds for j in jobs] == [(1, 2)]                     # the done seed is left out
+    hidden = _cell(tmp_path, NAV, "mticl", 0, 1.0, 2.0, overrides={"ppo": {"hidden": [64, 64]}})
+    over = study.parse_sets(["mticl:ppo.hidden=[64, 64]"], ["mticl"], "quick")["mticl"]
+    assert over == {"ppo": {"hidden": (64, 64)}}                  # a tuple; run.json a list
+    assert study.cell_status(hidden, NAV, "mticl", 0, "quick", over).status == "done"
+    with pytest.raises(StudyError, match=r"^--out: .* other settings \(--set overrides\)"):
+        study.cell_status(hidden, NAV, "mticl", 0, "quick", {})
     no_transfer = _cell(tmp_path, NAV, "icrl", 0, 10.0, 20.0, transfer=False)
     assert study.cell_status(no_transfer, NAV, "icrl", 0, "quick", {}).status == "todo"
 
@@ -265,6 +271,16 @@ def test_an_unreachable_ray_cluster_names_address(tmp_path, monkeypatch, capsys)
                     "any running Ray instance.)")
     call = json.loads((tmp_path / "study.json").read_text())["calls"][-1]
     assert call["finished"] == 0 and call["jobs"] == 1
+
+
+def test_the_process_pool_runs_jobs_and_reports_their_error_lines(tmp_path):
+    jobs = [study.Job(NAV, "tcl", (s,), "quick", ("learn", "--task", NAV, "--method", "tcl",
+                                                  "--rounds", "3", "--out", str(tmp_path / str(s))),
+                      tmp_path / str(s), 1) for s in (0, 1)]
+    got = sorted(((job.seeds, o["rc"], o["error"]) for job, o in study.run_jobs(jobs, "local", 2)))
+    assert got == [((s,), 2, "error: --rounds: method 'tcl' plays no rounds of the game")
+                   for s in (0, 1)]                          # from each job's log, via spawn
+    assert all(job.log.read_text().startswith("# ") for job in jobs)
 
 
 def test_run_job_deletes_a_baselines_stale_transfer_records(tmp_path, monkeypatch):
