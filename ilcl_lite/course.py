@@ -188,8 +188,9 @@ def _transfer_result(records: dict[int, Path]) -> dict | None:
 def cached_run(task: str, root=None):
     """The shipped paper-budget ILCL run of ``task`` (an ``ILCLResult``: rounds, policies,
     ``transfer_result`` from the shipped records, ``extra["cached"]`` its ``pack.json`` plus
-    ``folder``), or None when no run of the task is shipped.  A damaged cached folder raises
-    (``harness.RunFolderError``) rather than passing for a missing one."""
+    ``folder`` and ``stale``: the run's demonstrations are not the shipped ones), or None when
+    no run of the task is shipped.  A damaged cached folder raises (``harness.RunFolderError``)
+    rather than passing for a missing one."""
     from .ilcl import load_result
 
     folder = cached_dir(task, root)
@@ -199,7 +200,11 @@ def cached_run(task: str, root=None):
     manifest = json.loads((folder / PACK_FILE).read_text())
     records = _transfer_records(folder, result.seed, result.config.n_transfer_eval)
     result.transfer_result = _transfer_result(records)
-    result.extra["cached"] = {**manifest, "folder": str(folder)}
+    from .data import load_demos
+
+    held = json.loads((folder / "run.json").read_text()).get("demos")
+    result.extra["cached"] = {**manifest, "folder": str(folder),
+                              "stale": held != load_demos(result.task).fingerprint()}
     return result
 
 
@@ -247,7 +252,8 @@ def pack(run_dir, task: str, root=None) -> Path:
     ``pack.json``; the folder.  A ValueError naming the problem if ``run_dir`` is not an ILCL run
     of ``task``, is not at the paper budget (another budget, ``--set`` overrides, a config that
     differs from the paper preset), is unfinished (a round or the transfer records missing) or
-    holds more than :data:`MAX_PACK_BYTES` of them."""
+    holds more than :data:`MAX_PACK_BYTES` of them, or was learned on other demonstrations than
+    the shipped ones."""
     from .harness import RunFolderError, n_test_envs, read_json, transfer_seconds
     from .ilcl import load_result
     from .task_specs import get_task
@@ -274,6 +280,12 @@ def pack(run_dir, task: str, root=None) -> Path:
     differ = _differences(meta.get("config") or {}, _paper_config_json())
     if differ:
         raise ValueError(f"{run}'s config differs from the paper budget in {', '.join(differ)}")
+    from .data import load_demos
+
+    shipped = load_demos(spec.name).fingerprint()
+    if meta.get("demos") != shipped:
+        raise ValueError(f"{run} was learned on other demonstrations (fingerprint "
+                         f"{meta.get('demos')}) than the shipped ones ({shipped}): learn it again")
     try:
         result = load_result(run)
     except RunFolderError as e:
@@ -337,8 +349,9 @@ class LessonRun(NamedTuple):
 
 def _cached_label(result) -> str:
     info = result.extra["cached"]
+    stale = "; learned on older demonstrations than the shipped ones" if info["stale"] else ""
     return (f"cached paper-budget run (seed {result.seed}, {info['wall_s'] / 60:.0f} min of "
-            f"training, packed at commit {info['commit']})")
+            f"training, packed at commit {info['commit']}{stale})")
 
 
 def lesson_run(task: str, *, quick: bool, cached: bool = True, budget: str | None = None,

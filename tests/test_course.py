@@ -197,6 +197,10 @@ def test_pack_refuses_runs_that_are_not_finished_paper_budget_runs(tiny_paper_ru
     (quick / "run.json").write_text(json.dumps(meta))
     with pytest.raises(ValueError, match=r"not finished: no transfer record"):
         course.pack(quick, TASK, root)
+    (quick / "run.json").write_text(json.dumps({**meta, "demos": "0" * 16}))
+    with pytest.raises(ValueError, match=r"learned on other demonstrations \(fingerprint 0+\)"):
+        course.pack(quick, TASK, root)
+    (quick / "run.json").write_text(json.dumps(meta))
     (quick / "round_1" / "round.json").unlink()
     with pytest.raises(ValueError, match=r"not finished: .* has only 1 of 2 rounds"):
         course.pack(quick, TASK, root)
@@ -236,6 +240,7 @@ def test_pack_ships_the_small_files_and_cached_run_loads_them(tiny_paper_run, tm
     loaded = course.cached_run(TASK, root)
     assert [h["formula"] for h in loaded.history] == [h["formula"] for h in result.history]
     assert loaded.selected == result.selected and loaded.extra["cached"]["folder"] == str(folder)
+    assert loaded.extra["cached"]["stale"] is False
     record = json.loads((run / "transfer" / "test_0.json").read_text())
     assert list(loaded.transfer_result["per_env"]) == [0]
     assert loaded.transfer_result["mean"].vr == record["VR"]
