@@ -413,7 +413,9 @@ def _study(args, argv) -> int:
     command = "python -m ilcl_lite " + shlex.join(sys.argv[1:] if argv is None else argv)
     try:
         if args.action == "collect":
-            out = args.out or ("runs/quick/study" if args.budget == "quick" else "runs/study")
+            from .study import default_study_out
+
+            out = args.out or default_study_out(args.budget or "paper")
             collect(out, args.results_dir, command=command)
             return 0
         if args.budget is None:
@@ -484,13 +486,13 @@ def main(argv=None) -> int:
     sp.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     sp.add_argument("--budget", choices=BUDGETS,
                     help="budget preset of every cell (required to run; collect: picks the "
-                         "default --out)")
+                         "default --out runs/[<budget>/]study)")
     sp.add_argument("--backend", default="local", choices=("local", "ray"))
     sp.add_argument("--workers", type=int, default=1,
                     help="local: processes at a time; ray without --address: its CPUs")
     sp.add_argument("--address", help="ray: a running cluster's address, or auto")
     sp.add_argument("--out", help="root of the cells' run folders (default runs/study, "
-                                  "runs/quick/study at the quick budget)")
+                                  "runs/<budget>/study below the paper budget)")
     sp.add_argument("--dry-run", action="store_true",
                     help="print the plan and the estimated core-hours, run nothing")
     sp.add_argument("--set", action="append", default=[], metavar="[METHOD:]KEY=VALUE",

@@ -163,8 +163,8 @@ def parse_sets(items: Iterable[str], methods: Sequence[str], budget: str) -> dic
 
 
 def default_study_out(budget: str) -> Path:
-    """``runs/study`` (paper) or ``runs/quick/study`` (quick), as ``learn``'s defaults."""
-    return Path("runs") / ("quick" if budget == "quick" else "") / "study"
+    """``runs/study`` (paper), else ``runs/<budget>/study``, as ``learn``'s defaults."""
+    return Path("runs") / ("" if budget == "paper" else budget) / "study"
 
 
 def cell_folder(out, task: str, method: str, seed: int) -> Path:
@@ -621,6 +621,13 @@ def study(tasks: Sequence[str], methods: Sequence[str], seeds: Sequence[int], bu
     check_backend(backend, address)
     if int(workers) < 1:
         raise StudyError("--workers", f"must be >= 1, got {workers}")
+    if budget not in BUDGETS:
+        raise StudyError("--budget", f"must be one of {', '.join(BUDGETS)}, got {budget!r}")
+    for m in methods:                      # a budget some method has no preset of (class)
+        try:
+            _config(m, budget, {})
+        except ValueError as e:
+            raise StudyError("--budget", f"{m}: {e}; leave {m} out of --methods") from None
     out = Path(out) if out is not None else default_study_out(budget)
     if backend == "ray":                  # Ray workers need not share this process's cwd
         out = out.resolve()
@@ -991,12 +998,13 @@ def collect(out=None, results_dir="benchmarks/results", command: str | None = No
     if not found:
         raise StudyError("--out", f"{out} holds no finished cell (<task>/<method>/<seed>/ with "
                                   f"result.json); run the study first")
-    quick = sorted({f"{t}/{m}" for t, by in found.items() for m, d in by.items()
-                    if any(b.startswith("quick") for b in d["budgets"])})
-    if quick and Path(results_dir).resolve() == Path("benchmarks/results").resolve():
-        raise StudyError("--results-dir", f"{out} holds quick-budget cells ({', '.join(quick)});"
-                                          f" benchmarks/results is for the paper study's "
-                                          f"results: give another --results-dir")
+    small = sorted({f"{t}/{m}" for t, by in found.items() for m, d in by.items()
+                    if any(not b.startswith("paper") for b in d["budgets"])})
+    if small and Path(results_dir).resolve() == Path("benchmarks/results").resolve():
+        raise StudyError("--results-dir", f"{out} holds cells below the paper budget "
+                                          f"({', '.join(small)}); benchmarks/results is for "
+                                          f"the paper study's results: give another "
+                                          f"--results-dir")
     tasks = summarise(found)
     claims = check_claims(tasks)
     log = _read(_log_path(out)) or {}

@@ -183,6 +183,9 @@ def test_bad_input_is_one_error_line_naming_the_flag(capsys, tmp_path, monkeypat
                        "--seeds", "0", *out)
     assert line.startswith(f"error: --out: {study.cell_folder(tmp_path, NAV, 'icrl', 0)} holds "
                            f"a run of other settings (budget)")
+    line = _error_line(capsys, "--budget", "class", "--methods", "ilcl,icrl", *out)
+    assert line == ("error: --budget: icrl: budget 'class' is not a budget of ICRLConfig (it "
+                    "has: quick, paper); leave icrl out of --methods")
     line = _error_line(capsys, "collect", "--out", str(tmp_path / "nothing"))
     assert line.startswith("error: --out:")
     monkeypatch.setattr(study.importlib.util, "find_spec", lambda name: None)
@@ -354,9 +357,9 @@ def test_quick_cells_never_go_to_benchmarks_results(tmp_path, monkeypatch, capsy
     monkeypatch.chdir(tmp_path)                  # benchmarks/results relative to the cwd
     _cell(tmp_path / "runs", NAV, "tcl", 0, 1.0, 2.0)
     line = _error_line(capsys, "collect", "--out", "runs")
-    assert line == (f"error: --results-dir: runs holds quick-budget cells ({NAV}/tcl); "
-                    f"benchmarks/results is for the paper study's results: give another "
-                    f"--results-dir")
+    assert line == (f"error: --results-dir: runs holds cells below the paper budget "
+                    f"({NAV}/tcl); benchmarks/results is for the paper study's results: give "
+                    f"another --results-dir")
     assert not (tmp_path / "benchmarks").exists()
 
 
