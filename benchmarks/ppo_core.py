@@ -16,7 +16,9 @@ and -- with ``--before REV`` -- the same code path as of commit ``REV`` (its ``r
 ``common.py`` over a copy of this checkout's package, so envs and data are the same), run in a
 child process interleaved with ours; the ratio after/before (target: >= 1000 env steps/s).
 Each rate also per CPU-second of the training process (``time.process_time``), which a loaded
-machine disturbs less.  The machine is shared: compare ratios, not absolute numbers.
+machine disturbs less.  The machine is shared: compare ratios, not absolute numbers.  Writes
+``benchmarks/results/ppo_core.md`` (the printed lines, the command, commit, wall time and the
+load average).
 
     python benchmarks/ppo_core.py [--steps 8000] [--repeats 3] [--option-steps 4000]
         [--before 97ffc23] [--skip-sb3] [--skip-options]
@@ -46,7 +48,8 @@ OPTION_FILES = ("ilcl_lite/rl/ppo.py", "ilcl_lite/rl/option_ppo.py", "ilcl_lite/
                 "ilcl_lite/baselines/common.py")
 # Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
 NEEDS: list[str] = []
-WRITES: list[str] = []
+WRITES: list[str] = ["benchmarks/results/ppo_core.md"]
+RESULTS = REPO / "benchmarks" / "results" / "ppo_core.md"
 
 
 def ours(steps: int) -> float:
@@ -125,8 +128,8 @@ def option_rate_child(root: Path, method: str, steps: int) -> tuple[float, float
     return float(rec["rate"]), float(rec["cpu_rate"])
 
 
-def part1(args) -> None:
-    print(f"PPO on {TASK}: {N_ENVS} envs, one episode each per update, {EPOCHS} epochs of "
+def part1(args, out) -> None:
+    out(f"PPO on {TASK}: {N_ENVS} envs, one episode each per update, {EPOCHS} epochs of "
           f"{MINIBATCHES} minibatches, {HIDDEN[0]}x{HIDDEN[1]}, 1 torch thread, {args.steps} "
           f"steps, best of {args.repeats}")
     rates: dict[str, list[float]] = {"ours": [], "SB3": []}
@@ -136,15 +139,15 @@ def part1(args) -> None:
             rates["SB3"].append(sb3(args.steps))
     for name, vals in rates.items():
         if vals:
-            print(f"  {name:5s} {max(vals):8.1f} env steps/s   (runs: "
+            out(f"  {name:5s} {max(vals):8.1f} env steps/s   (runs: "
                   f"{', '.join(f'{v:.0f}' for v in vals)})")
     if rates["SB3"]:
-        print(f"ours/SB3 = {max(rates['ours']) / max(rates['SB3']):.2f}x   (target >= 1.5x)")
+        out(f"ours/SB3 = {max(rates['ours']) / max(rates['SB3']):.2f}x   (target >= 1.5x)")
 
 
-def part2(args) -> None:
+def part2(args, out) -> None:
     root = None if args.before == "none" else before_tree(args.before)
-    print(f"option methods on {TASK} at the paper settings, {args.option_steps} env steps, "
+    out(f"option methods on {TASK} at the paper settings, {args.option_steps} env steps, "
           f"best of {args.repeats}" + ("" if root is None else f"; before = {args.before}"))
     try:
         for method in ("option-gail", "hier-airl"):
@@ -160,7 +163,7 @@ def part2(args) -> None:
                 old = tuple(max(r[i] for r in then) for i in (0, 1))
                 line += (f"   before {old[0]:7.1f} ({old[1]:6.1f} per CPU-s)   now/before = "
                          f"{best[0] / old[0]:.2f}x ({best[1] / old[1]:.2f}x per CPU-s)")
-            print(line + "   (target >= 1000)")
+            out(line + "   (target >= 1000)")
     finally:
         if root is not None:
             shutil.rmtree(root, ignore_errors=True)
@@ -188,12 +191,29 @@ def main() -> None:
     torch.set_num_threads(1)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
                             capture_output=True, text=True).stdout.strip()
-    print(f"python benchmarks/ppo_core.py {' '.join(sys.argv[1:])}  (commit {commit})")
+    cmd = "python benchmarks/ppo_core.py " + " ".join(sys.argv[1:])
+    lines: list[str] = []
+
+    def out(line: str) -> None:
+        print(line, flush=True)
+        lines.append(line)
+
+    load = " ".join(f"{x:.1f}" for x in os.getloadavg())
+    out(f"{cmd.strip()}  (commit {commit}; load average {load} on {os.cpu_count()} cores)")
     start = time.perf_counter()
-    part1(args)
+    part1(args, out)
     if not args.skip_options:
-        part2(args)
-    print(f"wall time {time.perf_counter() - start:.0f}s")
+        part2(args, out)
+    wall = time.perf_counter() - start
+    out(f"wall time {wall:.0f}s; load average after "
+        f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    RESULTS.write_text("\n".join([
+        "# PPO core speed: ours against SB3's PPO, and the option methods", "",
+        f"Written by `{cmd.strip()}` at commit {commit}, wall time {wall:.0f} s, on a shared "
+        f"{os.cpu_count()}-core machine (load average {load} at the start): compare ratios "
+        "measured in the same run, not absolute rates.", "",
+        "```", *lines, "```", ""]))
+    print(f"wrote {RESULTS}")
 
 
 if __name__ == "__main__":

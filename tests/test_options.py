@@ -157,3 +157,50 @@ def test_bad_inputs_raise():
         infer_options(pol, np.zeros((1, 4, 3)), np.zeros((1, 5, 2)))
     with pytest.raises(ValueError, match="log_trans must have shape"):
         viterbi(torch.zeros(1, 4, 2, 2), torch.zeros(1, 4, 2))
+
+
+@pytest.mark.parametrize("ent_coef_policy", [0.0, 0.05])
+def test_option_ppo_backprop_by_hand_is_autograd(ent_coef_policy):
+    """option-PPO's hand-written minibatch backward: autograd's gradients of the loss, with
+    ratios and values on both sides of their clips, a clamped log-std and clamped means."""
+    from ilcl_lite.rl.option_ppo import (OptionPPOConfig, minibatch_backprop, minibatch_loss)
+    from ilcl_lite.rl.ppo import FlatAdam
+
+    torch.manual_seed(0)
+    B, D, m, K = 48, 5, 2, 3
+    net = OptionPolicy(D, m, K, hidden=(16, 8))
+    with torch.no_grad():
+        net.log_std[0, 0] = 0.5                        # above the clamp: no gradient
+        net.log_std[1] = torch.tensor([-0.3, -1.0])
+        net.low.biases[-1][2, 0, 0] = 12.0             # option 2's first mean clamped at 10
+    opt = FlatAdam([(list(net.high.parameters()), 1e-3),
+                    (list(net.low.parameters()) + [net.log_std], 1e-3),
+                    (list(net.critic.parameters()), 1e-3)])
+    cfg = OptionPPOConfig(ent_coef_policy=ent_coef_policy, clip_coef=0.2)
+    ob, yb = torch.randn(B, D), torch.randn(B, m) * 2
+    cp, cb = torch.randint(K + 1, (B,)), torch.randint(K, (B,))
+    with torch.no_grad():
+        lt, lp_lo, v_c = net.ppo_terms(ob, cp, cb, yb)
+    pc = torch.softmax(torch.randn(B, K), -1)
+    lp = torch.stack([lt.gather(1, cb[:, None])[:, 0], lp_lo], 1)
+    old_lp = lp + 0.4 * torch.randn(B, 2)              # ratios inside and outside [0.8, 1.2]
+    ab, rb = torch.randn(B, 2), torch.randn(B, 2)
+    v = torch.stack([(v_c * pc).sum(-1), v_c.gather(1, cb[:, None])[:, 0]], 1)
+    old_v = v + 0.3 * torch.randn(B, 2)                # values inside and outside the clip
+    mb = (ob, yb, pc, old_lp, ab, old_v, rb, cp, cb)
+    ratio = (lp - old_lp).exp()
+    assert bool(((ratio < 0.8) | (ratio > 1.2)).any()) and bool(((ratio > 0.8) &
+                                                                 (ratio < 1.2)).any())
+    opt.zero_grad()
+    minibatch_loss(net, mb, cfg).backward()
+    ref = [p.grad.clone() for p in opt.params]
+    opt.zero_grad()
+    minibatch_backprop(net, opt, mb, cfg)
+    for p, g in zip(opt.params, ref):
+        assert p.grad is not None and p.grad.shape == g.shape
+        assert torch.allclose(p.grad, g, rtol=1e-5, atol=1e-7), (p.shape, (p.grad - g).abs().max())
+    # the clamps: no gradient beyond them, some elsewhere
+    assert float(net.log_std.grad[0, 0]) == 0.0 and float(net.log_std.grad[1].abs().min()) > 0
+    assert float(net.low.biases[-1].grad[2, 0, 0]) == 0.0
+    assert float(net.low.biases[-1].grad[2, 0, 1]) != 0.0
+    assert all(float(g.abs().sum()) > 0 for g in ref)

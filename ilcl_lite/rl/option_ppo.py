@@ -35,7 +35,9 @@ Choices where the codes are silent or that we changed, pinned here:
   levels' losses and take one backward and one Adam step (``FlatAdam``: ``Adam(fused=True)``
   on one flat buffer, a slice per learning rate; the levels share no parameters but the
   critic), kept across iterations -- half the cost on CPU.  The minibatch's three ensembles
-  run as one (``OptionPolicy.ppo_terms``), and both levels' GAE in one pass.
+  run as one (``OptionPolicy.ppo_terms``), and both levels' GAE in one pass.  The loss
+  (:func:`minibatch_loss`) is differentiated by hand (:func:`minibatch_backprop`, autograd's
+  gradients up to float rounding, written into ``FlatAdam``'s flat gradient buffer).
 - **Actions** in normalised units, env action ``scale * clip(y, -1, 1) + bias``; the log-density
   is that of the unclipped ``y``.
 - The reward PPO maximises comes from ``reward_fn(batch, policy) -> (N, T)``, called once per
@@ -57,7 +59,7 @@ import torch
 from tqdm.auto import tqdm
 
 from .episodes import Episodes
-from .options import OptionPolicy
+from .options import LOG_STD_BOUNDS, MEAN_BOUND, OptionPolicy
 from .ppo import FlatAdam, RunningNorm, _box, compute_gae
 from .rollout import ActionScaler, EpisodeRunner, make_vector_env, sampling_runner, torch_threads
 
@@ -259,6 +261,124 @@ def _clipped_losses(logp, old_logp, adv, v, old_v, ret, clip):
     return pg, vf
 
 
+def minibatch_loss(net: OptionPolicy, mb: tuple, cfg: OptionPPOConfig) -> torch.Tensor:
+    """The option-PPO loss of one minibatch (the definition; :func:`minibatch_backprop`
+    computes its gradients by hand).  ``mb = (obs (B, D), y (B, m), pi_H(. | s, c') (B, K),
+    old log-probs (B, 2), advantages (B, 2), old values (B, 2), returns (B, 2), c' (B,),
+    c (B,))``, the level columns H then L."""
+    ob, yb, pc, old_lp, ab, old_v, rb, cp, cb = mb
+    lt, lp_lo, v_c = net.ppo_terms(ob, cp, cb, yb)
+    # high level: pi_H(c | s, c') with A_H, value V_H = sum_c pi_H V(s, c);
+    # low level: pi_L(a | s, c) with A_L, value V_L = V(s, c)
+    lp = torch.stack([lt.gather(1, cb[:, None])[:, 0], lp_lo], 1)
+    v = torch.stack([(v_c * pc).sum(-1), v_c.gather(1, cb[:, None])[:, 0]], 1)
+    pg, vf = _clipped_losses(lp, old_lp, ab, v, old_v, rb, cfg.clip_coef)
+    ent = -(lt.exp() * lt).sum(-1)
+    loss = pg + cfg.vf_coef * vf - cfg.ent_coef_option * ent.mean()
+    if cfg.ent_coef_policy:
+        loss = loss - cfg.ent_coef_policy * net.action_entropy(cb).mean()
+    return loss
+
+
+def _pick(a: torch.Tensor, b: torch.Tensor, larger: bool) -> torch.Tensor:
+    """Autograd's share of ``a`` in ``torch.max(a, b)`` (``larger``) / ``torch.min``: 1 where
+    ``a`` wins, 1/2 on ties, 0 where ``b`` wins."""
+    win = a > b if larger else a < b
+    return win.to(a.dtype) + 0.5 * (a == b).to(a.dtype)
+
+
+@torch.no_grad()
+def minibatch_backprop(net: OptionPolicy, opt: FlatAdam, mb: tuple,
+                       cfg: OptionPPOConfig) -> None:
+    """The gradients of :func:`minibatch_loss` written by hand into ``opt``'s flat gradient
+    buffer (``FlatAdam.grad_views``, set as the parameters' ``.grad``): the forward pass of
+    ``OptionPolicy.ppo_terms`` then its backward written out, autograd's rules op for op
+    (ReLU's ``threshold_backward``, inclusive clamp masks, ties of ``min``/``max`` halved), at
+    a fraction of autograd's per-op overhead.  ``opt`` must be over ``net.high``, ``net.low``
+    + ``log_std`` and ``net.critic`` in that order (as :func:`train` builds it)."""
+    ob, yb, pc, old_lp, ab, old_v, rb, cp, cb = mb
+    B, clip = len(ob), cfg.clip_coef
+    nets = (net.high, net.low, net.critic)
+    sizes = [n.n for n in nets]
+    L = len(net.high.weights) - 1                                     # hidden layers
+    # forward (ppo_terms' ops)
+    hs = [ob.unsqueeze(0).expand(sum(sizes), -1, -1)]
+    ws = [torch.cat([n.weights[i] for n in nets]) for i in range(L)]
+    for i in range(L):
+        hs.append(torch.baddbmm(torch.cat([n.biases[i] for n in nets]), hs[i], ws[i]).relu_())
+    last = hs[L].split(sizes)
+    hi, lo, v = (torch.baddbmm(n.biases[-1], x, n.weights[-1]) for n, x in zip(nets, last))
+    rows = torch.arange(B)
+    lt = hi.transpose(0, 1)[rows, cp].log_softmax(-1)                # (B, K)
+    mean_raw = lo.transpose(0, 1)[rows, cb]                           # (B, m)
+    mean = mean_raw.clamp(-MEAN_BOUND, MEAN_BOUND)
+    ls_all = net.log_std.clamp(*LOG_STD_BOUNDS)
+    ls = ls_all[cb]
+    inv_std = torch.exp(-ls)
+    z = (yb - mean) * inv_std
+    lp_lo = (-0.5 * z.square() - ls - 0.5 * math.log(2 * math.pi)).sum(-1)
+    v_c = v[..., 0].T                                                 # (B, K)
+    lp = torch.stack([lt.gather(1, cb[:, None])[:, 0], lp_lo], 1)
+    val = torch.stack([(v_c * pc).sum(-1), v_c.gather(1, cb[:, None])[:, 0]], 1)
+    # the clipped losses' gradients in lp and val (B, 2)
+    adv = (ab - ab.mean(0)) / (ab.std(0) + 1e-8)
+    d = lp - old_lp
+    ratio = d.clamp_max(15.0).exp()
+    r_clip = ratio.clamp(1.0 - clip, 1.0 + clip)
+    s1 = _pick(adv * ratio, adv * r_clip, larger=False)
+    in_clip = ((ratio >= 1.0 - clip) & (ratio <= 1.0 + clip)).to(ratio.dtype)
+    g_ratio = -(adv / B) * (s1 + (1.0 - s1) * in_clip)
+    g_lp = g_ratio * ratio * (d <= 15.0).to(d.dtype)
+    dv = val - old_v
+    v_clip = old_v + dv.clamp(-clip, clip)
+    e1, e2 = val - rb, v_clip - rb
+    s2 = _pick(e1.square(), e2.square(), larger=True)
+    in_vclip = ((dv >= -clip) & (dv <= clip)).to(dv.dtype)
+    g_val = (cfg.vf_coef / B) * (s2 * 2.0 * e1 + (1.0 - s2) * 2.0 * e2 * in_vclip)
+    # high level: log_softmax rows (entropy bonus included), scattered to the rows c'
+    p = lt.exp()
+    g_lt = (cfg.ent_coef_option / B) * p * (lt + 1.0)
+    g_lt.scatter_add_(1, cb[:, None], g_lp[:, :1])
+    g_sel = g_lt - p * g_lt.sum(-1, keepdim=True)
+    g_hi = torch.zeros_like(hi)
+    g_hi.transpose(0, 1)[rows, cp] = g_sel
+    # low level: the Gaussian of option c
+    g_lo = torch.zeros_like(lo)
+    mean_mask = ((mean_raw >= -MEAN_BOUND) & (mean_raw <= MEAN_BOUND)).to(z.dtype)
+    g_lo.transpose(0, 1)[rows, cb] = g_lp[:, 1:] * z * inv_std * mean_mask
+    g_ls = g_lp[:, 1:] * (z.square() - 1.0)
+    if cfg.ent_coef_policy:
+        g_ls = g_ls - cfg.ent_coef_policy / B
+    lo_s, hi_s = LOG_STD_BOUNDS
+    std_mask = ((net.log_std >= lo_s) & (net.log_std <= hi_s)).to(z.dtype)
+    g_log_std = torch.zeros_like(ls_all).index_add_(0, cb, g_ls) * std_mask
+    # critic: V_H = sum_c pi_H V(s, c), V_L = V(s, c)
+    g_vc = g_val[:, :1] * pc
+    g_vc.scatter_add_(1, cb[:, None], g_val[:, 1:])
+    g_v = g_vc.T[..., None]
+    # the ensembles' backward, into the flat gradient buffer
+    views = opt.grad_views
+    n_w = L + 1                                       # per ensemble: weights, then biases
+    offsets = [0, 2 * n_w, 4 * n_w + 1]               # high, low (+ log_std), critic
+    g_last = []
+    for j, (n, x, g) in enumerate(zip(nets, last, (g_hi, g_lo, g_v))):
+        torch.bmm(x.transpose(1, 2), g, out=views[offsets[j] + L])
+        torch.sum(g, 1, keepdim=True, out=views[offsets[j] + n_w + L])
+        g_last.append(torch.bmm(g, n.weights[-1].transpose(1, 2)))
+    views[2 * n_w + 2 * n_w].copy_(g_log_std)
+    g = torch.ops.aten.threshold_backward(torch.cat(g_last), hs[L], 0)
+    for i in range(L - 1, -1, -1):
+        gw = torch.bmm(hs[i].transpose(1, 2), g).split(sizes)
+        gb = g.sum(1, keepdim=True).split(sizes)
+        for j in range(3):
+            views[offsets[j] + i].copy_(gw[j])
+            views[offsets[j] + n_w + i].copy_(gb[j])
+        if i:
+            g = torch.ops.aten.threshold_backward(torch.bmm(g, ws[i].transpose(1, 2)), hs[i], 0)
+    for q, view in zip(opt.params, views):
+        q.grad = view
+
+
 def _train(env_id, reward_fn, cfg: OptionPPOConfig, seed, env_kwargs, callback):
     torch.manual_seed(seed)
     np.random.seed(seed)
@@ -345,18 +465,7 @@ def _train(env_id, reward_fn, cfg: OptionPPOConfig, seed, env_kwargs, callback):
                 if len(ob) < 2:
                     continue
                 cp, cb = shuffled_opts[start:start + cfg.minibatch_size].unbind(1)
-                lt, lp_lo, v_c = net.ppo_terms(ob, cp, cb, yb)
-                # high level: pi_H(c | s, c') with A_H, value V_H = sum_c pi_H V(s, c);
-                # low level: pi_L(a | s, c) with A_L, value V_L = V(s, c)
-                lp = torch.stack([lt.gather(1, cb[:, None])[:, 0], lp_lo], 1)
-                v = torch.stack([(v_c * pc).sum(-1), v_c.gather(1, cb[:, None])[:, 0]], 1)
-                pg, vf = _clipped_losses(lp, old_lp, ab, v, old_v, rb, cfg.clip_coef)
-                ent = -(lt.exp() * lt).sum(-1)
-                loss = pg + cfg.vf_coef * vf - cfg.ent_coef_option * ent.mean()
-                if cfg.ent_coef_policy:
-                    loss = loss - cfg.ent_coef_policy * net.action_entropy(cb).mean()
-                opt.zero_grad()
-                loss.backward()
+                minibatch_backprop(net, opt, (ob, yb, pc, old_lp, ab, old_v, rb, cp, cb), cfg)
                 opt.step()
         net.eval()
 
