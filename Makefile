@@ -86,6 +86,9 @@ demo: NB_ARGS = -p quick True -p cached True
 demo: export ILCL_LITE_VIEWER = 0
 demo: notebook
 
+# An executed notebook has no one to look at an inline rerun viewer: course.show_recording draws
+# its static figure and prints the `rerun FILE.rrd` command instead (ILCL_LITE_VIEWER=0).
+notebook: export ILCL_LITE_VIEWER = 0
 notebook: $(STAMP)
 	@test -f notebooks/$(NB).py || { echo "error: notebooks/$(NB).py does not exist" >&2; exit 1; }
 	@mkdir -p $(RUNS)/notebooks
@@ -104,6 +107,7 @@ FULL ?=
 student: $(STAMP)
 	$(VPY) -m ilcl_lite.course student --out $(RUNS)/student $(addprefix notebooks/,$(addsuffix .py,$(NBS)))
 
+html: export ILCL_LITE_VIEWER = 0
 html: $(STAMP)
 	@mkdir -p $(RUNS)/html
 	@src=$$(mktemp -d); trap 'rm -rf "$$src"' EXIT; \

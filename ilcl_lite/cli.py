@@ -419,7 +419,8 @@ def _study(args, argv) -> int:
             collect(out, args.results_dir, command=command)
             return 0
         if args.budget is None:
-            return _error("--budget: give the budget of the study's cells (quick or paper)")
+            return _error(f"--budget: give the budget of the study's cells "
+                          f"({', '.join(BUDGETS)})")
         from .methods import METHODS
 
         tasks = parse_names(args.tasks, list(TASKS), "--tasks")

@@ -165,7 +165,8 @@ def test_bad_input_is_one_error_line_naming_the_flag(capsys, tmp_path, monkeypat
         "error: --seeds: must be distinct")
     assert _error_line(capsys, "--budget", "quick", "--workers", "0", *out).startswith(
         "error: --workers")
-    assert _error_line(capsys, *out).startswith("error: --budget")
+    assert _error_line(capsys, *out) == ("error: --budget: give the budget of the study's cells "
+                                         "(quick, class, paper)")
     assert _error_line(capsys, "--budget", "quick", "--address", "auto", *out).startswith(
         "error: --address")
     line = _error_line(capsys, "--budget", "quick", "--set", "no_such=1", *out)
