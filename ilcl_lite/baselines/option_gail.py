@@ -239,7 +239,10 @@ class OptionDiscriminator(nn.Module):
         for i in range(len(layers) - 1, -1, -1):
             lin, a = layers[i], acts[i]
             gb, gw = next(views), next(views)
-            torch.mm(g.t(), a, out=gw)
+            if i:
+                torch.mm(g.t(), a, out=gw)
+            else:                                       # a narrow input: (a^T g)^T is faster
+                gw.copy_(torch.mm(a.t(), g).t())
             torch.sum(g, 0, out=gb)
             lin.weight.grad, lin.bias.grad = gw, gb
             if i:

@@ -411,6 +411,9 @@ class FlatAdam:
         self.grad = torch.zeros_like(self.flat)
         self.grad_views = [v.view_as(p) for p, v in zip(self.params,
                                                          self.grad.split(self.sizes))]
+        self._slices = {a: (self.flat[a:b], self.m[a:b], self.v[a:b]) for _, a, b in
+                        self.segments}
+        self._grad_slices = {a: self.grad[a:b] for _, a, b in self.segments}
 
     def zero_grad(self) -> None:
         for p in self.params:
@@ -447,8 +450,10 @@ class FlatAdam:
         """One fused Adam step of every segment on the flat gradient g (P,)."""
         self.t += 1
         for lr, a, b in self.segments:
-            torch._fused_adam_([self.flat[a:b]], [g[a:b]], [self.m[a:b]], [self.v[a:b]], [],
-                               [self.t], amsgrad=False, lr=lr * self.lr_scale,
+            grad = self._grad_slices[a] if g is self.grad else g[a:b]
+            torch._fused_adam_([self._slices[a][0]], [grad], [self._slices[a][1]],
+                               [self._slices[a][2]], [], [self.t], amsgrad=False,
+                               lr=lr * self.lr_scale,
                                beta1=self.beta1, beta2=self.beta2,
                                weight_decay=self.weight_decay, eps=self.eps, maximize=False)
 
