@@ -100,8 +100,10 @@ def option_rate(method: str, steps: int) -> tuple[float, float]:
     option_gail.option_ppo_train = timed                 # the first call is the training run
     try:
         mod = option_gail if method == "option-gail" else hier_airl
-        res = mod.learn(TASK, budget="paper", seed=0, config={"total_steps": steps},
-                        progress=False)
+        config = {"total_steps": steps}
+        if "n_eval" in option_gail.OptionGAILConfig.__dataclass_fields__:
+            config["n_eval"] = 10                      # the final scoring is not timed
+        res = mod.learn(TASK, budget="paper", seed=0, config=config, progress=False)
     finally:
         option_gail.option_ppo_train = train
     last = res.history[-1]
