@@ -509,13 +509,18 @@ class MethodResult:
     train_fresh: Callable[[dict, int], Any] | None = field(default=None, repr=False)
     constraint_fn: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
     """Optional: the learned Markovian cost of states (..., k) -> (...) (baselines' heat maps)."""
+    n_transfer: int = 100
+    """Episodes per test environment :meth:`transfer` scores by default (the baselines: their
+    config's ``n_transfer_eval``)."""
 
-    def transfer(self, split: str = "test", variants=None, n: int = 100,
+    def transfer(self, split: str = "test", variants=None, n: int | None = None,
                  progress: bool = True, out_dir=None) -> dict:
         """Fresh policies under the learned constraint in each test environment, scored there
-        (``out_dir``: keep/resume per environment, see :func:`score_transfer`)."""
+        on ``n`` episodes each (default :attr:`n_transfer`; ``out_dir``: keep/resume per
+        environment, see :func:`score_transfer`)."""
         if self.train_fresh is None:
             raise ValueError(f"{self.method} result has no train_fresh; it cannot transfer")
+        n = self.n_transfer if n is None else n
         self.transfer_result = score_transfer(self.train_fresh, self.task, split=split,
                                               variants=variants, n=n, seed=self.seed,
                                               progress=progress, out_dir=out_dir)

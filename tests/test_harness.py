@@ -141,3 +141,28 @@ def test_transfers_of_several_runs_train_every_pair_in_one_call_and_resume(tmp_p
     single = score_transfer(lambda kw, s: pytest.fail("retrained"), TASK, variants=[0, 3], n=5,
                             seed=8, progress=False, out_dir=tmp_path / "8")
     assert single == first[1]                       # the records of one path serve the other
+
+
+def test_the_paper_budget_scores_1000_episodes_per_policy_for_every_method():
+    """Section V-B: 10^3 trajectories from every policy, train and each test environment; the
+    quick presets keep their small counts (CI)."""
+    from ilcl_lite.configs import make_config
+    from ilcl_lite.methods import METHODS, get_config
+
+    for method in METHODS:
+        cls, presets = get_config(method)
+        paper = make_config(cls, None, "paper", presets)
+        assert (paper.n_eval, paper.n_transfer_eval) == (1000, 1000), method
+        quick = make_config(cls, None, "quick", presets)
+        assert quick.n_transfer_eval <= 100 and quick.n_eval <= 100, method
+
+
+def test_a_baseline_result_transfers_on_its_configs_episode_count():
+    from ilcl_lite.baselines.common import finish
+
+    policy = ScriptedPolicy()
+    result = finish("x", get_task(TASK), 0, "paper", policy, 0.0, constraint="c", history=[],
+                    train_fresh=lambda kw, s: policy, n_eval=4, n_transfer=6)
+    assert result.metrics["train"].n == 4 and result.n_transfer == 6
+    assert result.transfer(variants=[0], progress=False)["per_env"][0].n == 6
+    assert result.transfer(variants=[0], n=3, progress=False)["mean"].n == 3

@@ -40,10 +40,7 @@ from ..harness import MethodResult, score, torch_threads
 from ..task_specs import TaskSpec, get_task
 
 __all__ = ["constraint_features", "reward_features", "select", "mlp", "make_config", "finish",
-           "expert_data", "torch_threads", "N_EVAL"]
-
-N_EVAL = 50
-"""Deterministic episodes :func:`finish` scores the final policy on (train split)."""
+           "expert_data", "torch_threads"]
 
 _REWARD_FEATURES = {
     "navigation-gt1": ("x_agt", "y_agt", "x_goal", "y_goal"),
@@ -100,8 +97,10 @@ def expert_data(task: str | TaskSpec):
 def finish(method: str, spec: TaskSpec, seed: int, budget: str, policy, t_start: float, *,
            constraint: str, history: list[dict], train_fresh: Callable[[dict, int], Any],
            constraint_fn: Callable[[np.ndarray], np.ndarray] | None = None,
-           extra: dict | None = None, n_eval: int = N_EVAL) -> MethodResult:
-    """The method's result: ``metrics["train"] = score(policy, spec, n=n_eval)``.
+           extra: dict | None = None, n_eval: int, n_transfer: int) -> MethodResult:
+    """The method's result: ``metrics["train"] = score(policy, spec, n=n_eval)``; its
+    ``transfer()`` scores ``n_transfer`` episodes per test environment (the config's
+    ``n_eval`` / ``n_transfer_eval``).
 
     ``wall_time`` is the time since ``t_start`` (``time.perf_counter()``) *before* scoring, i.e.
     the learning time.
@@ -110,6 +109,6 @@ def finish(method: str, spec: TaskSpec, seed: int, budget: str, policy, t_start:
     result = MethodResult(method=method, task=spec.name, seed=seed, budget=budget, policy=policy,
                           constraint=constraint, history=history, wall_time=wall,
                           extra=dict(extra or {}), train_fresh=train_fresh,
-                          constraint_fn=constraint_fn)
+                          constraint_fn=constraint_fn, n_transfer=n_transfer)
     result.metrics["train"] = score(policy, spec, split="train", n=n_eval)
     return result

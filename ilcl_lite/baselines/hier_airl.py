@@ -94,7 +94,8 @@ class HierAIRLConfig(OptionGAILConfig):
 
 PRESETS = {"quick": {"total_steps": 8000, "fresh_steps": 8000,
                      "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 2,
-                     "disc_minibatch": 200, "disc_every": 2, "posterior_steps": 5},
+                     "disc_minibatch": 200, "disc_every": 2, "posterior_steps": 5, "n_eval": 50,
+                     "n_transfer_eval": 100},
            "paper": {}}
 """Budget presets (``configs.make_config``): ``quick`` for CI, ``paper`` the code's counts."""
 

@@ -95,6 +95,10 @@ class ICRLConfig:
     """Early stop once KL(new||old) exceeds this (``-ctkno``)."""
     transfer_steps: int = 200_000
     """PPO-Lagrangian env steps of a fresh policy under the learned cost (transfer)."""
+    n_eval: int = 1000
+    """Deterministic train-split episodes the final policy is scored on (paper: 10^3)."""
+    n_transfer_eval: int = 1000
+    """Episodes per test environment of the transfer (paper: 10^3)."""
     ppo: PPOConfig = field(default_factory=lambda: PPOConfig(
         lagrangian="pid", cost_limit=0.0, target_kl=0.01, torch_threads=1))
     """PPO-Lagrangian of the forward and transfer policies (a dict of fields merges into
@@ -102,7 +106,8 @@ class ICRLConfig:
     whole of ``learn``."""
 
     def __post_init__(self):
-        for name in ("n_iters", "forward_steps", "backward_iters", "transfer_steps"):
+        for name in ("n_iters", "forward_steps", "backward_iters", "transfer_steps", "n_eval",
+                     "n_transfer_eval"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.cn_reg_coeff < 0 or self.cn_eps <= 0 or self.cn_lr <= 0:
@@ -123,7 +128,7 @@ PRESETS = {
     # scoring); PPO lr 1e-3 reaches the goal in that budget (3e-4 does not).  Transfer: 20k
     # steps (T = 50 in the test split; 8k left the fresh policies short of the goals).
     "quick": {"n_iters": 4, "forward_steps": 4_000, "backward_iters": 20,
-              "transfer_steps": 20_000,
+              "transfer_steps": 20_000, "n_eval": 50, "n_transfer_eval": 100,
               "ppo": {"lr": 1e-3}},
     "paper": {},
 }
@@ -256,4 +261,5 @@ def learn(task: str | TaskSpec, budget: str = "quick", seed: int = 0, config=Non
                    f"{list(cfg.cn_hidden)}")
     return finish("icrl", spec, seed, budget, policy, t_start, constraint=description,
                   history=history, train_fresh=train_fresh, constraint_fn=constraint_fn,
-                  extra={"config": dataclasses.asdict(cfg)})
+                  extra={"config": dataclasses.asdict(cfg)}, n_eval=cfg.n_eval,
+                  n_transfer=cfg.n_transfer_eval)

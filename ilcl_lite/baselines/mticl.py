@@ -129,9 +129,15 @@ class MTICLConfig:
     """Re-clone at the start of every round (the original's ``use_bc``), not only the first."""
     transfer_steps: int = 250_000
     """PPO-Lagrangian steps of ``train_fresh`` (the game's total)."""
+    n_eval: int = 1000
+    """Deterministic train-split episodes the final policy is scored on (paper: 10^3)."""
+    n_transfer_eval: int = 1000
+    """Episodes per test environment of the transfer (paper: 10^3)."""
+
     def __post_init__(self):
         for name in ("rounds", "iters_per_round", "constraint_steps", "constraint_batch",
-                     "learner_episodes", "bc_batch", "transfer_steps"):
+                     "learner_episodes", "bc_batch", "transfer_steps", "n_eval",
+                     "n_transfer_eval"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"MTICLConfig.{name} must be >= 1, got {getattr(self, name)}")
         if self.bc_steps < 0:
@@ -159,7 +165,8 @@ PRESETS = {
     "paper": {},
     "quick": {"rounds": 3, "iters_per_round": 8, "ppo": {"hidden": (64, 64)},
               "constraint_steps": 150, "constraint_batch": 1024, "learner_episodes": 16,
-              "bc_steps": 250, "anneal_per_step": 0.05, "transfer_steps": 4_000},
+              "bc_steps": 250, "anneal_per_step": 0.05, "transfer_steps": 4_000,
+              "n_eval": 50, "n_transfer_eval": 100},
 }
 """Budget presets applied before a user's ``config``.  ``paper``: the original's counts (see the
 fields); ``quick`` (CI, well under 40 s): 3 rounds of 8 iterations, smaller nets and fits, the
@@ -408,4 +415,5 @@ def _learn(spec: TaskSpec, cfg: MTICLConfig, budget: str, seed: int, progress: b
     return finish("mticl", spec, seed, budget, policy, t_start, constraint=text,
                   history=game.history, train_fresh=train_fresh, constraint_fn=cost,
                   extra={"config": dataclasses.asdict(cfg), "expert_cost": game.expert_cost,
-                         "limit_per_step": per_step})
+                         "limit_per_step": per_step},
+                  n_eval=cfg.n_eval, n_transfer=cfg.n_transfer_eval)

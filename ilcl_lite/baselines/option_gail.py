@@ -103,12 +103,16 @@ class OptionGAILConfig:
     """Expert option inference: "viterbi" (hard EM) or "posterior" (forward-backward)."""
     fresh_steps: int = 16_384_000
     """Env steps of option-PPO for a fresh policy on the frozen reward (transfer)."""
+    n_eval: int = 1000
+    """Deterministic train-split episodes the final policy is scored on (paper: 10^3)."""
+    n_transfer_eval: int = 1000
+    """Episodes per test environment of the transfer (paper: 10^3)."""
 
     def __post_init__(self):
         if self.inference not in INFERENCE:
             raise ValueError(f"inference must be one of {INFERENCE}, got {self.inference!r}")
         for name in ("disc_epochs", "disc_minibatch", "disc_inner_steps", "disc_every",
-                     "fresh_steps"):
+                     "fresh_steps", "n_eval", "n_transfer_eval"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if isinstance(self.ppo, dict):                  # from JSON (dataclasses.asdict)
@@ -130,7 +134,8 @@ class OptionGAILConfig:
 
 PRESETS = {"quick": {"total_steps": 12_000, "fresh_steps": 12_000,
                      "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 2,
-                     "disc_minibatch": 200, "disc_inner_steps": 1},
+                     "disc_minibatch": 200, "disc_inner_steps": 1, "n_eval": 50,
+                     "n_transfer_eval": 100},
            "paper": {}}
 """Budget presets (``configs.make_config``): ``quick`` for CI, ``paper`` the code's counts."""
 
@@ -369,7 +374,8 @@ def _adversarial_learn(method: str, spec: TaskSpec, budget, seed, cfg, progress,
     return finish(method, spec, seed, budget, policy, t_start,
                   constraint=disc.describe(names), history=history, train_fresh=train_fresh,
                   extra={"config": dataclasses.asdict(cfg), "features": names,
-                         "demo_options": demo_options["last"][:, 1:].tolist()})
+                         "demo_options": demo_options["last"][:, 1:].tolist()},
+                  n_eval=cfg.n_eval, n_transfer=cfg.n_transfer_eval)
 
 
 def learn(task: str | TaskSpec, budget: str = "quick", seed: int = 0, config=None,

@@ -132,10 +132,14 @@ class TCLConfig:
     """AdamW weight decay (AdamW default)."""
     transfer_steps: int = 500_000
     """PPO steps of ``train_fresh`` under the transferred reward."""
+    n_eval: int = 1000
+    """Deterministic train-split episodes the final policy is scored on (paper: 10^3)."""
+    n_transfer_eval: int = 1000
+    """Episodes per test environment of the transfer (paper: 10^3)."""
 
     def __post_init__(self):
         for name in ("total_steps", "batch_size", "demo_batch_size", "replay_capacity",
-                     "transfer_steps"):
+                     "transfer_steps", "n_eval", "n_transfer_eval"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"TCLConfig.{name} must be >= 1, got {getattr(self, name)}")
         if self.disc_updates_per_round < 0:
@@ -160,7 +164,7 @@ class TCLConfig:
 PRESETS = {
     "paper": {},
     "quick": {"total_steps": 6_000, "ppo": {"update_epochs": 5}, "batch_size": 100,
-              "transfer_steps": 4_000},
+              "transfer_steps": 4_000, "n_eval": 50, "n_transfer_eval": 100},
 }
 """Budget presets applied before a user's ``config``.  ``paper``: wallfollowing.yaml's counts;
 ``quick`` (CI, well under 40 s): 15 rounds, 5 PPO epochs of 4 minibatches."""
@@ -498,4 +502,5 @@ def _learn(spec: TaskSpec, cfg: TCLConfig, budget: str, seed: int, progress: boo
             f"{alpha:.3f} R + {beta:.3f} + r_c(s)")
     return finish("tcl", spec, seed, budget, policy, t_start, constraint=text,
                   history=game.history, train_fresh=train_fresh, constraint_fn=cost,
-                  extra={"config": dataclasses.asdict(cfg), "alpha": alpha, "beta": beta})
+                  extra={"config": dataclasses.asdict(cfg), "alpha": alpha, "beta": beta},
+                  n_eval=cfg.n_eval, n_transfer=cfg.n_transfer_eval)
