@@ -6,7 +6,8 @@ claims checked; what ``make bench`` runs of ``python -m ilcl_lite study`` (``ilc
 
 runs ``python -m ilcl_lite study`` with these flags (cells under ``runs/study/``, resumable:
 finished cells are loaded) and then ``python -m ilcl_lite study collect``, which writes
-``benchmarks/results/fig5.md`` / ``.json`` / ``.png`` and ``fig6.png``.  The paper budget takes
+``benchmarks/results/fig5.md`` / ``.json`` / ``.png`` and ``fig6.png`` (and each cell's
+``run.json`` / ``result.json`` in ``benchmarks/results/study_cells/``).  The paper budget takes
 hundreds of core-hours (``--dry-run`` estimates them); the quick budget's cells go to
 ``runs/quick/study/`` and are never collected into ``benchmarks/results`` (a quick collect
 writes where ``python -m ilcl_lite study collect --results-dir`` says).
@@ -23,7 +24,7 @@ from ilcl_lite.cli import main as cli
 NEEDS: list[str] = []
 WRITES: list[str] = ["benchmarks/results/fig5.md", "benchmarks/results/fig5.json",
                      "benchmarks/results/fig5.png", "benchmarks/results/fig6.png",
-                     "benchmarks/results/fig5_curves.png",
+                     "benchmarks/results/fig5_curves.png", "benchmarks/results/study_cells",
                      "runs/study/<task>/<method>/<seed>/"]
 
 

@@ -37,7 +37,8 @@ One idea: :func:`plan` the cells, :func:`run_jobs` them on a backend, :func:`col
   that finished it, and every call's command, commit and wall time; :func:`collect` writes
   ``fig5.md`` (tables and the paper's claims checked one by one), ``fig5.json``, ``fig5.png``,
   ``fig6.png`` and ``fig5_curves.png`` (the option baselines' learning curves) from the run
-  folders into ``--results-dir``.
+  folders into ``--results-dir``; into ``benchmarks/results`` (paper-budget cells only) also
+  each cell's ``run.json`` and ``result.json``, in ``study_cells/<task>/<method>/<seed>/``.
 """
 
 from __future__ import annotations
@@ -864,6 +865,9 @@ def render(tasks: dict, claims: list[dict], meta: dict) -> str:
             for c, v in meta["runs"].items()) + ".", ""]
     lines += ["`make bench` runs the study and this collect at the paper budget as "
               "`benchmarks/study.py`.", ""]
+    if meta.get("cells_dir"):
+        lines += [f"Each cell's `{'` and `'.join(CELL_FILES)}` (its settings, train metrics, "
+                  f"history and transfer): `{meta['cells_dir']}/<task>/<method>/<seed>/`.", ""]
     lines += ["VR % / REW / TR: mean ± std over the seeds (population std). Train: the "
               "policy of the run on the train split (ILCL: the Eq. (13) selection); test: the "
               "mean over the test environments of a fresh policy trained under the learned "
@@ -985,11 +989,38 @@ def figures(tasks: dict, results_dir: Path) -> tuple[Path, Path]:
     return p5, p6
 
 
+CELL_FILES = ("run.json", "result.json")
+"""The small files of a done cell that :func:`collect` keeps in ``benchmarks/results``."""
+CELLS_DIR = "study_cells"
+"""Where in ``benchmarks/results`` :func:`collect` keeps them: ``<task>/<method>/<seed>/``."""
+
+
+def keep_cells(found: dict, out: Path, dest: Path) -> int:
+    """Copy :data:`CELL_FILES` of every cell in ``found`` (:func:`gather`) from ``out`` to
+    ``dest/<task>/<method>/<seed>/``; ``dest`` is replaced, so it holds exactly the cells the
+    figures summarise.  Returns the bytes copied."""
+    if dest.exists():
+        shutil.rmtree(dest)
+    copied = 0
+    for task, by_method in found.items():
+        for method, d in by_method.items():
+            for seed in d["seeds"]:
+                src = cell_folder(out, task, method, seed)
+                to = cell_folder(dest, task, method, seed)
+                to.mkdir(parents=True)
+                for name in CELL_FILES:
+                    shutil.copyfile(src / name, to / name)
+                    copied += (to / name).stat().st_size
+    return copied
+
+
 def collect(out=None, results_dir="benchmarks/results", command: str | None = None,
             print_fn=print) -> dict:
     """Write ``fig5.md``, ``fig5.json``, ``fig5.png`` and ``fig6.png`` into ``results_dir``
-    from the done cells under ``out``; returns the fig5.json dict.  A :class:`StudyError`
-    (flag ``--out``) if ``out`` holds no done cell."""
+    from the done cells under ``out``; returns the fig5.json dict.  Into ``benchmarks/results``
+    (paper-budget cells only) it also keeps every cell's ``run.json`` and ``result.json`` in
+    ``study_cells/<task>/<method>/<seed>/`` (:func:`keep_cells`), so they can be committed.
+    A :class:`StudyError` (flag ``--out``) if ``out`` holds no done cell."""
     t0 = time.perf_counter()
     out = Path(out) if out is not None else default_study_out("paper")
     if not out.is_dir():
@@ -1000,7 +1031,8 @@ def collect(out=None, results_dir="benchmarks/results", command: str | None = No
                                   f"result.json); run the study first")
     small = sorted({f"{t}/{m}" for t, by in found.items() for m, d in by.items()
                     if any(not b.startswith("paper") for b in d["budgets"])})
-    if small and Path(results_dir).resolve() == Path("benchmarks/results").resolve():
+    into_repo = Path(results_dir).resolve() == Path("benchmarks/results").resolve()
+    if small and into_repo:
         raise StudyError("--results-dir", f"{out} holds cells below the paper budget "
                                           f"({', '.join(small)}); benchmarks/results is for "
                                           f"the paper study's results: give another "
@@ -1021,8 +1053,9 @@ def collect(out=None, results_dir="benchmarks/results", command: str | None = No
             "commit": commit(), "written": _now(), "out": str(out),
             "n_cells": sum(len(d["seeds"]) for by in found.values() for d in by.values()),
             "core_hours": sum(e["core_hours"] for by in tasks.values() for e in by.values()),
-            "runs": runs}
+            "runs": runs, "cells_dir": CELLS_DIR if into_repo else None}
     p5, p6 = figures(tasks, results_dir)
+    kept = keep_cells(found, out, results_dir / CELLS_DIR) if into_repo else None
     data = {**{k: v for k, v in meta.items() if k != "runs"},
             "bench_script": "benchmarks/study.py",     # what `make bench` runs of the study
             "runs": {c: {"commits": sorted(v["commits"]), "wall_s": v["wall_s"]}
@@ -1034,5 +1067,7 @@ def collect(out=None, results_dir="benchmarks/results", command: str | None = No
         print_fn(f"{c['status']:<7} {c['claim']} — {c['task']}, {c['split']}: {c['detail']}")
     print_fn(f"wrote {results_dir / 'fig5.md'}, fig5.json, {p5.name}, {p6.name}, "
              f"fig5_curves.png from "
-             f"{meta['n_cells']} cells in {time.perf_counter() - t0:.1f}s")
+             f"{meta['n_cells']} cells in {time.perf_counter() - t0:.1f}s"
+             + ("" if kept is None else f"; each cell's {' and '.join(CELL_FILES)} in "
+                                        f"{results_dir / CELLS_DIR}/ ({kept / 1e3:.1f} kB)"))
     return data

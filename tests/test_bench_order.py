@@ -114,6 +114,8 @@ def test_results_are_declared_by_the_script_they_name():
             rel = path.relative_to(REPO).as_posix()
             writer = writer_of(rel, writers)
             assert writer in kind, f"{rel}: no script of {folder} declares it"
+            if path.is_dir():        # study_cells/: the run folders' own JSON, copied as is
+                continue
             named = SCRIPT.findall(path.read_bytes().decode("utf-8", "replace"))  # PNG: its text
             assert writer in named, f"{rel} does not name {writer}"
             assert all((REPO / s).is_file() for s in named), f"{rel} names {named}"

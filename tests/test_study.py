@@ -364,6 +364,37 @@ def test_quick_cells_never_go_to_benchmarks_results(tmp_path, monkeypatch, capsy
     assert not (tmp_path / "benchmarks").exists()
 
 
+def test_collect_into_benchmarks_results_keeps_each_cells_small_files(tmp_path, monkeypatch,
+                                                                     capsys):
+    monkeypatch.chdir(tmp_path)                  # benchmarks/results relative to the cwd
+    runs = tmp_path / "runs"
+    cells = [_cell(runs, NAV, "ilcl", s, 5.0, 10.0, budget="paper") for s in (0, 1)]
+    cells.append(_cell(runs, "peg", "tcl", 2, 90.0, 95.0, budget="paper",
+                       overrides={"total_steps": 1000}))
+    (cells[0] / "policy.pt").write_bytes(b"x" * 100)               # not one of the kept files
+    _cell(runs, "peg", "icrl", 0, 1.0, 1.0, budget="paper", transfer=False)   # unfinished
+    kept = tmp_path / "benchmarks" / "results" / "study_cells"
+    stale = kept / "wiping" / "icrl" / "0"                          # from an earlier collect
+    stale.mkdir(parents=True)
+    assert cli.main(["study", "collect", "--out", "runs"]) == 0
+    assert sorted(str(p.relative_to(kept)) for p in kept.rglob("*") if p.is_file()) == [
+        f"{NAV}/ilcl/{s}/{name}" for s in (0, 1) for name in ("result.json", "run.json")] + [
+        f"peg/tcl/2/{name}" for name in ("result.json", "run.json")]
+    for cell in cells:
+        dest = kept / cell.relative_to(runs)
+        for name in ("run.json", "result.json"):
+            assert (dest / name).read_bytes() == (cell / name).read_bytes()
+    d = json.loads((tmp_path / "benchmarks" / "results" / "fig5.json").read_text())
+    assert d["cells_dir"] == "study_cells"
+    assert "`study_cells/<task>/<method>/<seed>/`" in (kept.parent / "fig5.md").read_text()
+    size = sum(p.stat().st_size for p in kept.rglob("*.json"))
+    assert f"study_cells/ ({size / 1e3:.1f} kB)" in capsys.readouterr().out
+    # another --results-dir gets the figures only
+    assert cli.main(["study", "collect", "--out", "runs", "--results-dir", "elsewhere"]) == 0
+    assert not (tmp_path / "elsewhere" / "study_cells").exists()
+    assert json.loads((tmp_path / "elsewhere" / "fig5.json").read_text())["cells_dir"] is None
+
+
 def test_late_gain_is_the_climb_of_the_last_fifth():
     flat = [(i, 5.0) for i in range(10)]
     rising = [(i, 1.0 if i < 8 else 3.0) for i in range(10)]
