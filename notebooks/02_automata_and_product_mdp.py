@@ -59,6 +59,7 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ilcl_lite.course import show_recording
 from ilcl_lite.envs import ProductEnv
 from ilcl_lite.envs.navigation import BLUE, GREEN, RED, Regions, navigation_states, polyline
 from ilcl_lite.logic import pretty, robustness, satisfied, to_dfa, to_text
@@ -246,11 +247,14 @@ print("after one episode: robustness", np.round(info["robustness"], 3),
 # `log_trajectories` writes the trajectories to a `.rrd` file: positions over time, the DFA
 # state as a scalar track, and the robustness of every sub-formula. Open it with
 # `rerun runs/02_automata_and_product_mdp.rrd` (the `rerun` viewer is installed with the
-# `rerun-sdk` package) and scrub the `step` timeline.
+# `rerun-sdk` package) and scrub the `step` timeline; in JupyterLab with `rerun-sdk[notebook]`
+# the viewer is embedded below. The static figure shows its two main tracks, the prefix
+# robustness and the automaton state, for readers without the viewer.
 
 # %%
 path = log_trajectories(recording_path, trajectories[which["GT1"]], gt1, names=names)
-print(f"wrote {path} ({path.stat().st_size / 1024:.1f} KiB); open with:  rerun {path}")
+print(f"wrote {path} ({path.stat().st_size / 1024:.1f} KiB)")
+fig = show_recording(path, trajectories[which["GT1"]], gt1, names=names)
 
 # %% [markdown]
 # ## Summary

@@ -47,12 +47,14 @@ quick = False
 n_draw = 6                      # demonstrations drawn per scene figure
 n_test_envs = 4                 # novel test environments shown per task
 rrd_dir = "runs/03_tasks_and_demonstrations"   # one .rrd per task
+viewer_task = "wiping"          # the recording embedded as a viewer in JupyterLab (one of TASKS)
 
 # %%
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ilcl_lite.course import show_recording
 from ilcl_lite.data import load_demos, load_unconstrained
 from ilcl_lite.envs import make_unconstrained, rollout
 from ilcl_lite.envs.navigation import GREEN, RED, Regions
@@ -265,7 +267,10 @@ plt.show()
 # ## 6. A rerun recording of the demonstrations
 # One recording per task: each demonstration's scene as static data (the discs; for wiping the
 # ground and A, B), the position, the DFA state, the prefix robustness and (wiping) the contact
-# force on the `step` timeline. Open one with `rerun runs/03_tasks_and_demonstrations/wiping.rrd`.
+# force on the `step` timeline. Open one with `rerun runs/03_tasks_and_demonstrations/wiping.rrd`;
+# in JupyterLab with `rerun-sdk[notebook]` the `viewer_task`'s recording is embedded below its
+# figure (one viewer: each is a whole rerun instance). Each task's static figure shows the
+# recording's prefix robustness and automaton state over time.
 
 # %%
 for task in TASKS:
@@ -294,6 +299,8 @@ for task in TASKS:
                             radius=0.05 if task == "wiping" else 0.015,
                             application_id=f"ilcl_lite_03_{task}")
     print(f"wrote {path}: {path.stat().st_size / 1e3:.0f} kB")
+    fig = show_recording(path, d.states[:n_draw], spec.gt_formula(), names=spec.feature_names,
+                         inline=None if task == viewer_task else False)
 
 # %% [markdown]
 # ## Summary
