@@ -27,8 +27,9 @@
 # - **Paper:** section V-B (the baselines), VI-A (Fig. 5).
 # - **Run time (2 shared cores, see COURSE.md):** quick 110 s with the quick ILCL run cached; full
 #   hours, not run here: learning alone took ICRL 248 s, MTICL 3597 s, TCL 1634 s per seed
-#   (`benchmarks/results/baselines_navigation.md`), plus the ILCL paper run and two 100k-step
-#   hierarchical IRL trainings.
+#   (`benchmarks/results/baselines_navigation.md`), plus two 100k-step hierarchical IRL
+#   trainings; ILCL's row is the cached paper-budget run (`cached=True`: it loads, or the class
+#   run trains, 13 min 14 s, when none is shipped) or a live run at `budget` (`cached=False`).
 
 # %% [markdown]
 # The paper compares ILCL with inverse-constraint learners whose constraint is a **Markovian**
@@ -48,7 +49,11 @@
 # quick=True (what CI runs, about a minute on 2 cores) uses the quick budgets: the networks are
 # barely trained, the pictures show the pipeline, not converged constraints.  quick=False runs
 # the paper budgets (hours on 2 cores; budget="quick" with quick=False is a middle ground).
+# ILCL's row: at quick parameters the quick run (shared with units 0, 6, 7); otherwise the
+# paper-budget run shipped with the package (cached=True; the class budget live when none is
+# shipped) or a live run at `budget` (cached=False).
 quick = False
+cached = True
 budget = "paper"                # budget preset of the baselines
 methods = ["icrl", "mticl", "tcl"]
 n_eval = 100                    # episodes per evaluation
@@ -58,12 +63,11 @@ seed = 0
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ilcl_lite.cli import default_out
+from ilcl_lite.course import lesson_run
 from ilcl_lite.data import load_demos
 from ilcl_lite.envs import make_task_env
 from ilcl_lite.envs.navigation import navigation_states
 from ilcl_lite.harness import score
-from ilcl_lite.ilcl import learn as learn_ilcl
 from ilcl_lite.logic import pretty
 from ilcl_lite.methods import get_learn
 from ilcl_lite.task_specs import get_task
@@ -117,9 +121,11 @@ if FIG5.exists():
 else:
     print(f"{FIG5} is not there yet: the paper-budget study has not been run and committed, "
           f"so this notebook shows no Fig. 5 numbers.")
-print(f"Live below: {', '.join(methods)}, ILCL, Option-GAIL and Hier-AIRL on {TASK}, seed "
-      f"{seed}, at the {budget} budget ({n_eval} evaluation episodes"
-      + ("; quick=True: barely trained, a demonstration of the pipeline)" if quick else ")"))
+print(f"Live below: {', '.join(methods)}, Option-GAIL and Hier-AIRL on {TASK}, seed {seed}, "
+      f"at the {budget} budget ({n_eval} evaluation episodes"
+      + ("; quick=True: barely trained, a demonstration of the pipeline)" if quick else ")")
+      + "; ILCL beside them: " + ("the quick run" if quick else "the cached paper-budget run"
+                                  if cached else f"a live {budget}-budget run"))
 
 # %% [markdown]
 # ## 1. Learn with each baseline
@@ -145,12 +151,15 @@ for name in methods:
 
 # %% [markdown]
 # ## 2. ILCL for comparison
-# ILCL's constraint is a TLTL formula. We open the ILCL run of the same budget (the folder
-# `python -m ilcl_lite learn` and notebooks 00/06/07 use; it is computed if missing).
+# ILCL's constraint is a TLTL formula. `lesson_run` opens the ILCL run units 0, 6 and 7 show:
+# at quick parameters the quick run (the folder `python -m ilcl_lite learn --budget quick`
+# writes, computed if missing); otherwise the paper-budget run shipped with the package
+# (`cached=True`; when none is shipped it says so and trains the class budget) or, with
+# `cached=False`, a live run at `budget`. The line it prints says which one this is.
 
 # %%
-ilcl_res = learn_ilcl(TASK, budget=budget, seed=seed, out_dir=default_out(TASK, seed, budget),
-                      resume=True, progress=False)
+run = lesson_run(TASK, quick=quick, cached=cached, budget=None if cached else budget, seed=seed)
+ilcl_res = run.result
 ilcl_policy, ilcl_formula = ilcl_res.policy, ilcl_res.formula
 m = score(ilcl_policy, TASK, n=n_eval)
 print("ILCL formula:", pretty(ilcl_formula, spec.feature_names))
@@ -218,7 +227,7 @@ for name, res in list(results.items()) + [("ilcl", None)]:
     ways = [w for w, bad in (("unenforced", mm.vr > 10), ("over-constrained", mm.rew < 0.8))
             if bad]
     print(f"{name}: " + (" and ".join(ways) if ways else "neither (VR <= 10%, REW >= 0.8)")
-          + f" at the {budget} budget")
+          + f" at the {run.budget if res is None else budget} budget")
 
 # %% [markdown]
 # ## 5. Hierarchical IRL baselines: Option-GAIL and Hier-AIRL
