@@ -28,7 +28,7 @@ run folder's ``run.json``: a ``--resume`` without ``--set`` continues with them,
 values is refused.  ``--seeds 0 1 2`` (ILCL and ILCL-Delay) plays the games of the seeds in
 lockstep, one Logic-CRL ensemble per round and one for the transfer of every (seed, test
 environment) pair, into the run folders ``<out>/<seed>`` (default
-``runs/[quick/]<task>/[<method>/]<seed>``, those of ``--seed``).
+``runs/[<budget>/]<task>/[<method>/]<seed>``, those of ``--seed``).
 
 ``--env-id ID --demos FILE.npz --features NAME ...`` runs ILCL (or ILCL-Delay) on a task of
 your own: a gymnasium id (``module:Id`` imports ``module``, which registers ``Id``) whose
@@ -461,8 +461,8 @@ def main(argv=None) -> int:
     seed.add_argument("--seeds", type=int, nargs="+",
                       help="ILCL: the games of these seeds in lockstep (one Logic-CRL ensemble "
                            "per round), run folders <out>/<seed> (default "
-                           "runs/[quick/]<task>/[<method>/])")
-    lp.add_argument("--out", help="run folder (default runs/[quick/]<task>/[<method>/]<seed>)")
+                           "runs/[<budget>/]<task>/[<method>/])")
+    lp.add_argument("--out", help="run folder (default runs/[<budget>/]<task>/[<method>/]<seed>)")
     lp.add_argument("--resume", action="store_true", help="continue the rounds in the run folder")
     lp.add_argument("--rounds", type=int,
                     help="N rounds of the game (ILCL; default: the budget's); with --resume a "
