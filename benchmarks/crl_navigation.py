@@ -39,6 +39,23 @@ WRITES: list[str] = ["benchmarks/results/crl_navigation.md",
                      "benchmarks/results/crl_navigation_<settings>.md"]
 
 
+def failures(states: np.ndarray) -> dict[str, float]:
+    """Why GT1 episodes fail, from states (N, T+1, 10) in the navigation feature order: shares
+    of the episodes that touch red (``pR_dist <= 0.2`` at any step), touch blue at or before
+    their first green step (``pB_dist <= 0.25``; every step if green is never reached), never
+    reach green (``pG_dist < 0.087``), and the median final distance to the goal."""
+    names = get_task(TASK).feature_names
+    red, green, blue = (states[:, :, names.index(f)] for f in ("pR_dist", "pG_dist", "pB_dist"))
+    reached = (green < 0.087).any(1)
+    first = np.where(reached, (green < 0.087).argmax(1), states.shape[1])
+    before = np.arange(states.shape[1])[None] <= first[:, None]
+    agent, goal = states[:, -1, 0:2], states[:, -1, 2:4]
+    return {"red": float((red <= 0.2).any(1).mean()),
+            "blue": float(((blue <= 0.25) & before).any(1).mean()),
+            "no_green": float((~reached).mean()),
+            "goal_dist": float(np.median(np.linalg.norm(agent - goal, axis=1)))}
+
+
 def curves(seeds: list[int], steps: int, every: int, n_eval: int,
            overrides: dict | None = None) -> tuple[list, float]:
     """Checkpoints [{step, vr, rew, tr, return, lambda, seconds}] per seed of one Logic-CRL
@@ -56,10 +73,12 @@ def curves(seeds: list[int], steps: int, every: int, n_eval: int,
                 curve.append({"step": int(stats["step"]), "vr": m.vr, "rew": m.rew, "tr": m.tr,
                               "return": float(ro.rewards.sum(1).mean()),
                               "lambda": float(stats["lambda"]),
-                              "seconds": time.perf_counter() - t0})
+                              "seconds": time.perf_counter() - t0, **failures(ro.states)})
                 print(f"seed {seed} step {stats['step']:7d}: VR {m.vr:5.1f}%  REW {m.rew:.3f}  "
                       f"TR {m.tr:.4f}  return {curve[-1]['return']:.2f}  lambda "
-                      f"{curve[-1]['lambda']:.2f}  ({curve[-1]['seconds']:.0f}s)", flush=True)
+                      f"{curve[-1]['lambda']:.2f}  red {curve[-1]['red']:.2f} blue "
+                      f"{curve[-1]['blue']:.2f} no green {curve[-1]['no_green']:.2f} goal dist "
+                      f"{curve[-1]['goal_dist']:.3f}  ({curve[-1]['seconds']:.0f}s)", flush=True)
         return False
 
     cfg = CRLConfig(**{**(overrides or {}), "total_steps": steps, "progress": False})
@@ -103,10 +122,12 @@ def main():
              + (f" except {', '.join(sets)}" if sets else "") + f" (a round of the "
              f"paper-budget game trains {default} steps); {args.n_eval} deterministic "
              f"train-split episodes per checkpoint, VR % / REW per seed and the mean, and the "
-             f"mean return of those episodes / the multiplier lambda.", "",
+             f"mean return of those episodes / the multiplier lambda; why they fail (shares of the "
+             f"episodes, mean over seeds: red touched / blue touched before green / green never "
+             f"reached) and their median final distance to the goal.", "",
              "| env steps | " + " | ".join(f"seed {s}" for s in args.seeds)
-             + " | mean | return / lambda |",
-             "|---:|" + "---|" * (len(args.seeds) + 2)]
+             + " | mean | return / lambda | red / blue / no green | goal dist |",
+             "|---:|" + "---|" * (len(args.seeds) + 4)]
     print("mean over seeds:")
     for i, step in enumerate(steps):
         vr = np.mean([c[i]["vr"] for c in per_seed])
@@ -114,8 +135,11 @@ def main():
         cells = [f"{c[i]['vr']:.1f} / {c[i]['rew']:.3f}" for c in per_seed]
         ret = np.mean([c[i]["return"] for c in per_seed])
         lam = np.mean([c[i]["lambda"] for c in per_seed])
+        why = [np.mean([c[i][key] for c in per_seed]) for key in ("red", "blue", "no_green")]
+        dist = np.mean([c[i]["goal_dist"] for c in per_seed])
         lines.append(f"| {step} | " + " | ".join(cells)
-                     + f" | **{vr:.1f} / {rew:.3f}** | {ret:.2f} / {lam:.2f} |")
+                     + f" | **{vr:.1f} / {rew:.3f}** | {ret:.2f} / {lam:.2f} | "
+                     + " / ".join(f"{w:.2f}" for w in why) + f" | {dist:.3f} |")
         print(f"  step {step:7d}: VR {vr:5.1f}%  REW {rew:.3f}")
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=RESULTS.parents[2],
                             capture_output=True, text=True).stdout.strip() or "unknown"
