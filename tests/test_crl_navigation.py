@@ -52,11 +52,11 @@ def trained():
 @pytest.mark.xfail(strict=False, reason=(
     "out of reach since GT1's train layouts were redrawn (c72b50b) and REW normalised against "
     "random actions (dc339cd): CRLConfig() defaults, seeds 0-2 as one ensemble "
-    "(benchmarks/results/crl_navigation.md), mean VR % / REW 58.5 / 0.206 at 20k steps, "
-    "45.5 / 0.190 at 40k, 31.8 / 0.185 at 60k; the single-seed code before ensembles (0de888c) "
-    "is as far (seed 0: 66.0 / 0.202 at 20k, 45.5 / 0.188 at 40k; the ensemble code with int "
-    "seed 0: 48.5 / 0.283, 45.5 / 0.322); the bounds stay, the budget or the agent has to "
-    "change"))
+    "(benchmarks/results/crl_navigation.md, current demos), mean VR % / REW 55.0 / 0.188 at 20k "
+    "steps, 42.3 / 0.145 at 40k, 39.7 / 0.163 at 60k; the single-seed code before ensembles "
+    "(0de888c) is as far (seed 0: 66.0 / 0.202 at 20k, 45.5 / 0.188 at 40k; the ensemble code "
+    "with int seed 0: 48.5 / 0.283, 45.5 / 0.322); the bounds stay, the budget or the agent has "
+    "to change"))
 def test_logic_crl_obeys_gt1_and_unconstrained_does_not(trained):
     pols, metrics, vr, rew, wall = trained
     assert wall < BUDGET["time_limit"] + 30.0          # training time limit + env construction
