@@ -41,7 +41,6 @@ import datetime
 import json
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -231,21 +230,6 @@ def _differences(held, now, prefix: str = "") -> list[str]:
     return out
 
 
-def _commit() -> str:
-    """The short git commit of the checkout holding this package (``+dirty`` if its tracked
-    files differ), "unknown" outside one."""
-    repo = Path(__file__).resolve().parents[1]
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=repo, text=True,
-                              capture_output=True, timeout=30)
-        if head.returncode:
-            return "unknown"
-        dirty = subprocess.run(["git", "diff", "--quiet", "HEAD"], cwd=repo, timeout=30)
-        return head.stdout.strip() + ("+dirty" if dirty.returncode else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
 def pack(run_dir, task: str, root=None) -> Path:
     """Copy the small files of the finished paper-budget ILCL run ``run_dir`` of ``task`` into
     ``<root>/<task>/`` (default :data:`CACHED_ROOT`; a run already there is replaced) with a
@@ -254,7 +238,7 @@ def pack(run_dir, task: str, root=None) -> Path:
     differs from the paper preset), is unfinished (a round or the transfer records missing) or
     holds more than :data:`MAX_PACK_BYTES` of them, or was learned on other demonstrations than
     the shipped ones."""
-    from .harness import RunFolderError, n_test_envs, read_json, transfer_seconds
+    from .harness import RunFolderError, git_commit, n_test_envs, read_json, transfer_seconds
     from .ilcl import load_result
     from .task_specs import get_task
 
@@ -314,7 +298,7 @@ def pack(run_dir, task: str, root=None) -> Path:
         "command": f"python -m ilcl_lite learn --task {spec.name} --budget paper "
                    f"--seed {result.seed}",
         "packed_by": f"python -m ilcl_lite.course pack {run} --task {spec.name}",
-        "commit": _commit(), "packed_at": datetime.datetime.now(datetime.timezone.utc)
+        "commit": git_commit(), "packed_at": datetime.datetime.now(datetime.timezone.utc)
         .strftime("%Y-%m-%dT%H:%M:%SZ"),
         "wall_s": wall, "rounds": cfg.rounds, "selected": result.selected,
         "formula": result.constraint, "transfer_envs": len(records),

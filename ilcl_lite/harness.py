@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
 import time
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
@@ -47,7 +48,7 @@ __all__ = ["BUDGETS", "check_budget", "expert_rewards", "lower_rewards", "score"
            "mean_metrics", "metrics_json", "read_transfer_record", "transfer_seconds",
            "differing_keys", "claim_run_folder", "adopt_new_defaults", "read_json",
            "RunFolderError", "MethodResult", "n_test_envs", "torch_threads", "EVAL_SEED",
-           "N_LOWER"]
+           "N_LOWER", "git_commit"]
 
 BUDGETS = ("quick", "class", "paper")
 EVAL_SEED = 20_000
@@ -81,6 +82,21 @@ class RunFolderError(ValueError):
         why = str(error).strip().splitlines()
         return cls(f"{path} is damaged ({type(error).__name__}{': ' + why[0] if why else ''})",
                    fix)
+
+
+def git_commit() -> str:
+    """The short commit of the checkout holding this package (``+dirty`` with uncommitted
+    changes to tracked files), or ``unknown`` outside one (what results and packed runs record)."""
+    repo = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+dirty" if dirty else "")
 
 
 def read_json(path, fix: str) -> dict:

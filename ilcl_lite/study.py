@@ -49,7 +49,6 @@ import json
 import math
 import shlex
 import shutil
-import subprocess
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -58,7 +57,7 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from .harness import BUDGETS, n_test_envs
+from .harness import BUDGETS, git_commit, n_test_envs
 from .methods import LOCKSTEP, METHODS, get_config
 from .task_specs import TASKS
 
@@ -554,20 +553,6 @@ def fitting_steps(per: dict, method: str, budget: str, overrides: dict):
 
 
 # ---------------------------------------------------------------------------------------------
-def commit() -> str:
-    """The repository's short commit (``+dirty`` with uncommitted changes), or ``unknown``."""
-    repo = Path(__file__).resolve().parents[1]
-    try:
-        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short", "HEAD"],
-                              capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True,
-                               check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return head + ("+dirty" if dirty else "")
-
-
 def _now() -> str:
     return f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC"
 
@@ -680,7 +665,7 @@ def study(tasks: Sequence[str], methods: Sequence[str], seeds: Sequence[int], bu
             def update(data, job=job, outcome=outcome, cpu=cpu):
                 for s in job.seeds:
                     data["cells"][f"{job.task}/{job.method}/{s}"] = {
-                        "command": job.command, "study": command, "commit": commit(),
+                        "command": job.command, "study": command, "commit": git_commit(),
                         "finished": _now(), "job_seconds": round(outcome["seconds"], 1),
                         "job_cpu_seconds": cpu, "job_seeds": list(job.seeds),
                         "whole": all(status[(job.task, job.method, x)] == "todo"
@@ -695,7 +680,7 @@ def study(tasks: Sequence[str], methods: Sequence[str], seeds: Sequence[int], bu
         bar.close()
         wall = time.perf_counter() - t0
         _record(out, lambda d: d["calls"].append(
-            {"command": command, "commit": commit(), "started": started,
+            {"command": command, "commit": git_commit(), "started": started,
              "wall_s": round(wall, 1), "jobs": len(jobs), "finished": finished,
              "failed": failed}))
     print_fn(f"study: {len(jobs) - failed} of {len(jobs)} job(s) finished in {wall / 60:.1f} min"
@@ -1050,7 +1035,7 @@ def collect(out=None, results_dir="benchmarks/results", command: str | None = No
     results_dir = Path(results_dir)
     results_dir.mkdir(parents=True, exist_ok=True)
     meta = {"command": command or f"python -m ilcl_lite study collect --out {out}",
-            "commit": commit(), "written": _now(), "out": str(out),
+            "commit": git_commit(), "written": _now(), "out": str(out),
             "n_cells": sum(len(d["seeds"]) for by in found.values() for d in by.values()),
             "core_hours": sum(e["core_hours"] for by in tasks.values() for e in by.values()),
             "runs": runs, "cells_dir": CELLS_DIR if into_repo else None}
