@@ -14,18 +14,15 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
 from pathlib import Path
 
 import numpy as np
 
 from ilcl_lite.cli import default_out
+from ilcl_lite.harness import git_commit as commit  # noqa: F401  (the scripts' import)
 from ilcl_lite.harness import transfer_seconds
 from ilcl_lite.ilcl import ORACLE_LABEL, learn, oracle_selection, transfer
 from ilcl_lite.metrics import Metrics
-
-REPO = Path(__file__).resolve().parents[1]
-
 
 def results_files(folder: Path, stem: str, budget: str, main_budget: str) -> tuple[Path, Path]:
     """``(<stem>.json, <stem>.md)`` in ``folder`` for ``main_budget``, else
@@ -43,14 +40,6 @@ def load_results(path: Path, budget: str, key: str) -> dict:
     if data.get("budget") != budget:
         raise SystemExit(f"error: {path} holds the {data.get('budget')!r} budget, not {budget!r}")
     return data
-
-
-def commit() -> str:
-    """The repository's short HEAD commit, ``+dirty`` if the tracked files differ from it."""
-    def git(*args):
-        return subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True)
-    head = git("rev-parse", "--short", "HEAD").stdout.strip() or "unknown"
-    return head + ("+dirty" if git("diff", "--quiet", "HEAD").returncode else "")
 
 
 def metrics(m: Metrics) -> dict:

@@ -218,9 +218,7 @@ def _read(path: Path) -> dict | None:
 
 
 def _game_rounds(method: str, budget: str, overrides: dict) -> int:
-    from .ilcl import _config
-
-    return _config(overrides or None, budget, method).rounds + 1
+    return _config(method, budget, overrides).rounds + 1
 
 
 def cell_status(folder: Path, task: str, method: str, seed: int, budget: str,
