@@ -170,17 +170,15 @@ def _transfer_records(folder: Path, seed: int, n: int) -> dict[int, Path]:
     return out
 
 
-def _transfer_result(records: dict[int, Path]) -> dict | None:
-    """``{"per_env": {v: Metrics}, "mean": Metrics}`` of the records (None without any)."""
-    from .harness import mean_metrics
-    from .metrics import Metrics
+def _transfer_result(folder: Path, records: dict[int, Path], n: int,
+                     seed: int) -> dict | None:
+    """``{"per_env": {v: Metrics}, "mean": Metrics}`` of the records :func:`_transfer_records`
+    found in ``folder`` (None without any)."""
+    from .harness import mean_metrics, read_transfer_record
 
     if not records:
         return None
-    per_env = {}
-    for v, path in records.items():
-        d = json.loads(path.read_text())
-        per_env[v] = Metrics(d["VR"], d["REW"], d["TR"], d["n"], vr_own=d.get("VR_own"))
+    per_env = {v: read_transfer_record(folder, v, n, seed)[0] for v in records}
     return {"per_env": per_env, "mean": mean_metrics(list(per_env.values()))}
 
 
@@ -197,8 +195,9 @@ def cached_run(task: str, root=None):
         return None
     result = load_result(folder)
     manifest = json.loads((folder / PACK_FILE).read_text())
-    records = _transfer_records(folder, result.seed, result.config.n_transfer_eval)
-    result.transfer_result = _transfer_result(records)
+    n = result.config.n_transfer_eval
+    records = _transfer_records(folder, result.seed, n)
+    result.transfer_result = _transfer_result(folder, records, n, result.seed)
     from .data import load_demos
 
     held = json.loads((folder / "run.json").read_text()).get("demos")
