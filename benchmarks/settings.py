@@ -135,13 +135,16 @@ VARIANTS = [
             f"feature range)", lambda task: {"crl": {"upsilon": task_upsilon(task)}}),
     Variant("reward_cap0", "IV-C accepting-state reward", "reward_cap 0 outside accepting",
             _same({"crl": {"reward_cap": 0.0}, "transfer_crl": {"reward_cap": 0.0}})),
+    Variant("learner_filter", "learner set of Eq. (6)", "only learners out-earning the expert",
+            _same({"learner_filter": True})),
 ]
 """The variants, each one setting changed from the baseline."""
 BASELINE_VALUE = {"expert margin": "1% of the range", "mining budget": "the paper's 5 steps",
                   "zeta of Eq. (9)": "0.01", "penalty factor of Eq. (9)": "population mean",
                   "mining returns": "the Eq. (9) winner", "wiping mining-step cap":
                   "5 generations", "Upsilon of Eq. (10)": "1.0",
-                  "IV-C accepting-state reward": "no cap"}
+                  "IV-C accepting-state reward": "no cap",
+                  "learner set of Eq. (6)": "every learner trajectory"}
 """What the baseline holds for each setting."""
 BY_NAME = {v.name: v for v in VARIANTS}
 
@@ -388,7 +391,11 @@ def render(data: dict, tasks_rule: list[str]) -> str:
               "spread costs the full dense share of Eq. (10): "
               + ", ".join(f"{t} {task_upsilon(t):g}" for t in TASKS) + ".",
               "- *penalty factor*: `mining.penalty_factor=\"one\"` replaces the population's "
-              "mean Eq. (6) fitness in Eq. (9) by 1.", ""]
+              "mean Eq. (6) fitness in Eq. (9) by 1.",
+              "- *learner filter*: `learner_filter=True` (issue decision 2, Eq. (3)'s premise): "
+              "Eq. (6) counts only the learner trajectories whose return is at least the "
+              "scripted expert's from the same initial state (`ilcl.expert_returns` rebuilds "
+              "it from the episode's reset seed); Logic-CRL's replay is not filtered.", ""]
     for task in TASKS:
         rows = [(v.name, cells.get("/".join(runs_of(v.name, task)))) for v in VARIANTS]
         if not any(c for _, c in rows):
