@@ -17,9 +17,11 @@ step costs of Eq. 11), lambda is moved by the measured violation ``mean C'(xi) -
 returns one ``Policy`` per member.  Every member has its own weights, Adam moments, entropy
 temperature, multiplier, replay and envs; the weights of all members are stacked (``(E, in,
 out)``, one ``baddbmm`` per layer) and one loss -- the sum of the members' losses, so each
-member's gradient is its own -- takes one backward and one fused Adam step (Adam is elementwise:
-the stacked moments are the members' moments).  On tiny networks a CPU update is per-operation
-overhead, so E members cost little more than one (``benchmarks/rl_core.py``).  The members step
+member's gradient is its own -- takes one backward and one fused Adam step over one flat buffer
+per optimiser (Adam is elementwise: the stacked moments are the members' moments).  On tiny
+networks a CPU update is per-operation overhead, so E members cost little more than one, and
+the backward passes are written by hand (``sac_update``, checked against autograd in
+``tests/test_sac_update.py``; ``benchmarks/rl_core.py``).  The members step
 their envs in lockstep; with formulas of different DFA sizes the one-hot part of the inputs is
 padded to the largest (the padded columns are always 0 and are dropped from the exported actor).
 
@@ -76,7 +78,6 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import torch
 import torch.nn as nn
-import torch.nn.functional as F
 from tqdm.auto import tqdm
 
 from ..logic import Formula, parse, robustness, to_dfa
@@ -84,7 +85,9 @@ from .buffer import TrajectoryBuffer
 from .costs import cost_threshold
 from .episodes import Episodes
 from .lagrange import make_lagrange
+from .ppo import FlatAdam
 from .rollout import EpisodeRunner, make_vector_env, sampling_runner, torch_threads
+from .sac_update import actor_grads, critic_grads, heads_input, mlp, squash, tanh_sample
 
 __all__ = ["CRLConfig", "Actor", "EnsembleActor", "Critics", "Policy", "Rollouts", "SACLag",
            "PerMember", "train", "sample_trajectories"]
@@ -178,28 +181,6 @@ class CRLConfig:
 
 
 # -- networks ----------------------------------------------------------------------------
-LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
-
-
-def _squash(out):
-    """Mean and bounded log std of the Gaussian from a head's output (..., 2m)."""
-    mean, log_std = out.chunk(2, dim=-1)
-    return mean, LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(log_std) + 1)
-
-
-def _tanh_sample(mean, log_std):
-    """Reparameterised normalised action y = tanh(x) (..., m) and its log-density (...)."""
-    noise = torch.randn_like(mean)
-    x = mean + log_std.exp() * noise
-    # log N(x) - log |dy/dx|, with log(1 - tanh^2 x) = 2 (log 2 - x - softplus(-2x)).  The
-    # density is that of the normalised action y in [-1, 1]^m (as SB3): the entropy target
-    # -m is then reachable whatever the action bounds (with the env's bounds, e.g. +-0.15,
-    # the largest entropy would be below -m and the temperature would grow without end).
-    logp = (-0.5 * noise.square() - log_std - 0.5 * math.log(2 * math.pi)
-            - 2.0 * (math.log(2.0) - x - F.softplus(-2.0 * x))).sum(-1)
-    return torch.tanh(x), logp
-
-
 class Actor(nn.Module):
     """Tanh-squashed Gaussian policy: obs (B, D) -> action in [low, high] (B, m)."""
 
@@ -215,11 +196,13 @@ class Actor(nn.Module):
         self.act_dim = act_dim
 
     def forward(self, obs):
-        return _squash(self.net(obs))
+        """Mean (B, m) and bounded log std (B, m) of the Gaussian before the tanh."""
+        mean, _, log_std = squash(self.net(obs))
+        return mean, log_std
 
     def sample(self, obs):
         """Reparameterised *normalised* action y in [-1, 1]^m (B, m) and its log-density (B,)."""
-        return _tanh_sample(*self(obs))
+        return tanh_sample(*self(obs))[:2]
 
     def deterministic(self, obs):
         """Mean action, normalised (B, m)."""
@@ -262,14 +245,18 @@ class EnsembleActor(nn.Module):
         self.w2, self.b2 = _stacked_layer(gens, 1, hidden, hidden)
         self.w3, self.b3 = _stacked_layer(gens, 1, hidden, 2 * act_dim)
 
+    def params(self) -> tuple:
+        """``(w1, b1, w2, b2, w3, b3)``, the layout of ``sac_update``."""
+        return self.w1, self.b1, self.w2, self.b2, self.w3, self.b3
+
     def forward(self, obs):
-        h = torch.baddbmm(self.b1, obs, self.w1).relu_()
-        h = torch.baddbmm(self.b2, h, self.w2).relu_()
-        return _squash(torch.baddbmm(self.b3, h, self.w3))
+        """Means and bounded log stds (E, B, m) of the Gaussians before the tanh."""
+        mean, _, log_std = squash(mlp(obs, *self.params())[2].transpose(1, 2))
+        return mean, log_std
 
     def sample(self, obs):
         """Normalised actions y (E, B, m) and their log-densities (E, B)."""
-        return _tanh_sample(*self(obs))
+        return tanh_sample(*self(obs))[:2]
 
     @torch.no_grad()
     def member(self, e: int, rows: Sequence[int], low, high) -> Actor:
@@ -306,9 +293,13 @@ class Critics(nn.Module):
         self.w2, self.b2 = _stacked_layer(gens, n, hidden, hidden)
         self.w3, self.b3 = _stacked_layer(gens, n, hidden, 1)
 
+    def params(self) -> tuple:
+        """``(w1, b1, w2, b2, w3, b3)``, the layout of ``sac_update``."""
+        return self.w1, self.b1, self.w2, self.b2, self.w3, self.b3
+
     def forward(self, x, params=None):
-        w1, b1, w2, b2, w3, b3 = params if params is not None else (
-            self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
+        """Q-values (n, B) of x (B, in), or (E, n, B) of x (E, B, in); ``params``: weights to
+        use instead of the module's (same layout as :meth:`params`)."""
         E, n = self.members, self.n
         one = x.dim() == 2
         if one:
@@ -316,9 +307,7 @@ class Critics(nn.Module):
                 raise ValueError(f"Critics of {E} members need inputs (E, B, in)")
             x = x.unsqueeze(0)
         xs = x.unsqueeze(1).expand(E, n, *x.shape[1:]).reshape(E * n, *x.shape[1:])
-        h = torch.baddbmm(b1, xs, w1).relu_()
-        h = torch.baddbmm(b2, h, w2).relu_()
-        q = torch.baddbmm(b3, h, w3).view(E, n, -1)
+        q = mlp(xs, *(params if params is not None else self.params()))[2].view(E, n, -1)
         return q[0] if one else q
 
 
@@ -435,11 +424,14 @@ def sample_trajectories(policy: Policy, n: int, seed: int = 0, deterministic: bo
 class SACLag:
     """E SAC-Lag members trained as one (E = 1: plain SAC-Lag; ``lagrangian="none"``: SAC).
 
-    Holds the batched actor, critics and target critics, one fused Adam per network, the log
-    entropy temperatures ``log_ent`` (E,), the multipliers (one ``lagrange`` object per member)
-    and their values ``lam`` (E, 1).  Inputs have ``obs_dim`` D columns, actions are normalised
-    (m,).  :meth:`update` takes one gradient step of every member on a batch
-    ``(obs (E, B, D), act (E, B, m), rew (E, B), cost (E, B), next_obs (E, B, D), done (E, B))``.
+    Holds the batched actor, critics and target critics, the log entropy temperatures
+    ``log_ent`` (E,), the multipliers (one ``lagrange`` object per member) and their values
+    ``lam`` (E, 1); two ``FlatAdam``: the critics', and the actor's with the temperatures'
+    (their own learning rates).  Every parameter is a view of its optimiser's flat buffer (the
+    targets of one of their own), so polyak averaging is one ``lerp_``.  Inputs have ``obs_dim``
+    D columns, actions are normalised (m,).  :meth:`update` takes one gradient step of every
+    member on a batch ``(obs (E, B, D), act (E, B, m), rew (E, B), cost (E, B), next_obs
+    (E, B, D), done (E, B))``, its gradients written by hand (``sac_update``).
     """
 
     def __init__(self, cfg: CRLConfig, obs_dim: int, act_dim: int, seeds: Sequence[int]):
@@ -452,12 +444,19 @@ class SACLag:
         self.target = Critics(D + m, cfg.hidden, n_heads, E, [s + 1 for s in seeds])
         self.target.load_state_dict(self.critics.state_dict())
         self.target.requires_grad_(False)
-        self.critic_params = list(self.critics.parameters())
-        self.target_params = list(self.target.parameters())
-        self.critic_opt = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr, fused=True)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, fused=True)
+        self.critic_params = list(self.critics.params())
+        self.target_params = list(self.target.params())
         self.log_ent = torch.full((E,), math.log(cfg.ent_init), requires_grad=True)
-        self.ent_opt = torch.optim.Adam([self.log_ent], lr=cfg.ent_lr, fused=True)
+        self.critic_opt = FlatAdam([(self.critic_params, cfg.critic_lr)])
+        self.actor_opt = FlatAdam([(list(self.actor.params()), cfg.actor_lr),
+                                   ([self.log_ent], cfg.ent_lr)])
+        for opt in (self.critic_opt, self.actor_opt):    # the hand-written grads' buffers
+            for p, g in zip(opt.params, opt.grad_views):
+                p.grad = g
+        self.target_flat = torch.cat([p.detach().reshape(-1) for p in self.target_params])
+        for p, v in zip(self.target_params,
+                        self.target_flat.split([p.numel() for p in self.target_params])):
+            p.data = v.view_as(p)
         self.ent = self.log_ent.detach().exp()[:, None]                      # (E, 1)
         self.target_entropy = -float(m) if cfg.target_entropy is None else \
             float(cfg.target_entropy)
@@ -469,56 +468,45 @@ class SACLag:
         self.lam = torch.tensor([[lg.value] for lg in self.lagranges]) if self.constrained \
             else torch.zeros(E, 1)
         self.updates = 0
-        # the batch the replay writes into, and the critics' inputs [obs, act]
+        # the batch the replay writes into, and the update's workspace (sac_update)
         self.batch = (torch.zeros(E, B, D), torch.zeros(E, B, m), torch.zeros(E, B),
                       torch.zeros(E, B), torch.zeros(E, B, D), torch.zeros(E, B))
-        self._x, self._xn = torch.zeros(E, B, D + m), torch.zeros(E, B, D + m)
+        self._ws: dict = {}
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor) -> np.ndarray:
         """Sampled normalised actions (E, N, m) for inputs (E, N, D)."""
         return self.actor.sample(obs)[0].numpy()
 
+    @torch.no_grad()
     def update(self, batch) -> dict[str, float]:
         """One gradient step of every member; the members' mean losses and temperature."""
-        cfg, D = self.cfg, self.D
+        cfg, ws, n = self.cfg, self._ws, self.critics.n
         obs, act, rew, cost, nobs, done = batch
         ent, notdone = self.ent, 1.0 - done
         # critic targets: twin min minus entropy for R, plain TD for the cost
-        with torch.no_grad():
-            na, nlogp = self.actor.sample(nobs)
-            self._xn[..., :D] = nobs
-            self._xn[..., D:] = na
-            qt = self.target(self._xn)                                       # (E, n, B)
-            y = rew + cfg.gamma * notdone * (torch.minimum(qt[:, 0], qt[:, 1]) - ent * nlogp)
-            if self.constrained:
-                yc = cost + cfg.cost_gamma * notdone * qt[:, 2]              # Eq. (11) costs
-                targets = torch.stack([y, y, yc], 1)
-            else:
-                targets = torch.stack([y, y], 1)
-        self._x[..., :D] = obs
-        self._x[..., D:] = act
-        q_loss = (self.critics(self._x) - targets).square().mean(-1).sum()  # heads' MSEs summed
-        self.critic_opt.zero_grad(set_to_none=True)
-        q_loss.backward()
-        self.critic_opt.step()
-        # actor: max  min(Q1, Q2) - lambda Q_C - ent log pi   (Eq. 12); critic weights detached
-        a, logp = self.actor.sample(obs)
-        qa = self.critics(torch.cat([obs, a], -1), [p.detach() for p in self.critic_params])
-        actor_loss = ent * logp - torch.minimum(qa[:, 0], qa[:, 1])
+        mean, _, log_std = squash(mlp(nobs, *self.actor.params(), ws=ws, key="a")[2]
+                                  .transpose(1, 2))
+        na, nlogp = tanh_sample(mean, log_std)[:2]
+        qt = mlp(heads_input(ws, n, nobs, na), *self.target_params, ws=ws, key="c")[2] \
+            .view(self.E, n, -1)                                             # (E, n, B)
+        y = rew + cfg.gamma * notdone * (torch.minimum(qt[:, 0], qt[:, 1]) - ent * nlogp)
         if self.constrained:
-            actor_loss = actor_loss + self.lam * qa[:, 2]
-        actor_loss = actor_loss.mean(-1).sum()
-        # entropy temperature (its loss sees logp detached: one backward for both, grads apart)
-        ent_loss = -(self.log_ent * (logp.detach().mean(-1) + self.target_entropy)).sum()
-        self.actor_opt.zero_grad(set_to_none=True)
-        self.ent_opt.zero_grad(set_to_none=True)
-        (actor_loss + ent_loss).backward()
+            yc = cost + cfg.cost_gamma * notdone * qt[:, 2]                  # Eq. (11) costs
+            targets = torch.stack([y, y, yc], 1)
+        else:
+            targets = torch.stack([y, y], 1)
+        q_loss = critic_grads(obs, act, targets, self.critic_params, self.critic_opt.grad_views,
+                              ws)
+        self.critic_opt.step()
+        # actor: max  min(Q1, Q2) - lambda Q_C - ent log pi   (Eq. 12) at the new critics; the
+        # temperature's loss sees log pi fixed
+        views = self.actor_opt.grad_views
+        actor_loss = actor_grads(obs, self.actor.params(), self.critic_params, ent, self.lam,
+                                 self.target_entropy, views[:6], views[6], ws)
         self.actor_opt.step()
-        self.ent_opt.step()
         self.ent = self.log_ent.detach().exp()[:, None]
-        with torch.no_grad():
-            torch._foreach_lerp_(self.target_params, self.critic_params, cfg.tau)
+        self.target_flat.lerp_(self.critic_opt.flat, cfg.tau)
         self.updates += 1
         return {"q_loss": q_loss.item() / self.E, "actor_loss": actor_loss.item() / self.E,
                 "ent": float(self.ent.mean())}
