@@ -71,7 +71,11 @@ def mlp_backward(x, h1, h2, g, w1, w2, w3, out=None, input_cols: slice | None = 
     tb = torch.ops.aten.threshold_backward.grad_input
     G, n_out = g.shape[:2]
     if out is not None:
-        torch.bmm(g, h2, out=out[4].transpose(1, 2))                   # (G, out, H)
+        if n_out == 1:                                 # (G, H, 1) is (G, 1, H) in memory
+            torch.bmm(g, h2, out=out[4].view(G, 1, -1))
+        else:                                          # (a strided out= is 6x slower)
+            gw = torch.bmm(g, h2, out=_buf(ws, key + "g3", (G, n_out, h2.shape[2]), g))
+            out[4].copy_(gw.transpose(1, 2))
         torch.sum(g, 2, keepdim=True, out=out[5].view(G, n_out, 1))
     g2 = _buf(ws, key + "g2", h2.shape, g)
     if n_out == 1:                                     # an outer product: elementwise
@@ -185,8 +189,8 @@ def actor_grads(obs, actor, critics, ent, lam, target_entropy: float, out, ent_o
     g_x = g_y.mul_(1.0 - y.square()).add_(y * (2.0 * g_lp))
     # x = mean + exp(log_std) noise; logp's -log_std; log_std = a + b (tanh(u) + 1)
     g_ls = (g_x * std).mul_(noise).sub_(g_lp)
-    g_head = torch.cat([g_x, g_ls.mul_(1.0 - tu.square()).mul_(_HALF_RANGE)], -1)
-    mlp_backward(obs, h1, h2, g_head.transpose(1, 2), actor[0], actor[2], actor[4], out=out,
-                 ws=ws, key="a")
+    g_ls.mul_(1.0 - tu.square()).mul_(_HALF_RANGE)
+    g_head = torch.cat([g_x.transpose(1, 2), g_ls.transpose(1, 2)], 1)   # (E, 2m, B)
+    mlp_backward(obs, h1, h2, g_head, actor[0], actor[2], actor[4], out=out, ws=ws, key="a")
     torch.add(logp.mean(-1), target_entropy, out=ent_out).neg_()
     return loss.mean(-1).sum()
