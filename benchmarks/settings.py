@@ -1,6 +1,10 @@
 """The unpinned settings of ILCL (issue "Table I on all four tasks", decision 5), measured at a
 reduced budget on all four tasks; the defaults they pick.
 
+Besides decision 5's settings, two more are measured the same way: the learner filter of decision
+2 (Eq. (3)'s premise) and Logic-CRL's network width (the paper gives none; 128 beat 64 under GT
+on Navigation-GT1, ``crl_navigation_hidden-128.md``).
+
 Every variant is one setting changed from the baseline (today's defaults, ``ILCLConfig()``), as
 a dict of ``ILCLConfig`` overrides (:data:`VARIANTS`).  A cell (variant, task) is
 ``ilcl.learn(task, seeds=[0, 1], config=<budget overrides + variant overrides>,
@@ -137,6 +141,8 @@ VARIANTS = [
             _same({"crl": {"reward_cap": 0.0}, "transfer_crl": {"reward_cap": 0.0}})),
     Variant("learner_filter", "learner set of Eq. (6)", "only learners out-earning the expert",
             _same({"learner_filter": True})),
+    Variant("hidden128", "Logic-CRL network width", "128 (both hidden layers)",
+            _same({"crl": {"hidden": 128}, "transfer_crl": {"hidden": 128}})),
 ]
 """The variants, each one setting changed from the baseline."""
 BASELINE_VALUE = {"expert margin": "1% of the range", "mining budget": "the paper's 5 steps",
@@ -144,7 +150,8 @@ BASELINE_VALUE = {"expert margin": "1% of the range", "mining budget": "the pape
                   "mining returns": "the Eq. (9) winner", "wiping mining-step cap":
                   "5 generations", "Upsilon of Eq. (10)": "1.0",
                   "IV-C accepting-state reward": "no cap",
-                  "learner set of Eq. (6)": "every learner trajectory"}
+                  "learner set of Eq. (6)": "every learner trajectory",
+                  "Logic-CRL network width": "64"}
 """What the baseline holds for each setting."""
 BY_NAME = {v.name: v for v in VARIANTS}
 
