@@ -14,8 +14,10 @@ each rate is the best of ``--repeats``):
 - **before**: the same for the implementation at commit ``--before`` (the last single-seed one),
   loaded from git into this process; the issue's target is ours >= 3x before at some E >= 3.
 
-``ours x utd / reference`` is the share of the bare update rate that training keeps (env
-stepping, replay sampling and bookkeeping are the rest).  Writes ``benchmarks/results/rl_core.md``.
+``ours x utd / reference`` compares training with the bare update: ours pays env stepping,
+replay sampling and bookkeeping on top of its updates, yet its update (backward passes written
+by hand, ``ilcl_lite/rl/sac_update.py``; flat Adam buffers) is faster than the plain autograd one,
+so the ratio can exceed 1.  Writes ``benchmarks/results/rl_core.md``.
 
     python benchmarks/rl_core.py [--members 1 3 10] [--steps 2000] [--repeats 2]
         [--before 0de888c]

@@ -472,6 +472,7 @@ class SACLag:
         self.batch = (torch.zeros(E, B, D), torch.zeros(E, B, m), torch.zeros(E, B),
                       torch.zeros(E, B), torch.zeros(E, B, D), torch.zeros(E, B))
         self._ws: dict = {}
+        self._targets = torch.zeros(E, n_heads, B)
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor) -> np.ndarray:
@@ -490,12 +491,12 @@ class SACLag:
         na, nlogp = tanh_sample(mean, log_std)[:2]
         qt = mlp(heads_input(ws, n, nobs, na), *self.target_params, ws=ws, key="c")[2] \
             .view(self.E, n, -1)                                             # (E, n, B)
-        y = rew + cfg.gamma * notdone * (torch.minimum(qt[:, 0], qt[:, 1]) - ent * nlogp)
-        if self.constrained:
-            yc = cost + cfg.cost_gamma * notdone * qt[:, 2]                  # Eq. (11) costs
-            targets = torch.stack([y, y, yc], 1)
-        else:
-            targets = torch.stack([y, y], 1)
+        soft = torch.addcmul(torch.minimum(qt[:, 0], qt[:, 1]), ent, nlogp, value=-1.0)
+        targets = self._targets                                              # (E, n, B)
+        torch.addcmul(rew, notdone, soft, value=cfg.gamma, out=targets[:, 0])
+        targets[:, 1] = targets[:, 0]
+        if self.constrained:                                                 # Eq. (11) costs
+            torch.addcmul(cost, notdone, qt[:, 2], value=cfg.cost_gamma, out=targets[:, 2])
         q_loss = critic_grads(obs, act, targets, self.critic_params, self.critic_opt.grad_views,
                               ws)
         self.critic_opt.step()

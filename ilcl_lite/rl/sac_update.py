@@ -22,7 +22,7 @@ import torch
 import torch.nn.functional as F
 
 __all__ = ["LOG_STD_MIN", "LOG_STD_MAX", "mlp", "mlp_backward", "heads_input", "squash",
-           "tanh_sample", "min_share", "critic_grads", "actor_grads"]
+           "tanh_sample", "critic_grads", "actor_grads"]
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 _HALF_RANGE = 0.5 * (LOG_STD_MAX - LOG_STD_MIN)
@@ -114,7 +114,7 @@ def squash(out):
     the Gaussian from a head's output (..., 2m)."""
     mean, u = out.chunk(2, dim=-1)
     tu = torch.tanh(u)
-    return mean, tu, LOG_STD_MIN + _HALF_RANGE * (tu + 1)
+    return mean, tu, tu.mul(_HALF_RANGE).add_(LOG_STD_MIN + _HALF_RANGE)
 
 
 def tanh_sample(mean, log_std):
@@ -122,19 +122,16 @@ def tanh_sample(mean, log_std):
     noise and std (..., m) of x = mean + std * noise (the backward pass needs them)."""
     noise = torch.randn(mean.shape, dtype=mean.dtype)  # (E, B, m) memory order, any layout
     std = log_std.exp()
-    x = mean + std * noise
+    x = torch.addcmul(mean, std, noise)
     # log N(x) - log |dy/dx|, with log(1 - tanh^2 x) = 2 (log 2 - x - softplus(-2x)).  The
     # density is that of the normalised action y in [-1, 1]^m (as SB3): the entropy target
     # -m is then reachable whatever the action bounds (with the env's bounds, e.g. +-0.15,
     # the largest entropy would be below -m and the temperature would grow without end).
-    logp = (-0.5 * noise.square() - log_std - _LOG_2PI_HALF
-            - 2.0 * (_LOG2 - x - F.softplus(-2.0 * x))).sum(-1)
+    # Summed over the m dims: 2 sum(x + softplus(-2x) - log_std / 2 - noise^2 / 4) - m c.
+    half = torch.add(x, F.softplus(x * -2.0)).sub_(log_std, alpha=0.5)
+    half = half.addcmul_(noise, noise, value=-0.25)
+    logp = half.sum(-1).mul_(2.0).sub_(mean.shape[-1] * (_LOG_2PI_HALF + 2.0 * _LOG2))
     return torch.tanh(x), logp, noise, std
-
-
-def min_share(a, b):
-    """Autograd's share of ``a`` in ``torch.minimum(a, b)``: 1 where a < b, 1/2 on ties."""
-    return (a < b).to(a.dtype) + 0.5 * (a == b).to(a.dtype)
 
 
 def critic_grads(obs, act, targets, params, out, ws: dict | None = None):
@@ -173,24 +170,27 @@ def actor_grads(obs, actor, critics, ent, lam, target_entropy: float, out, ent_o
     c1, c2, qa = mlp(xs, *critics, ws=ws, key="c")
     qa = qa.view(E, n, B)
     q0, q1 = qa[:, 0], qa[:, 1]
-    loss = ent * logp - torch.minimum(q0, q1)
-    p0 = min_share(q0, q1)
-    g_q = torch.empty(E, n, B, dtype=obs.dtype)
-    torch.mul(p0, -1.0 / B, out=g_q[:, 0])
-    torch.sub(p0, 1.0, out=g_q[:, 1]).mul_(1.0 / B)
+    qmin = torch.minimum(q0, q1)
+    loss = torch.addcmul(qmin.neg(), ent, logp)                        # (E, B)
+    # min's gradient as autograd's: to the smaller head, halved on ties.  With s = sign(q1 -
+    # q0), head 0 gets -(1 + s) / 2B and head 1 (s - 1) / 2B
+    s = torch.sub(q1, q0).sign_().unsqueeze(1)                         # (E, 1, B)
+    g_q = _buf(ws, "g_q", (E, n, B), obs)
+    coef = torch.tensor([[-0.5 / B], [0.5 / B]], dtype=obs.dtype)
+    torch.mul(s, coef, out=g_q[:, :2]).add_(-0.5 / B)
     if n == 3:
-        loss = loss + lam * qa[:, 2]
-        g_q[:, 2] = lam / B
+        loss.addcmul_(lam, qa[:, 2])
+        g_q[:, 2] = lam * (1.0 / B)
     g_y = mlp_backward(xs, c1, c2, g_q.view(G, 1, B), critics[0], critics[2], critics[4],
                        input_cols=slice(D, None), ws=ws, key="c").view(E, n, -1, B).sum(1) \
         .transpose(1, 2)
     # y = tanh(x), logp's x terms: d/dx -2 (log 2 - x - softplus(-2x)) = 2 tanh(x)
-    g_lp = (ent / B).unsqueeze(-1)                                      # (E, 1, 1)
-    g_x = g_y.mul_(1.0 - y.square()).add_(y * (2.0 * g_lp))
+    g_lp = ent.unsqueeze(-1) * (1.0 / B)                               # (E, 1, 1)
+    g_x = torch.addcmul(g_y, g_y * y, y, value=-1.0).addcmul_(y, g_lp, value=2.0)
     # x = mean + exp(log_std) noise; logp's -log_std; log_std = a + b (tanh(u) + 1)
     g_ls = (g_x * std).mul_(noise).sub_(g_lp)
-    g_ls.mul_(1.0 - tu.square()).mul_(_HALF_RANGE)
+    g_ls = torch.addcmul(g_ls, g_ls * tu, tu, value=-1.0).mul_(_HALF_RANGE)
     g_head = torch.cat([g_x.transpose(1, 2), g_ls.transpose(1, 2)], 1)   # (E, 2m, B)
     mlp_backward(obs, h1, h2, g_head, actor[0], actor[2], actor[4], out=out, ws=ws, key="a")
     torch.add(logp.mean(-1), target_entropy, out=ent_out).neg_()
-    return loss.mean(-1).sum()
+    return loss.sum() / B
