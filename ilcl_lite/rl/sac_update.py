@@ -4,9 +4,10 @@ On the tiny networks of Logic-CRL (two hidden layers of 64, batches of 256) a CP
 per-operation overhead: autograd's graph, its ReLU/expand/baddbmm backward nodes and the
 optimisers' per-tensor loops cost more than the matrix products.  Here the losses of one update
 (the twin reward critics' and the cost critic's TD losses, the Lagrangian actor loss of
-Eq. (12), the entropy temperature's loss) are differentiated by hand, autograd's rules op for
-op (ReLU's ``threshold_backward``, ties of ``min`` halved), and the gradients are written
-straight into the flat gradient buffers of ``FlatAdam`` (``ppo.FlatAdam``).
+Eq. (12), the entropy temperature's loss) are differentiated by hand with autograd's
+conventions at the kinks (ReLU's ``threshold_backward`` mask, ties of ``min`` halved), and the
+gradients are written straight into the flat gradient buffers of ``FlatAdam``
+(``ppo.FlatAdam``).  Intermediate tensors live in a workspace dict reused across updates.
 
 Layout: an MLP of G stacked members is ``(w1, b1, w2, b2, w3, b3)`` with weights (G, in, out) and
 biases (G, 1, out); inputs (G, B, in).  The critics of E members with n heads are G = E * n
