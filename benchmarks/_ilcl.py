@@ -53,13 +53,19 @@ def run_folder(task: str, seed: int, budget: str, runs: str | Path = "runs") -> 
 
 
 def task_records(task: str, seeds, budget: str, variants: int | None = None,
-                 runs: str | Path = "runs", progress: bool = False) -> list[dict]:
+                 runs: str | Path = "runs", progress: bool = False,
+                 folders: list[Path] | None = None) -> list[dict]:
     """Learn (resume) the seeds of a task in lockstep (``learn(seeds=...)``: one Logic-CRL
     ensemble per round) and transfer every (seed, test environment) pair as one ensemble
     (resume per pair); one record per seed, in the order of ``seeds``, each written to its run
-    folder's ``result.json``."""
+    folder's ``result.json``.  The run folders: ``folders`` (one per seed, siblings named by
+    the seed), else :func:`run_folder` under ``runs``."""
     seeds = [int(s) for s in seeds]
-    outs = [run_folder(task, s, budget, runs) for s in seeds]
+    outs = [Path(f) for f in folders] if folders is not None else \
+        [run_folder(task, s, budget, runs) for s in seeds]
+    if [o.name for o in outs] != [str(s) for s in seeds] or len({o.parent for o in outs}) != 1:
+        raise ValueError(f"folders must be siblings named by the seeds {seeds}, got "
+                         f"{[str(o) for o in outs]}")
     results = learn(task, budget=budget, seeds=seeds, out_dir=outs[0].parent, resume=True,
                     progress=progress)
     transfers = transfer(results, variants=variants, out_dir=outs, progress=progress)

@@ -1,13 +1,16 @@
 """Table I on all four tasks: ILCL's constraint per task and seed beside the paper's row.
 
 For every task: ``ilcl.learn(seeds=...)`` at the budget with resume, the games of the seeds in
-lockstep (one Logic-CRL ensemble per round; run folders ``runs/[quick/]<task>/<seed>/``), and the
+lockstep (one Logic-CRL ensemble per round), and the
 transfer of each seed's Eq. (13)-selected constraint to the test environments, every (seed,
 environment) pair a member of one ensemble (resumable per pair); then the seeds' records
 (``_ilcl.task_records``) go into ``benchmarks/results/table1.json`` and the table is rewritten,
 as each task finishes: an interrupted benchmark loses no finished round, transfer pair or task,
 and rerunning it resumes where it stopped.  ``--jobs 2`` runs two tasks at a time in worker
-processes (one process per task).
+processes (one process per task).  The run folders are the study's ILCL cells,
+``<runs>/<task>/ilcl/<seed>/`` (``--runs`` is the study's ``--out``, default ``runs/study``), so
+``python -m ilcl_lite study --methods ilcl`` at the same budget loads these runs as finished cells
+of Fig. 5 and, the other way round, this benchmark resumes the study's.
 
 Two selections are reported everywhere: **Eq. (13)** (the expert-action error, the rule a user
 gets: train and test scores) and **oracle (Table I)**, the paper's protocol for its Table I, the
@@ -22,7 +25,7 @@ seeds, and the mean test VR <= 20%.  A ``## Closing note`` section of an existin
 measurements that explain a missed target, written by hand) is kept when the table is rewritten.
 
     python benchmarks/table1.py [--tasks all] [--seeds 0 1 2] [--budget paper] [--jobs 1]
-                                [--variants K] [--runs runs]
+                                [--variants K] [--runs runs/study]
 
 ``--budget quick`` is a smoke test: it writes ``table1_quick.{md,json}``, never table1.md.
 """
@@ -46,6 +49,7 @@ from _ilcl import (cell, commit, load_results, oracle_of, results_files, rounds_
 from ilcl_lite.data import load_demos
 from ilcl_lite.ilcl import ORACLE_LABEL
 from ilcl_lite.logic import parse, pretty, robustness
+from ilcl_lite.study import cell_folder, default_study_out
 from ilcl_lite.task_specs import TASKS, get_task
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -53,7 +57,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 NEEDS: list[str] = []
 WRITES: list[str] = ["benchmarks/results/table1.md", "benchmarks/results/table1.json",
                      "benchmarks/results/table1_quick.md", "benchmarks/results/table1_quick.json",
-                     "runs/[quick/]<task>/<seed>/"]
+                     "runs/[quick/]study/<task>/ilcl/<seed>/"]
 
 PAPER = {
     "navigation-gt1": {"formula": "(G pR_dist > 0.205 & pB_dist > 0.267) U pG_dist < 0.081",
@@ -235,7 +239,8 @@ def main(argv=None) -> None:
                     help="test environments, the first K (default: the budget's; paper: all)")
     ap.add_argument("--jobs", type=int, default=1,
                     help="tasks run at a time (each one process, its seeds in lockstep)")
-    ap.add_argument("--runs", default="runs", help="root of the run folders (default runs)")
+    ap.add_argument("--runs", help="the study's --out: run folders <runs>/<task>/ilcl/<seed> "
+                    "(default: the study's, runs/study or runs/quick/study)")
     args = ap.parse_args(argv)
     tasks = list(TASKS) if args.tasks == ["all"] else args.tasks
     for t in tasks:
@@ -265,14 +270,20 @@ def main(argv=None) -> None:
 
     if len(set(args.seeds)) != len(args.seeds):
         ap.error(f"--seeds must be distinct, got {' '.join(map(str, args.seeds))}")
-    kw = dict(budget=args.budget, variants=args.variants, runs=args.runs)
+    runs = Path(args.runs) if args.runs else default_study_out(args.budget)
+    kw = dict(budget=args.budget, variants=args.variants)
+
+    def folders(task: str) -> list[Path]:
+        return [cell_folder(runs, task, "ilcl", s) for s in args.seeds]
+
     if args.jobs == 1:
         for task in tasks:
-            for record in task_records(task, args.seeds, **kw):
+            for record in task_records(task, args.seeds, folders=folders(task), **kw):
                 done(task, record)
     else:
         with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(task_records, task, args.seeds, **kw): task for task in tasks}
+            futures = {pool.submit(task_records, task, args.seeds, folders=folders(task), **kw):
+                       task for task in tasks}
             for f in as_completed(futures):
                 for record in f.result():
                     done(futures[f], record)

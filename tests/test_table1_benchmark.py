@@ -92,3 +92,17 @@ def test_the_table_puts_the_paper_beside_ours_and_keeps_the_closing_note(table1,
     (tmp_path / "table1.md").write_text(md + "\n## Closing note\n\nGT1 misses test VR: ...\n")
     table1.write(data, "paper", "python benchmarks/table1.py")
     assert (tmp_path / "table1.md").read_text().endswith("GT1 misses test VR: ...\n")
+
+
+def test_run_folders_are_the_study_cells_and_must_be_seed_siblings(load_benchmark, tmp_path):
+    from ilcl_lite.study import cell_folder
+
+    table1 = load_benchmark("table1")
+    ilcl = load_benchmark("_ilcl")
+    assert table1.WRITES[-1] == "runs/[quick/]study/<task>/ilcl/<seed>/"
+    good = [cell_folder(tmp_path, GT1.name, "ilcl", s) for s in (0, 1)]
+    assert good[0] == tmp_path / GT1.name / "ilcl" / "0"
+    for bad in ([good[1], good[0]], [good[0], tmp_path / "other" / "1"]):
+        with pytest.raises(ValueError, match="siblings named by the seeds"):
+            ilcl.task_records(GT1.name, [0, 1], "quick", folders=bad)
+    assert not (tmp_path / GT1.name).exists()              # refused before anything is written
