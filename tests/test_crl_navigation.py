@@ -52,8 +52,9 @@ def trained():
 @pytest.mark.xfail(strict=False, reason=(
     "out of reach since GT1's train layouts were redrawn (c72b50b) and REW normalised against "
     "random actions (dc339cd): CRLConfig() defaults, seeds 0-2 as one ensemble "
-    "(benchmarks/results/crl_navigation.md, current demos), mean VR % / REW 55.0 / 0.188 at 20k "
-    "steps, 42.3 / 0.145 at 40k, 39.7 / 0.163 at 60k; the single-seed code before ensembles "
+    "(benchmarks/results/crl_navigation.md, current demos), mean VR % / REW 55.7 / 0.182 at 20k "
+    "steps, 45.0 / 0.183 at 40k, 30.5 / 0.183 at 60k (128-wide: 22.0 / 0.272 at 60k); the "
+    "single-seed code before ensembles "
     "(0de888c) is as far (seed 0: 66.0 / 0.202 at 20k, 45.5 / 0.188 at 40k; the ensemble code "
     "with int seed 0: 48.5 / 0.283, 45.5 / 0.322); the bounds stay, the budget or the agent has "
     "to change"))
