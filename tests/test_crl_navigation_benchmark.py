@@ -1,4 +1,5 @@
-"""benchmarks/crl_navigation.py's failure breakdown (why GT1 episodes violate)."""
+"""benchmarks/crl_navigation.py: the failure breakdown (why GT1 episodes violate), the results
+file names and the --task flag."""
 
 import numpy as np
 import pytest
@@ -34,3 +35,21 @@ def test_failures_name_each_kind_of_violation(bench):
     assert why["red"] == 0.25 and why["blue"] == 0.25 and why["no_green"] == 0.25
     assert why["goal_dist"] == pytest.approx(np.median(
         np.linalg.norm(s[:, -1, :2] - s[:, -1, 2:4], axis=1)))
+
+
+def test_results_path_and_task_flag(bench, capsys):
+    assert bench.results_path(GT1.name, []).name == "crl_navigation.md"
+    assert bench.results_path(GT1.name, ["hidden=128"]).name == "crl_navigation_hidden-128.md"
+    assert bench.results_path("peg", ["hidden=128", "utd=1"]).name == "crl_peg_hidden-128_utd-1.md"
+    with pytest.raises(SystemExit) as e:
+        bench.main(["--task", "nope", "--steps", "10"])
+    assert e.value.code == 2
+    assert "--task: unknown task 'nope'" in capsys.readouterr().err
+
+
+def test_a_tiny_run_on_another_task_has_no_breakdown(bench):
+    curves, wall = bench.curves([0], 600, 600, 4, {"learning_starts": 200, "num_envs": 2},
+                                task="wiping")
+    (only,) = curves[0]
+    assert only["step"] >= 600 and 0.0 <= only["vr"] <= 100.0 and "red" not in only
+    assert wall > 0
