@@ -186,46 +186,97 @@ def _first_valid(rng, draw, valid, accept=None, batch=_BATCH):
 
 
 def _sample_gt1_train(rng):
-    """A GT1 train layout (module docstring): start (2,), goal (2,), Regions of 3 discs."""
+    """A GT1 train layout (module docstring): start (2,), goal (2,), Regions of 3 discs.
+
+    Batches of 1024 candidates, the first valid one (in draw order) whose layout is GT1-feasible
+    (``_gt1_train_feasible``).  Every batch draws all its random numbers (the stream), but the
+    positions and checks are computed condition by condition on the candidates still standing,
+    each value as the whole-batch expression gives it: the same layouts, bit for bit.
+    """
     r = TRAIN_RADIUS
     red_zone, blue_zone = r + _GT1_RED, r + _GT1_BLUE
     leg = int(rng.integers(2))          # red across the start -> green (0) or green -> goal leg
+    n = 1024
 
-    def near(a, b, width, n):
-        """Points (n, 2) uniform in the band of half-width ``width`` along segments a -> b."""
+    def near(a, b, u, w):
+        """Points in the band along segments a -> b at uniforms u, w (k, 1) (the band's
+        position along and across)."""
         d = b - a
         perp = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(_norm(d), 1e-12)[:, None]
-        return (a + rng.uniform(0, 1, (n, 1)) * d
-                + rng.uniform(-width, width, (n, 1)) * perp)
+        return a + u * d + w * perp
 
-    def draw(n):
+    while True:
         start = np.array([0.12, 0.12]) + rng.uniform(-0.06, 0.06, (n, 2))
         goal = np.array([0.86, 0.86]) + rng.uniform(-0.07, 0.07, (n, 2))
         green = rng.uniform(_LO, _HI, (n, 2))
-        blue = near(start, green, blue_zone - _GT1_BIND, n)
-        red = (near(start, green, red_zone - _GT1_BIND, n) if leg == 0
-               else near(green, goal, red_zone - _GT1_BIND, n))
-        return start, goal, red, green, blue
-
-    def valid(start, goal, red, green, blue):
-        inside = np.all((red >= _LO) & (red <= _HI) & (blue >= _LO) & (blue <= _HI), axis=1)
-        return (inside
-                & (_seg_dist(green, start, goal) > r + _GT1_GREEN + _MARGIN)
+        bu = rng.uniform(0, 1, (n, 1))
+        bw = rng.uniform(-(blue_zone - _GT1_BIND), blue_zone - _GT1_BIND, (n, 1))
+        ru = rng.uniform(0, 1, (n, 1))
+        rw = rng.uniform(-(red_zone - _GT1_BIND), red_zone - _GT1_BIND, (n, 1))
+        # the conditions of validity, one at a time on the survivors (indices in draw order)
+        i = np.flatnonzero(_seg_dist(green, start, goal) > r + _GT1_GREEN + _MARGIN)
+        s, gn = start[i], green[i]
+        blue = near(s, gn, bu[i], bw[i])
+        keep = (np.all((blue >= _LO) & (blue <= _HI), axis=1)
+                & (_norm(s - blue) > blue_zone + _MARGIN)
+                & (_norm(gn - blue) > blue_zone + 2 * _MARGIN))
+        i, blue = i[keep], blue[keep]
+        s, gn, gl = start[i], green[i], goal[i]
+        red = near(s, gn, ru[i], rw[i]) if leg == 0 else near(gn, gl, ru[i], rw[i])
+        keep = (np.all((red >= _LO) & (red <= _HI), axis=1)
                 & (_norm(red - blue) > 2 * r + _GT1_GAP)
-                & (_norm(start - red) > red_zone + _MARGIN)
-                & (_norm(start - blue) > blue_zone + _MARGIN)
-                & (_norm(goal - red) > red_zone + _MARGIN)
-                & (_norm(green - red) > red_zone + _MARGIN)
-                & (_norm(green - blue) > blue_zone + 2 * _MARGIN))
-
-    def feasible(start, goal, red, green, blue):
-        reg = Regions(np.stack([red, green, blue]), np.full(3, r), np.array([RED, GREEN, BLUE]))
-        return bool(_GT1Feasibility(reg, TRAIN_SIZE).feasible(start[None], goal[None])[0])
-
-    start, goal, red, green, blue = _first_valid(rng, draw, valid, feasible, batch=1024)
+                & (_norm(s - red) > red_zone + _MARGIN)
+                & (_norm(gl - red) > red_zone + _MARGIN)
+                & (_norm(gn - red) > red_zone + _MARGIN))
+        for j in np.flatnonzero(keep):
+            one = (s[j], gl[j], red[j], gn[j], blue[j])
+            if _gt1_train_feasible(*one):
+                break
+        else:
+            continue
+        break
+    start, goal, red, green, blue = one
     f = _d4(rng, TRAIN_SIZE)
     regions = Regions(f(np.stack([red, green, blue])), np.full(3, r), np.array([RED, GREEN, BLUE]))
     return f(start), f(goal), regions
+
+
+_CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)
+"""4-connectivity, ``scipy.ndimage.label``'s default structure in 2-D."""
+
+
+def _gt1_train_feasible(start, goal, red, green, blue, res: float = 0.02,
+                        m: float = 0.04) -> bool:
+    """``_GT1Feasibility(Regions(red, green, blue; radius TRAIN_RADIUS), TRAIN_SIZE)
+    .feasible(start, goal)`` for one train layout (points (2,)), the same grid and values
+    with early exits: a start outside ``F1``, a goal outside ``F2`` or no ``G`` cell in the
+    start's component is infeasible before the next labelling."""
+    from scipy.ndimage import label
+
+    n = int(round(TRAIN_SIZE / res))
+    c = (np.arange(n) + 0.5) * res
+
+    def dist(center):                   # edge distance of the disc (n, n), as _GT1Feasibility
+        return np.sqrt((c[:, None] - center[0]) ** 2 + (c[None, :] - center[1]) ** 2) \
+            - TRAIN_RADIUS
+
+    i = np.clip((start / res).astype(int), 0, n - 1)
+    j = np.clip((goal / res).astype(int), 0, n - 1)
+    f2 = dist(red) > _GT1_RED + m
+    if not f2[j[0], j[1]]:
+        return False
+    f1 = f2 & (dist(blue) > _GT1_BLUE + m)
+    if not f1[i[0], i[1]]:
+        return False
+    g = f1 & (dist(green) < _GT1_GREEN - m)
+    if not g.any():
+        return False
+    l1, _ = label(f1, _CROSS)
+    g &= l1 == l1[i[0], i[1]]
+    if not g.any():
+        return False
+    l2, _ = label(f2, _CROSS)
+    return bool((g & (l2 == l2[j[0], j[1]])).any())
 
 
 def _sample_gt2_train(rng):
