@@ -111,11 +111,103 @@ class Posterior(nn.Module):
         self.out = nn.Linear(cfg.posterior_hidden, self.K)
 
     def log_probs(self, tr: Transitions) -> torch.Tensor:
-        """``log q(c_t | ...)`` of the recorded options, steps 0..T-2: (N, T-1)."""
-        inp = torch.cat([tr.x[:, 1:], F.one_hot(tr.prev[:, :-1], self.K + 1).float()], dim=-1)
+        """``log q(c_t | ...)`` of the recorded options, steps 0..T-2: (N, T-1) (``nn.GRU``
+        and autograd: the definition; training and the reward run :meth:`nll_backprop` and
+        :meth:`fast_log_probs`, the same function written out)."""
+        inp = self._inputs(tr)
         h, _ = self.gru(inp.transpose(0, 1))                          # (T-1, N, H)
         logp = self.out(h.relu()).log_softmax(-1).transpose(0, 1)      # (N, T-1, K)
         return logp.gather(2, tr.c[:, :-1, None])[..., 0]
+
+    def _inputs(self, tr: Transitions) -> torch.Tensor:
+        """``(x_{t+1}, onehot(c_{t-1}))`` of steps 0..T-2: (N, T-1, f+K+1)."""
+        return torch.cat([tr.x[:, 1:], F.one_hot(tr.prev[:, :-1], self.K + 1).to(tr.x.dtype)],
+                         dim=-1)
+
+    def _layer(self, i: int) -> tuple[torch.Tensor, ...]:
+        g = self.gru
+        return tuple(getattr(g, f"{n}_l{i}") for n in ("weight_ih", "weight_hh", "bias_ih",
+                                                       "bias_hh"))
+
+    @torch.no_grad()
+    def _forward(self, tr: Transitions, tape: list) -> torch.Tensor:
+        """``nn.GRU``'s forward a layer at a time (its kernel, ``torch._VF.gru``, on each
+        layer's weights; the dropout between layers in training mode drawn as ``nn.GRU``
+        draws it, ``torch.dropout``'s mask from the global generator), ReLU, the linear
+        head: log q of every option (T-1, N, K).  ``tape`` collects, per layer, its input,
+        output and dropout scale (None: none), then the head's input."""
+        x = self._inputs(tr).transpose(0, 1)                          # (S, N, I)
+        N, H, n_layers = x.shape[1], self.gru.hidden_size, self.gru.num_layers
+        p_drop = self.gru.dropout if self.training else 0.0
+        for i in range(n_layers):
+            out, _ = torch._VF.gru(x, x.new_zeros(1, N, H), list(self._layer(i)), True, 1,
+                                   0.0, False, False, False)
+            noise = None
+            if p_drop and i < n_layers - 1:             # at::dropout's CPU path, as nn.GRU's
+                noise = torch.empty_like(out).bernoulli_(1 - p_drop).div_(1 - p_drop)
+            tape.append((x, out, noise))
+            x = out if noise is None else out * noise
+        o = x.relu()
+        tape.append(o)
+        logits = torch.addmm(self.out.bias, o.flatten(0, 1), self.out.weight.t())
+        return logits.log_softmax(-1).view(*o.shape[:2], self.K)
+
+    @torch.no_grad()
+    def fast_log_probs(self, tr: Transitions) -> torch.Tensor:
+        """:meth:`log_probs` without autograd: (N, T-1)."""
+        return self.log_probs(tr)
+
+    @torch.no_grad()
+    def nll_backprop(self, tr: Transitions) -> torch.Tensor:
+        """``-log_probs(tr).mean()`` with the parameters' ``.grad`` set to its gradient by
+        hand; returns the loss.  The forward is ``nn.GRU``'s kernel; the backward through
+        time is written out: each layer's gates recomputed from its outputs at once, then
+        the one sequential part, ``dh_{t-1} = dh_t z_t + (dh_t M_t) W_hh`` (``M_t`` the
+        gates' derivatives, all steps at once), a step at a time.  Autograd's gradients up
+        to float rounding at a fraction of its per-op cost."""
+        tape: list = []
+        logp = self._forward(tr, tape)                                # (S, N, K)
+        S, N, K = logp.shape
+        H = self.gru.hidden_size
+        cc = tr.c[:, :-1].T[..., None]                                # (S, N, 1)
+        nll = -logp.gather(2, cc).mean()
+        g = logp.exp().scatter_add_(2, cc, torch.full_like(logp[..., :1], -1.0))
+        g = g.div_(S * N).view(S * N, K)                              # d nll / d logits
+        o = tape.pop().flatten(0, 1)
+        grads = {self.out.weight: g.t() @ o, self.out.bias: g.sum(0)}
+        dx = torch.ops.aten.threshold_backward(g @ self.out.weight, o, 0).view(S, N, H)
+        for i in range(self.gru.num_layers - 1, -1, -1):
+            w_ih, w_hh, b_ih, b_hh = self._layer(i)
+            x, out, noise = tape[i]
+            dout = dx if noise is None else dx * noise
+            h_prev = torch.cat([out.new_zeros(1, N, H), out[:-1]]).flatten(0, 1)
+            gi = torch.addmm(b_ih, x.flatten(0, 1), w_ih.t())          # (S N, 3H)
+            gh = torch.addmm(b_hh, h_prev, w_hh.t())
+            rz = (gi[:, :2 * H] + gh[:, :2 * H]).sigmoid_()
+            r, z = rz[:, :H], rz[:, H:]
+            n = torch.addcmul(gi[:, 2 * H:], gh[:, 2 * H:], r).tanh_()
+            a_n = (1 - z) * (1 - n * n)                    # d h' / d (pre-tanh n)
+            m = torch.cat([a_n * gh[:, 2 * H:] * (r * (1 - r)),        # d h' / d pre-r
+                           (h_prev - n) * (z * (1 - z)),               # d h' / d pre-z
+                           a_n * r], 1).view(S, N, 3, H)               # d h' / d (W_hn h)
+            z = z.reshape(S, N, H)
+            dgh, dh = x.new_empty(S, N, 3, H), x.new_empty(S, N, H)
+            carry = x.new_zeros(N, H)
+            for t in range(S - 1, -1, -1):
+                torch.add(dout[t], carry, out=dh[t])
+                torch.mul(m[t], dh[t, :, None], out=dgh[t])
+                carry = torch.addmm(dh[t] * z[t], dgh[t].view(N, 3 * H), w_hh)
+            dgh2 = dgh.view(S * N, 3 * H)
+            dgi2 = torch.cat([dgh2[:, :2 * H], dh.view(S * N, H) * a_n], 1)
+            grads[w_hh] = dgh2.t() @ h_prev
+            grads[b_hh] = dgh2.sum(0)
+            grads[w_ih] = dgi2.t() @ x.flatten(0, 1)
+            grads[b_ih] = dgi2.sum(0)
+            if i:
+                dx = (dgi2 @ w_ih).view(S, N, -1)
+        for q in self.parameters():
+            q.grad = grads[q]
+        return nll
 
 
 class HierAIRLDiscriminator(OptionDiscriminator):
@@ -160,9 +252,7 @@ class HierAIRLDiscriminator(OptionDiscriminator):
         """Posterior NLL steps on the policy's own options, then the discriminator passes."""
         self.posterior.train()
         for _ in range(self.cfg.posterior_steps):
-            nll = -self.posterior.log_probs(sample).mean()
-            self.posterior_opt.zero_grad(set_to_none=True)
-            nll.backward()
+            self.posterior.nll_backprop(sample)            # sets the gradients
             self.posterior_opt.step()
         self.posterior.eval()
         return super().update(sample, expert, net, gen)
@@ -176,7 +266,7 @@ class HierAIRLDiscriminator(OptionDiscriminator):
     def reward(self, tr: Transitions, net: OptionPolicy) -> torch.Tensor:
         """``D + alpha log q(c_t | ...)`` (no bonus on the last step): (N, T)."""
         r = self.expert_prob(tr, net)
-        r[:, :-1] += self.cfg.bonus_coef * self.posterior.log_probs(tr)
+        r[:, :-1] += self.cfg.bonus_coef * self.posterior.fast_log_probs(tr)
         return r
 
     @torch.no_grad()

@@ -192,6 +192,7 @@ class OptionDiscriminator(nn.Module):
         self.net = mlp(feat_dim + act_dim, self.K * (self.K + 1), cfg.disc_hidden, nn.ReLU)
         self.opt = FlatAdam([(list(self.net.parameters()), cfg.disc_lr)],
                             weight_decay=cfg.disc_weight_decay)
+        self._layer_cache: list | None = None
 
     def head_logits(self, inp: torch.Tensor, head: torch.Tensor) -> torch.Tensor:
         """Logits (B,) of inputs ``[x, a]`` (B, f+m) at heads ``c' K + c`` (B,)."""
@@ -226,33 +227,49 @@ class OptionDiscriminator(nn.Module):
     def _backprop(self, inp: torch.Tensor, head: torch.Tensor,
                   target: torch.Tensor) -> torch.Tensor:
         """:meth:`backprop` without the loss: the MLP's backward pass written out (ReLU
-        mask as autograd's ``threshold_backward``, head scatter), what ``loss.backward()``
-        computes at a fraction of autograd's per-op overhead, the gradients written into
-        the optimiser's flat gradient buffer (``FlatAdam.grad_views``, set as the
-        ``.grad``).  Returns the logits (B,) of the heads."""
-        layers = [layer for layer in self.net if isinstance(layer, nn.Linear)]
+        mask as autograd's ``threshold_backward``; the logits' gradient has one non-zero per
+        row, at its head, so its product with the last weights is that head's row scaled,
+        which is what the product gives, bit for bit), what ``loss.backward()`` computes at a
+        fraction of autograd's per-op overhead, the gradients written into the optimiser's
+        flat gradient buffer (``FlatAdam.grad_views``, set as the ``.grad``).  Returns the
+        logits (B,) of the heads."""
+        layers = self._layers()
         acts, h = [inp], inp
-        for i, lin in enumerate(layers):
-            h = torch.addmm(lin.bias, h, lin.weight.t())
+        for i, (w, b, _, _) in enumerate(layers):
+            h = torch.addmm(b, h, w.t())
             if i < len(layers) - 1:
                 h = h.relu_()
             acts.append(h)
-        d = h.gather(1, head[:, None])[:, 0]
-        g = torch.zeros_like(h).scatter_(1, head[:, None],
-                                         ((torch.sigmoid(d) - target) / len(d))[:, None])
-        views = iter(reversed(self.opt.grad_views))     # net.parameters(): W0, b0, W1, ...
-        for i in range(len(layers) - 1, -1, -1):
-            lin, a = layers[i], acts[i]
-            gb, gw = next(views), next(views)
+        d = h.gather(1, head[:, None])
+        e = torch.sigmoid(d).sub_(target[:, None]).div_(len(d))           # (B, 1)
+        w, _, gw, gb = layers[-1]
+        g = torch.zeros_like(h).scatter_(1, head[:, None], e)
+        torch.mm(g.t(), acts[-2], out=gw)
+        torch.sum(g, 0, out=gb)
+        g = torch.index_select(w, 0, head).mul_(e)                       # (B, hidden)
+        for i in range(len(layers) - 2, -1, -1):
+            w, _, gw, gb = layers[i]
+            g = torch.ops.aten.threshold_backward(g, acts[i + 1], 0)
             if i:
-                torch.mm(g.t(), a, out=gw)
+                torch.mm(g.t(), acts[i], out=gw)
             else:                                       # a narrow input: (a^T g)^T is faster
-                gw.copy_(torch.mm(a.t(), g).t())
+                gw.copy_(torch.mm(acts[i].t(), g).t())
             torch.sum(g, 0, out=gb)
-            lin.weight.grad, lin.bias.grad = gw, gb
             if i:
-                g = torch.ops.aten.threshold_backward(g @ lin.weight, a, 0)
-        return d
+                g = g @ w
+        for (w, b, gw, gb) in layers:
+            w.grad, b.grad = gw, gb
+        return d[:, 0]
+
+    def _layers(self) -> list[tuple[torch.Tensor, ...]]:
+        """``(weight, bias, weight grad view, bias grad view)`` of each ``nn.Linear`` of the
+        network, in order (built once: the parameters are views of the optimiser's buffer)."""
+        if self._layer_cache is None:
+            views = dict(zip(map(id, self.opt.params), self.opt.grad_views))
+            self._layer_cache = [(lin.weight, lin.bias, views[id(lin.weight)],
+                                  views[id(lin.bias)])
+                                 for lin in self.net if isinstance(lin, nn.Linear)]
+        return self._layer_cache
 
     def update(self, sample: Transitions, expert: Transitions, net: OptionPolicy,
                gen: torch.Generator) -> float:

@@ -287,6 +287,73 @@ def _pick(a: torch.Tensor, b: torch.Tensor, larger: bool) -> torch.Tensor:
     return win.to(a.dtype) + 0.5 * (a == b).to(a.dtype)
 
 
+def option_adam(net: OptionPolicy, cfg: OptionPPOConfig) -> FlatAdam:
+    """The option-PPO optimiser of ``net``: ``FlatAdam`` (eps 1e-5, ``cfg.weight_decay``),
+    ``lr_option`` on ``pi_H``, ``lr_policy`` on ``pi_L`` + ``log_std`` and the critic, with
+    the flat buffer laid out hidden layer by hidden layer, the three ensembles' members side
+    by side (``pi_H``, ``pi_L``, ``V``): each hidden layer's weights (and biases, and their
+    gradients) are one ``(3K+1, a, b)`` view, which :func:`minibatch_backprop` reads and
+    writes without a concatenation or a copy.  Adam is elementwise: the order of the buffer
+    changes no step."""
+    nets, lrs = (net.high, net.low, net.critic), (cfg.lr_option, cfg.lr_policy, cfg.lr_policy)
+    L = len(net.high.weights) - 1
+    groups = []
+    for i in range(L):
+        groups += [([n.weights[i]], lr) for n, lr in zip(nets, lrs)]
+        groups += [([n.biases[i]], lr) for n, lr in zip(nets, lrs)]
+    groups += [([n.weights[L], n.biases[L]], lr) for n, lr in zip(nets, lrs)]
+    groups.append(([net.log_std], cfg.lr_policy))
+    return FlatAdam(groups, eps=1e-5, weight_decay=cfg.weight_decay)
+
+
+class _Plan:
+    """What :func:`minibatch_backprop` needs of ``(net, opt)``, built once: per hidden layer
+    the members' stacked weights / biases and their gradients as views of ``opt``'s buffers
+    (``None`` where ``opt``'s order does not put them side by side: then concatenated and
+    copied), and each parameter's gradient view."""
+
+    def __init__(self, net: OptionPolicy, opt: FlatAdam):
+        self.net, self.opt = net, opt
+        nets = (net.high, net.low, net.critic)
+        self.sizes = [n.n for n in nets]
+        self.L = len(net.high.weights) - 1
+        self.grad = {id(p): v for p, v in zip(opt.params, opt.grad_views)}
+        if len(self.grad) != len(opt.params) or any(id(q) not in self.grad
+                                                     for q in net.parameters()):
+            raise ValueError("opt must hold exactly the parameters of net")
+        offset = {id(p): (p.data_ptr() - opt.flat.data_ptr()) // p.element_size()
+                  for p in opt.params}
+
+        def stacked(ps, buf):
+            start, stop = offset[id(ps[0])], offset[id(ps[0])]
+            for q in ps:
+                if offset[id(q)] != stop:
+                    return None
+                stop += q.numel()
+            return buf[start:stop].view(sum(q.shape[0] for q in ps), *ps[0].shape[1:])
+
+        self.w, self.b, self.gw, self.gb = [], [], [], []
+        for i in range(self.L):
+            ws, bs = [n.weights[i] for n in nets], [n.biases[i] for n in nets]
+            self.w.append(stacked(ws, opt.flat))
+            self.b.append(stacked(bs, opt.flat))
+            self.gw.append(stacked(ws, opt.grad))
+            self.gb.append(stacked(bs, opt.grad))
+        self.rows: dict[int, torch.Tensor] = {}
+
+    def arange(self, B: int) -> torch.Tensor:
+        if B not in self.rows:
+            self.rows[B] = torch.arange(B)
+        return self.rows[B]
+
+
+def _plan(net: OptionPolicy, opt: FlatAdam) -> _Plan:
+    plan = getattr(opt, "_option_ppo_plan", None)
+    if plan is None or plan.net is not net:
+        plan = opt._option_ppo_plan = _Plan(net, opt)
+    return plan
+
+
 @torch.no_grad()
 def minibatch_backprop(net: OptionPolicy, opt: FlatAdam, mb: tuple,
                        cfg: OptionPPOConfig) -> None:
@@ -294,21 +361,24 @@ def minibatch_backprop(net: OptionPolicy, opt: FlatAdam, mb: tuple,
     buffer (``FlatAdam.grad_views``, set as the parameters' ``.grad``): the forward pass of
     ``OptionPolicy.ppo_terms`` then its backward written out, autograd's rules op for op
     (ReLU's ``threshold_backward``, inclusive clamp masks, ties of ``min``/``max`` halved), at
-    a fraction of autograd's per-op overhead.  ``opt`` must be over ``net.high``, ``net.low``
-    + ``log_std`` and ``net.critic`` in that order (as :func:`train` builds it)."""
+    a fraction of autograd's per-op overhead.  ``opt`` must be over exactly ``net``'s
+    parameters, in any order; :func:`option_adam`'s order saves the hidden layers'
+    concatenations and copies."""
     ob, yb, pc, old_lp, ab, old_v, rb, cp, cb = mb
     B, clip = len(ob), cfg.clip_coef
+    plan = _plan(net, opt)
     nets = (net.high, net.low, net.critic)
-    sizes = [n.n for n in nets]
-    L = len(net.high.weights) - 1                                     # hidden layers
+    sizes, L, grad = plan.sizes, plan.L, plan.grad
     # forward (ppo_terms' ops)
     hs = [ob.unsqueeze(0).expand(sum(sizes), -1, -1)]
-    ws = [torch.cat([n.weights[i] for n in nets]) for i in range(L)]
+    ws = [plan.w[i] if plan.w[i] is not None else torch.cat([n.weights[i] for n in nets])
+          for i in range(L)]
     for i in range(L):
-        hs.append(torch.baddbmm(torch.cat([n.biases[i] for n in nets]), hs[i], ws[i]).relu_())
+        bias = plan.b[i] if plan.b[i] is not None else torch.cat([n.biases[i] for n in nets])
+        hs.append(torch.baddbmm(bias, hs[i], ws[i]).relu_())
     last = hs[L].split(sizes)
     hi, lo, v = (torch.baddbmm(n.biases[-1], x, n.weights[-1]) for n, x in zip(nets, last))
-    rows = torch.arange(B)
+    rows = plan.arange(B)
     lt = hi.transpose(0, 1)[rows, cp].log_softmax(-1)                # (B, K)
     mean_raw = lo.transpose(0, 1)[rows, cb]                           # (B, m)
     mean = mean_raw.clamp(-MEAN_BOUND, MEAN_BOUND)
@@ -351,31 +421,33 @@ def minibatch_backprop(net: OptionPolicy, opt: FlatAdam, mb: tuple,
         g_ls = g_ls - cfg.ent_coef_policy / B
     lo_s, hi_s = LOG_STD_BOUNDS
     std_mask = ((net.log_std >= lo_s) & (net.log_std <= hi_s)).to(z.dtype)
-    g_log_std = torch.zeros_like(ls_all).index_add_(0, cb, g_ls) * std_mask
+    g_std = grad[id(net.log_std)]
+    torch.mul(g_std.zero_().index_add_(0, cb, g_ls), std_mask, out=g_std)
     # critic: V_H = sum_c pi_H V(s, c), V_L = V(s, c)
     g_vc = g_val[:, :1] * pc
     g_vc.scatter_add_(1, cb[:, None], g_val[:, 1:])
     g_v = g_vc.T[..., None]
     # the ensembles' backward, into the flat gradient buffer
-    views = opt.grad_views
-    n_w = L + 1                                       # per ensemble: weights, then biases
-    offsets = [0, 2 * n_w, 4 * n_w + 1]               # high, low (+ log_std), critic
     g_last = []
-    for j, (n, x, g) in enumerate(zip(nets, last, (g_hi, g_lo, g_v))):
-        torch.bmm(x.transpose(1, 2), g, out=views[offsets[j] + L])
-        torch.sum(g, 1, keepdim=True, out=views[offsets[j] + n_w + L])
+    for n, x, g in zip(nets, last, (g_hi, g_lo, g_v)):
+        torch.bmm(x.transpose(1, 2), g, out=grad[id(n.weights[-1])])
+        torch.sum(g, 1, keepdim=True, out=grad[id(n.biases[-1])])
         g_last.append(torch.bmm(g, n.weights[-1].transpose(1, 2)))
-    views[2 * n_w + 2 * n_w].copy_(g_log_std)
     g = torch.ops.aten.threshold_backward(torch.cat(g_last), hs[L], 0)
     for i in range(L - 1, -1, -1):
-        gw = torch.bmm(hs[i].transpose(1, 2), g).split(sizes)
-        gb = g.sum(1, keepdim=True).split(sizes)
-        for j in range(3):
-            views[offsets[j] + i].copy_(gw[j])
-            views[offsets[j] + n_w + i].copy_(gb[j])
+        if plan.gw[i] is not None:
+            torch.bmm(hs[i].transpose(1, 2), g, out=plan.gw[i])
+        else:
+            for n, gw in zip(nets, torch.bmm(hs[i].transpose(1, 2), g).split(sizes)):
+                grad[id(n.weights[i])].copy_(gw)
+        if plan.gb[i] is not None:
+            torch.sum(g, 1, keepdim=True, out=plan.gb[i])
+        else:
+            for n, gb in zip(nets, g.sum(1, keepdim=True).split(sizes)):
+                grad[id(n.biases[i])].copy_(gb)
         if i:
             g = torch.ops.aten.threshold_backward(torch.bmm(g, ws[i].transpose(1, 2)), hs[i], 0)
-    for q, view in zip(opt.params, views):
+    for q, view in zip(opt.params, opt.grad_views):
         q.grad = view
 
 
@@ -393,10 +465,7 @@ def _train(env_id, reward_fn, cfg: OptionPPOConfig, seed, env_kwargs, callback):
     net = OptionPolicy(D, m, K, cfg.hidden)
     policy = OptionPPOPolicy(net, norm, k, cfg.time_feature, runner.scaler.low,
                              runner.scaler.high, env_id, env_kwargs)
-    opt = FlatAdam([(list(net.high.parameters()), cfg.lr_option),
-                    (list(net.low.parameters()) + [net.log_std], cfg.lr_policy),
-                    (list(net.critic.parameters()), cfg.lr_policy)],
-                   eps=1e-5, weight_decay=cfg.weight_decay)
+    opt = option_adam(net, cfg)
     gen = torch.Generator().manual_seed(int(seed))
 
     batch = N * T
