@@ -103,3 +103,29 @@ def test_option_gail_discriminator_backprop_is_autograd():
     assert torch.allclose(got, loss.detach(), rtol=1e-12)
     for p, g in zip(disc.net.parameters(), ref):
         assert torch.allclose(p.grad, g, rtol=1e-10, atol=1e-14), p.shape
+
+
+def test_hier_airl_discriminator_step_is_autograd():
+    """BCE + gradient penalty (a double backward in autograd) by hand, in float64."""
+    from ilcl_lite.baselines.hier_airl import HierAIRLDiscriminator
+
+    torch.manual_seed(3)
+    cfg = HierAIRLConfig(disc_hidden=(16, 12), posterior_hidden=4)
+    disc = HierAIRLDiscriminator(4, 2, 3, cfg).double()
+    disc.opt = type(disc.opt)([(list(disc.net.parameters()), 1e-3)])
+    disc._layer_cache = None
+    B = 30
+    batch = (torch.randn(B, 6, dtype=torch.float64), torch.randint(12, (B,)),
+             torch.randn(B, dtype=torch.float64), (torch.rand(B) < 0.5).double())
+    bce, gp = disc._loss_terms(*batch)
+    assert float(gp.detach()) > 0.1                       # the penalty matters here
+    disc.net.zero_grad()
+    (bce + gp).backward()
+    ref = [p.grad.clone() for p in disc.net.parameters()]
+    got = disc._step(batch)
+    assert torch.allclose(got[0], bce.detach(), rtol=1e-12)
+    assert torch.allclose(got[1], gp.detach(), rtol=1e-12)
+    for p, g in zip(disc.net.parameters(), ref):
+        assert torch.allclose(p.grad, g, rtol=1e-10, atol=1e-14), (p.shape,
+                                                                 (p.grad - g).abs().max())
+    assert all(float(g.abs().sum()) > 0 for g in ref)

@@ -238,14 +238,73 @@ class HierAIRLDiscriminator(OptionDiscriminator):
 
     def loss(self, sample: tuple, expert: tuple) -> torch.Tensor:
         """AIRL BCE (expert 1, policy 0) plus the gradient penalty on ``f``'s gradient in
-        ``(x, a)``, one minibatch (slices of :meth:`columns`)."""
-        inp, head, log_pi = (torch.cat([s, e]) for s, e in zip(sample, expert))
-        target = torch.cat([torch.zeros(len(sample[0])), torch.ones(len(expert[0]))])
+        ``(x, a)``, one minibatch (slices of :meth:`columns`): the definition (autograd)."""
+        return sum(self._loss_terms(*self._batch(sample, expert)))
+
+    def _loss_terms(self, inp, head, log_pi, target) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(bce, penalty)`` of a :meth:`_batch`, differentiable."""
         inp = inp.detach().requires_grad_()
         f = self.head_logits(inp, head)
         bce = F.binary_cross_entropy_with_logits(f - log_pi, target)
         (g,) = torch.autograd.grad(f.sum(), [inp], create_graph=True)
-        return bce + self.cfg.gp_weight * (g.square().sum(-1).sqrt() - 1.0).square().mean()
+        return bce, self.cfg.gp_weight * (g.square().sum(-1).sqrt() - 1.0).square().mean()
+
+    def _batch(self, mb_s: tuple, mb_e: tuple) -> tuple:
+        """``(inputs, heads, log pi, labels)``: the sample's rows (label 0) then the
+        expert's (label 1)."""
+        inp, head, log_pi = (torch.cat([a, b]) for a, b in zip(mb_s, mb_e))
+        return inp, head, log_pi, torch.cat([torch.zeros(len(mb_s[0])),
+                                             torch.ones(len(mb_e[0]))])
+
+    @torch.no_grad()
+    def _step(self, batch: tuple):
+        """The gradients of :meth:`loss` (AIRL BCE + gradient penalty) set by hand.  With
+        ``u_2 = W_2[head] * m_2``, ``u_1 = (u_2 W_1) * m_1`` (``m_i`` the ReLU masks) the
+        penalised gradient is ``grad_x f = u_1 W_0``; the BCE's backward is ``e u_2``,
+        ``e u_1`` (``e`` the logit's gradient), the penalty's runs back through ``W_0``,
+        ``W_1`` and ``W_2[head]`` (the masks are constant, as autograd's double backward
+        of ReLU has them).  Autograd's gradients up to float rounding; returns
+        ``(bce, penalty)``."""
+        if len(self._layers()) != 3:                    # not two hidden layers: autograd
+            with torch.enable_grad():
+                bce, gp = self._loss_terms(*batch)
+                self.opt.zero_grad()
+                (bce + gp).backward()
+            return bce.detach(), gp.detach()
+        inp, head, log_pi, target = batch
+        (w0, b0, gw0, gb0), (w1, b1, gw1, gb1), (w2, b2, gw2, gb2) = self._layers()
+        B, lam = len(inp), self.cfg.gp_weight
+        h1 = torch.addmm(b0, inp, w0.t()).relu_()
+        h2 = torch.addmm(b1, h1, w1.t()).relu_()
+        f = torch.addmm(b2, h2, w2.t()).gather(1, head[:, None])[:, 0]
+        z = f - log_pi
+        bce = F.binary_cross_entropy_with_logits(z, target)
+        e = (torch.sigmoid(z) - target).div_(B)[:, None]              # d bce / d f, (B, 1)
+        u2 = torch.ops.aten.threshold_backward(torch.index_select(w2, 0, head), h2, 0)
+        u1 = torch.ops.aten.threshold_backward(u2 @ w1, h1, 0)
+        gx = u1 @ w0                                                  # grad_x f, (B, in)
+        norm = gx.square().sum(-1).sqrt()
+        gp = lam * (norm - 1.0).square().mean()
+        G = gx * ((2.0 * lam / B) * (norm - 1.0) / norm)[:, None]    # d gp / d grad_x f
+        du1 = torch.ops.aten.threshold_backward(G @ w0.t(), h1, 0)
+        du2 = torch.ops.aten.threshold_backward(du1 @ w1.t(), h2, 0)
+        # last layer: the BCE at the heads, the penalty's W_2[head] rows
+        gout = h2.new_zeros(B, w2.shape[0]).scatter_(1, head[:, None], e)
+        torch.mm(gout.t(), h2, out=gw2)
+        gw2.index_add_(0, head, du2)
+        torch.sum(gout, 0, out=gb2)
+        d2 = u2 * e                                                   # BCE at layer 2
+        torch.addmm(torch.mm(d2.t(), h1), u2.t(), du1, out=gw1)
+        torch.sum(d2, 0, out=gb1)
+        d1 = u1 * e                                                   # BCE at layer 1
+        torch.addmm(torch.mm(d1.t(), inp), u1.t(), G, out=gw0)
+        torch.sum(d1, 0, out=gb0)
+        for w, b, gw, gb in self._layers():
+            w.grad, b.grad = gw, gb
+        return bce, gp
+
+    def _loss_value(self, out) -> torch.Tensor:
+        return out[0] + out[1]
 
     def update(self, sample: Transitions, expert: Transitions, net: OptionPolicy,
                gen: torch.Generator) -> float:

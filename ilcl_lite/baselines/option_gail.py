@@ -271,36 +271,40 @@ class OptionDiscriminator(nn.Module):
                                  for lin in self.net if isinstance(lin, nn.Linear)]
         return self._layer_cache
 
+    def _batch(self, mb_s: tuple, mb_e: tuple) -> tuple:
+        """One minibatch as :meth:`_step` takes it: ``(inputs, heads, labels)``, the
+        sample's rows then the expert's (label 1 policy, 0 expert)."""
+        inp, head = (torch.cat([a, b]) for a, b in zip(mb_s, mb_e))
+        return inp, head, torch.cat([torch.ones(len(mb_s[0])), torch.zeros(len(mb_e[0]))])
+
+    def _step(self, batch: tuple):
+        """The gradients of :meth:`loss` at ``batch`` (of :meth:`_batch`) set by hand;
+        returns what :meth:`_loss_value` turns into the loss (computed for the last step of
+        an update only)."""
+        inp, head, target = batch
+        return self._backprop(inp, head, target), target
+
+    def _loss_value(self, out) -> torch.Tensor:
+        return F.binary_cross_entropy_with_logits(*out)
+
     def update(self, sample: Transitions, expert: Transitions, net: OptionPolicy,
                gen: torch.Generator) -> float:
         """``disc_epochs`` passes over the sample's transitions (minibatches paired with random
         expert transitions, ``disc_inner_steps`` Adam steps each); the last minibatch loss.
-        Option-GAIL's BCE steps through :meth:`backprop`; a subclass with its own
-        :meth:`loss` (Hier-AIRL) through autograd."""
+        Every step's gradients come from :meth:`_step` (the loss's backward written out)."""
         s, e = self.columns(sample, net), self.columns(expert, net)
         n_s, n_e = len(s[0]), len(e[0])
-        by_hand = type(self).loss is OptionDiscriminator.loss
-        loss, last = torch.zeros(()), None
+        last = None
         self.train()
         for _ in range(self.cfg.disc_epochs):
             for idx in torch.randperm(n_s, generator=gen).split(self.cfg.disc_minibatch):
                 j = torch.randint(n_e, (len(idx),), generator=gen)
-                mb_s, mb_e = tuple(t[idx] for t in s), tuple(t[j] for t in e)
-                if by_hand:
-                    inp, head = (torch.cat([a, b]) for a, b in zip(mb_s, mb_e))
-                    target = torch.cat([torch.ones(len(idx)), torch.zeros(len(j))])
+                batch = self._batch(tuple(t[idx] for t in s), tuple(t[j] for t in e))
                 for _ in range(self.cfg.disc_inner_steps):
-                    if by_hand:                         # the loss of the last step only
-                        last = self._backprop(inp, head, target), target
-                    else:
-                        loss = self.loss(mb_s, mb_e)
-                        self.opt.zero_grad()
-                        loss.backward()
+                    last = self._step(batch)
                     self.opt.step()
         self.eval()
-        if by_hand and last is not None:
-            loss = F.binary_cross_entropy_with_logits(*last)
-        return float(loss.detach())
+        return 0.0 if last is None else float(self._loss_value(last))
 
     @torch.no_grad()
     def expert_prob(self, tr: Transitions, net: OptionPolicy) -> torch.Tensor:

@@ -48,6 +48,7 @@ import gymnasium as gym
 import numpy as np
 import pymunk
 from gymnasium import spaces
+from scipy.ndimage import label
 
 from ..task_specs import get_task
 from .splits import check_split
@@ -251,8 +252,6 @@ def _gt1_train_feasible(start, goal, red, green, blue, res: float = 0.02,
     .feasible(start, goal)`` for one train layout (points (2,)), the same grid and values
     with early exits: a start outside ``F1``, a goal outside ``F2`` or no ``G`` cell in the
     start's component is infeasible before the next labelling."""
-    from scipy.ndimage import label
-
     n = int(round(TRAIN_SIZE / res))
     c = (np.arange(n) + 0.5) * res
 
@@ -315,8 +314,6 @@ class _GT1Feasibility:
     """
 
     def __init__(self, regions: Regions, size: float, res: float = 0.02, m: float = 0.04):
-        from scipy.ndimage import label
-
         n = int(round(size / res))
         c = (np.arange(n) + 0.5) * res
         cx, cy = regions.centers[:, 0], regions.centers[:, 1]
