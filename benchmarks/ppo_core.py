@@ -119,6 +119,14 @@ def before_tree(rev: str) -> Path:
         text = subprocess.run(["git", "show", f"{rev}:{path}"], cwd=REPO, check=True,
                               capture_output=True, text=True).stdout
         (root / path).write_text(text)
+    # the rest of rl/ (SAC-Lag, imported by rl/__init__) keeps this checkout's PPO module,
+    # whose names the old one may lack (FlatAdam), as _ppo_now
+    shutil.copy(REPO / "ilcl_lite" / "rl" / "ppo.py", root / "ilcl_lite" / "rl" / "_ppo_now.py")
+    for path in (root / "ilcl_lite" / "rl").glob("*.py"):
+        if path.relative_to(root).as_posix() not in OPTION_FILES:
+            text = path.read_text()
+            if "from .ppo import" in text:
+                path.write_text(text.replace("from .ppo import", "from ._ppo_now import"))
     return root
 
 

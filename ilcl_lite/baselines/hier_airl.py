@@ -36,6 +36,10 @@ Choices where the paper/code are silent or that we changed, pinned here:
   reward of the code's transfer experiment (``HierAIRL_Point_Corridor_transfer``,
   ``d = exp_f / (exp_f + 1)``), AIRL's policy-independent reward.
 - ``quick`` (CI): 20 iterations of 16 episodes, the discriminator every 2nd with 2 passes.
+- **Speed**: the posterior's training steps run ``nn.GRU``'s kernel forward and a hand-written
+  backward through time (``Posterior.nll_backprop``; the dropout mask drawn as ``nn.GRU``
+  draws it), the discriminator's BCE + penalty a hand-written double backward
+  (``HierAIRLDiscriminator._step``): autograd's gradients up to float rounding.
 - Everything else as ``option_gail`` (features, network builder, transitions).
 """
 
@@ -304,6 +308,7 @@ class HierAIRLDiscriminator(OptionDiscriminator):
         return bce, gp
 
     def _loss_value(self, out) -> torch.Tensor:
+        """BCE + penalty of a :meth:`_step`'s output."""
         return out[0] + out[1]
 
     def update(self, sample: Transitions, expert: Transitions, net: OptionPolicy,

@@ -38,7 +38,9 @@ Choices where the paper/code are silent, pinned here:
   with that spelling.
 - **Speed**: the discriminator's inputs ``[x, a]``, heads ``c' K + c`` (and Hier-AIRL's policy
   log-probabilities, fixed while it trains) are built once per update, not per minibatch; its
-  Adam is ``rl.ppo.FlatAdam`` (one fused kernel over one flat buffer).
+  Adam is ``rl.ppo.FlatAdam`` (one fused kernel over one flat buffer); every Adam step's
+  gradients are the loss's backward written out (``OptionDiscriminator._step``; Hier-AIRL's
+  with its gradient penalty), autograd's up to float rounding (``tests/test_fast_backprop.py``).
 - **Transfer** (``train_fresh``): a fresh option policy trained by option-PPO in the new
   environment on the frozen discriminator's reward (no demonstrations there).
 - **Learned cost** (``constraint_fn``): none -- the learned reward is a function of
@@ -285,6 +287,7 @@ class OptionDiscriminator(nn.Module):
         return self._backprop(inp, head, target), target
 
     def _loss_value(self, out) -> torch.Tensor:
+        """The loss (a scalar tensor) of a :meth:`_step`'s output."""
         return F.binary_cross_entropy_with_logits(*out)
 
     def update(self, sample: Transitions, expert: Transitions, net: OptionPolicy,

@@ -37,7 +37,8 @@ Choices where the codes are silent or that we changed, pinned here:
   critic), kept across iterations -- half the cost on CPU.  The minibatch's three ensembles
   run as one (``OptionPolicy.ppo_terms``), and both levels' GAE in one pass.  The loss
   (:func:`minibatch_loss`) is differentiated by hand (:func:`minibatch_backprop`, autograd's
-  gradients up to float rounding, written into ``FlatAdam``'s flat gradient buffer).
+  gradients up to float rounding, written into ``FlatAdam``'s flat gradient buffer), on the
+  buffer layout of :func:`option_adam` (each hidden layer of the three ensembles one view).
 - **Actions** in normalised units, env action ``scale * clip(y, -1, 1) + bias``; the log-density
   is that of the unclipped ``y``.
 - The reward PPO maximises comes from ``reward_fn(batch, policy) -> (N, T)``, called once per
@@ -323,6 +324,10 @@ class _Plan:
             raise ValueError("opt must hold exactly the parameters of net")
         offset = {id(p): (p.data_ptr() - opt.flat.data_ptr()) // p.element_size()
                   for p in opt.params}
+        if any(not (0 <= offset[id(p)] <= len(opt.flat) - p.numel()) or not p.is_contiguous()
+               for p in opt.params):
+            raise ValueError("opt's flat buffer must hold net's parameters (build the FlatAdam "
+                             "after any change of dtype or device)")
 
         def stacked(ps, buf):
             start, stop = offset[id(ps[0])], offset[id(ps[0])]
