@@ -281,11 +281,34 @@ def minibatch_loss(net: OptionPolicy, mb: tuple, cfg: OptionPPOConfig) -> torch.
     return loss
 
 
-def _pick(a: torch.Tensor, b: torch.Tensor, larger: bool) -> torch.Tensor:
+def _pick(a: np.ndarray, b: np.ndarray, larger: bool) -> np.ndarray:
     """Autograd's share of ``a`` in ``torch.max(a, b)`` (``larger``) / ``torch.min``: 1 where
     ``a`` wins, 1/2 on ties, 0 where ``b`` wins."""
     win = a > b if larger else a < b
-    return win.to(a.dtype) + 0.5 * (a == b).to(a.dtype)
+    return win.astype(a.dtype) + (a == b).astype(a.dtype) * a.dtype.type(0.5)
+
+
+def _clipped_grads(lp, old_lp, ab, val, old_v, rb, clip: float, vf_coef: float):
+    """The gradients ``(d/d lp, d/d val)`` (B, 2) of :func:`_clipped_losses`' ``pg + vf_coef
+    vf`` (numpy arrays in and out), autograd's rules (inclusive clamp masks, ties of
+    ``min``/``max`` halved)."""
+    B = len(lp)
+    f = lp.dtype.type
+    adv = (ab - ab.mean(0)) / (ab.std(0, ddof=1) + f(1e-8))
+    d = lp - old_lp
+    ratio = np.exp(np.minimum(d, f(15.0)))
+    r_clip = np.clip(ratio, 1.0 - clip, 1.0 + clip)
+    s1 = _pick(adv * ratio, adv * r_clip, larger=False)
+    in_clip = (ratio >= 1.0 - clip) & (ratio <= 1.0 + clip)
+    g_ratio = -(adv / f(B)) * (s1 + (1 - s1) * in_clip)
+    g_lp = g_ratio * ratio * (d <= 15.0)
+    dv = val - old_v
+    v_clip = old_v + np.clip(dv, -clip, clip)
+    e1, e2 = val - rb, v_clip - rb
+    s2 = _pick(np.square(e1), np.square(e2), larger=True)
+    in_vclip = (dv >= -clip) & (dv <= clip)
+    g_val = f(vf_coef / B) * (s2 * f(2.0) * e1 + (1 - s2) * f(2.0) * e2 * in_vclip)
+    return g_lp, g_val
 
 
 def option_adam(net: OptionPolicy, cfg: OptionPPOConfig) -> FlatAdam:
@@ -344,11 +367,11 @@ class _Plan:
             self.b.append(stacked(bs, opt.flat))
             self.gw.append(stacked(ws, opt.grad))
             self.gb.append(stacked(bs, opt.grad))
-        self.rows: dict[int, torch.Tensor] = {}
+        self.rows: dict[int, np.ndarray] = {}
 
-    def arange(self, B: int) -> torch.Tensor:
+    def arange(self, B: int) -> np.ndarray:
         if B not in self.rows:
-            self.rows[B] = torch.arange(B)
+            self.rows[B] = np.arange(B)
         return self.rows[B]
 
 
@@ -383,55 +406,49 @@ def minibatch_backprop(net: OptionPolicy, opt: FlatAdam, mb: tuple,
         hs.append(torch.baddbmm(bias, hs[i], ws[i]).relu_())
     last = hs[L].split(sizes)
     hi, lo, v = (torch.baddbmm(n.biases[-1], x, n.weights[-1]) for n, x in zip(nets, last))
-    rows = plan.arange(B)
-    lt = hi.transpose(0, 1)[rows, cp].log_softmax(-1)                # (B, K)
-    mean_raw = lo.transpose(0, 1)[rows, cb]                           # (B, m)
-    mean = mean_raw.clamp(-MEAN_BOUND, MEAN_BOUND)
-    ls_all = net.log_std.clamp(*LOG_STD_BOUNDS)
-    ls = ls_all[cb]
-    inv_std = torch.exp(-ls)
-    z = (yb - mean) * inv_std
-    lp_lo = (-0.5 * z.square() - ls - 0.5 * math.log(2 * math.pi)).sum(-1)
-    v_c = v[..., 0].T                                                 # (B, K)
-    lp = torch.stack([lt.gather(1, cb[:, None])[:, 0], lp_lo], 1)
-    val = torch.stack([(v_c * pc).sum(-1), v_c.gather(1, cb[:, None])[:, 0]], 1)
-    # the clipped losses' gradients in lp and val (B, 2)
-    adv = (ab - ab.mean(0)) / (ab.std(0) + 1e-8)
-    d = lp - old_lp
-    ratio = d.clamp_max(15.0).exp()
-    r_clip = ratio.clamp(1.0 - clip, 1.0 + clip)
-    s1 = _pick(adv * ratio, adv * r_clip, larger=False)
-    in_clip = ((ratio >= 1.0 - clip) & (ratio <= 1.0 + clip)).to(ratio.dtype)
-    g_ratio = -(adv / B) * (s1 + (1.0 - s1) * in_clip)
-    g_lp = g_ratio * ratio * (d <= 15.0).to(d.dtype)
-    dv = val - old_v
-    v_clip = old_v + dv.clamp(-clip, clip)
-    e1, e2 = val - rb, v_clip - rb
-    s2 = _pick(e1.square(), e2.square(), larger=True)
-    in_vclip = ((dv >= -clip) & (dv <= clip)).to(dv.dtype)
-    g_val = (cfg.vf_coef / B) * (s2 * 2.0 * e1 + (1.0 - s2) * 2.0 * e2 * in_vclip)
+    # the heads' elementwise part in numpy on the tensors' memory (tens of ops on (B, K),
+    # a microsecond each there against several in torch)
+    r = plan.arange(B)
+    cp_n, cb_n = cp.numpy(), cb.numpy()
+    hi_n, lo_n, v_c = hi.numpy(), lo.numpy(), v.numpy()[..., 0].T      # v_c (B, K)
+    x = hi_n[cp_n, r]                                                 # logits of pi_H(. | s, c')
+    x = x - x.max(-1, keepdims=True)
+    lt = x - np.log(np.exp(x).sum(-1, keepdims=True))                 # log_softmax, (B, K)
+    mean_raw = lo_n[cb_n, r]                                          # (B, m)
+    mean = np.clip(mean_raw, -MEAN_BOUND, MEAN_BOUND)
+    log_std = net.log_std.detach().numpy()
+    ls = np.clip(log_std, *LOG_STD_BOUNDS)[cb_n]
+    # torch's exp, the loss's own: lp_lo cancels in the ratio, which magnifies an ulp
+    inv_std = torch.exp(torch.from_numpy(-ls)).numpy()
+    z = (yb.numpy() - mean) * inv_std
+    lp_lo = (-0.5 * np.square(z) - ls - 0.5 * math.log(2 * math.pi)).sum(-1)
+    pc_n = pc.numpy()
+    lp = np.stack([lt[r, cb_n], lp_lo], 1)
+    val = np.stack([(v_c * pc_n).sum(-1), v_c[r, cb_n]], 1)
+    g_lp, g_val = _clipped_grads(lp, old_lp.numpy(), ab.numpy(), val, old_v.numpy(),
+                                 rb.numpy(), clip, cfg.vf_coef)
     # high level: log_softmax rows (entropy bonus included), scattered to the rows c'
-    p = lt.exp()
+    p = np.exp(lt)
     g_lt = (cfg.ent_coef_option / B) * p * (lt + 1.0)
-    g_lt.scatter_add_(1, cb[:, None], g_lp[:, :1])
-    g_sel = g_lt - p * g_lt.sum(-1, keepdim=True)
-    g_hi = torch.zeros_like(hi)
-    g_hi.transpose(0, 1)[rows, cp] = g_sel
+    g_lt[r, cb_n] += g_lp[:, 0]
+    g_hi = np.zeros_like(hi_n)
+    g_hi[cp_n, r] = g_lt - p * g_lt.sum(-1, keepdims=True)
     # low level: the Gaussian of option c
-    g_lo = torch.zeros_like(lo)
-    mean_mask = ((mean_raw >= -MEAN_BOUND) & (mean_raw <= MEAN_BOUND)).to(z.dtype)
-    g_lo.transpose(0, 1)[rows, cb] = g_lp[:, 1:] * z * inv_std * mean_mask
-    g_ls = g_lp[:, 1:] * (z.square() - 1.0)
+    g_lo = np.zeros_like(lo_n)
+    mean_mask = (mean_raw >= -MEAN_BOUND) & (mean_raw <= MEAN_BOUND)
+    g_lo[cb_n, r] = g_lp[:, 1:] * z * inv_std * mean_mask
+    g_ls = g_lp[:, 1:] * (np.square(z) - 1.0)
     if cfg.ent_coef_policy:
         g_ls = g_ls - cfg.ent_coef_policy / B
     lo_s, hi_s = LOG_STD_BOUNDS
-    std_mask = ((net.log_std >= lo_s) & (net.log_std <= hi_s)).to(z.dtype)
+    std_mask = ((net.log_std >= lo_s) & (net.log_std <= hi_s)).to(net.log_std.dtype)
     g_std = grad[id(net.log_std)]
-    torch.mul(g_std.zero_().index_add_(0, cb, g_ls), std_mask, out=g_std)
+    torch.mul(g_std.zero_().index_add_(0, cb, torch.from_numpy(g_ls)), std_mask, out=g_std)
     # critic: V_H = sum_c pi_H V(s, c), V_L = V(s, c)
-    g_vc = g_val[:, :1] * pc
-    g_vc.scatter_add_(1, cb[:, None], g_val[:, 1:])
-    g_v = g_vc.T[..., None]
+    g_vc = g_val[:, :1] * pc_n
+    g_vc[r, cb_n] += g_val[:, 1]
+    g_hi, g_lo = torch.from_numpy(g_hi), torch.from_numpy(g_lo)
+    g_v = torch.from_numpy(np.ascontiguousarray(g_vc.T)[..., None])    # (K, B, 1)
     # the ensembles' backward, into the flat gradient buffer
     g_last = []
     for n, x, g in zip(nets, last, (g_hi, g_lo, g_v)):
