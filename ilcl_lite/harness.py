@@ -84,16 +84,18 @@ class RunFolderError(ValueError):
                    fix)
 
 
-def git_commit() -> str:
-    """The short commit of the checkout holding this package (``+dirty`` with uncommitted
-    changes to tracked files), or ``unknown`` outside one (what results and packed runs record)."""
-    repo = Path(__file__).resolve().parents[1]
+def git_commit(repo: str | Path | None = None) -> str:
+    """The short commit of the checkout ``repo`` (None: the one holding this package), with
+    ``+dirty`` for uncommitted changes to tracked files other than ``benchmarks/results/`` (which
+    the benchmarks themselves rewrite as they go), or ``unknown`` outside one (what results and
+    packed runs record)."""
+    repo = Path(__file__).resolve().parents[1] if repo is None else Path(repo)
     try:
         head = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short", "HEAD"],
                               capture_output=True, text=True, check=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True,
-                               check=True).stdout.strip()
+                                "--untracked-files=no", "--", ".", ":!benchmarks/results"],
+                               capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
     return head + ("+dirty" if dirty else "")

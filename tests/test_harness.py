@@ -166,3 +166,27 @@ def test_a_baseline_result_transfers_on_its_configs_episode_count():
     assert result.metrics["train"].n == 4 and result.n_transfer == 6
     assert result.transfer(variants=[0], progress=False)["per_env"][0].n == 6
     assert result.transfer(variants=[0], n=3, progress=False)["mean"].n == 3
+
+
+def test_git_commit_is_dirty_for_code_but_not_for_the_benchmarks_results(tmp_path):
+    import subprocess
+
+    from ilcl_lite.harness import git_commit
+
+    def git(*args):
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    (tmp_path / "benchmarks" / "results").mkdir(parents=True)
+    (tmp_path / "code.py").write_text("x = 1\n")
+    (tmp_path / "benchmarks" / "results" / "table.md").write_text("| a |\n")
+    git("init", "-q")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "c")
+    head = subprocess.run(["git", "-C", str(tmp_path), "rev-parse", "--short", "HEAD"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    assert git_commit(tmp_path) == head
+    (tmp_path / "benchmarks" / "results" / "table.md").write_text("| b |\n")
+    assert git_commit(tmp_path) == head                    # a benchmark rewrote its results
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert git_commit(tmp_path) == head + "+dirty"
+    assert git_commit(tmp_path / "nowhere") == "unknown"
