@@ -28,7 +28,10 @@ Chosen defaults (:func:`chosen_defaults`, the issue's rule "the lowest Eq. (13)-
 REW >= 0.8 overall"): per setting, among its values (the baseline's and its variants'), the one
 whose cells have the lowest VR averaged over the four tasks (each task's mean over seeds), among
 the values whose every task has a mean REW >= 0.8; when no value qualifies, the one with the
-highest REW averaged over the tasks.  A setting is undecided until all its cells are finished.
+highest REW averaged over the tasks.  A cell whose ``learn`` raises ValueError (the setting
+cannot run on that task's data: the learner filter on peg, where no learner out-earns the
+expert) is recorded as "cannot run" with the message, is not retried, and its value is never
+chosen.  A setting is undecided until all its cells are finished.
 Each setting is measured alone from the baseline: the chosen values are not measured together.
 
     python benchmarks/settings.py [--variants all] [--tasks all] [--jobs 1] [--budget reduced]
@@ -237,51 +240,67 @@ def run_cell(variant: str, task: str, budget: str, runs: str, threads: int | Non
     with ``threads`` torch threads (None: torch's default)."""
     config = cell_config(variant, task, budget)
     t0 = time.perf_counter()
-    with torch_threads(threads):
-        results = learn(task, budget=BUDGETS[budget][0], seeds=SEEDS, config=config,
-                        out_dir=Path(runs) / variant / task, resume=True, progress=False)
-    record = cell_record(results, variant, task, config, time.perf_counter() - t0,
-                         trained_steps(config, budget))
+    try:
+        with torch_threads(threads):
+            results = learn(task, budget=BUDGETS[budget][0], seeds=SEEDS, config=config,
+                            out_dir=Path(runs) / variant / task, resume=True, progress=False)
+    except ValueError as e:                    # the setting cannot run on this task's data
+        record = {"variant": variant, "task": task, "config": config, "seeds": SEEDS,
+                  "cannot_run": str(e), "wall_s": time.perf_counter() - t0, "compute_s": 0.0,
+                  "trained_steps": 0}
+    else:
+        record = cell_record(results, variant, task, config, time.perf_counter() - t0,
+                             trained_steps(config, budget))
     record["demos"] = demos_of(task)
     return record
 
 
 # ---------------------------------------------------------------------------------------------
-def _score(cells: dict, variant: str, tasks: list[str]):
-    """(mean VR over tasks, mean REW over tasks, every task REW >= REW_MIN) of a variant, or
-    None when one of its cells is missing."""
-    got = [cells.get("/".join(runs_of(variant, t))) for t in tasks]
-    if any(c is None for c in got):
+def _score(cells: dict, variant: str, tasks: list[str]) -> dict | None:
+    """A variant's ``{"vr", "rew"}`` (means over the tasks it ran on), ``"ok"`` (it ran on every
+    task, each with REW >= REW_MIN) and ``"cannot_run"`` ("task: reason; ..." or None), or None
+    when one of its cells is missing."""
+    got = {t: cells.get("/".join(runs_of(variant, t))) for t in tasks}
+    if any(c is None for c in got.values()):
         return None
-    vr = [c["selected_mean"]["vr"] for c in got]
-    rew = [c["selected_mean"]["rew"] for c in got]
-    return float(np.mean(vr)), float(np.mean(rew)), bool(min(rew) >= REW_MIN)
+    ran = [c for c in got.values() if "cannot_run" not in c]
+    cannot = "; ".join(f"{t}: {c['cannot_run']}" for t, c in got.items() if "cannot_run" in c)
+    vr = [c["selected_mean"]["vr"] for c in ran]
+    rew = [c["selected_mean"]["rew"] for c in ran]
+    return {"vr": float(np.mean(vr)) if ran else None,
+            "rew": float(np.mean(rew)) if ran else None,
+            "ok": not cannot and min(rew) >= REW_MIN, "cannot_run": cannot or None}
 
 
 def chosen_defaults(cells: dict, tasks: list[str]) -> list[dict]:
     """Per setting, the issue's rule over its values (the baseline and its variants):
-    ``{"setting", "values": [{"variant", "value", "vr", "rew", "ok"}], "chosen", "rule"}``;
-    ``chosen`` is None (``rule`` says why) while a cell is missing.  ``cells``: "variant/task"
-    -> cell record (its ``selected_mean``)."""
+    ``{"setting", "values": [{"variant", "value", "vr", "rew", "ok", "cannot_run"}], "chosen",
+    "rule"}``; ``chosen`` is None (``rule`` says why) while a cell is missing.  A value that
+    cannot run on some task (its cell records why) is never chosen.  ``cells``: "variant/task"
+    -> cell record (its ``selected_mean``, or ``cannot_run``)."""
     out = []
     for setting in dict.fromkeys(v.setting for v in VARIANTS if v.name != BASELINE):
         names = [BASELINE] + [v.name for v in VARIANTS if v.setting == setting]
-        values = []
+        values, missing = [], False
         for n in names:
             s = _score(cells, n, tasks)
+            missing |= s is None
             value = BASELINE_VALUE[setting] if n == BASELINE else BY_NAME[n].value
-            values.append({"variant": n, "value": value, "vr": None if s is None else s[0],
-                           "rew": None if s is None else s[1], "ok": None if s is None else s[2]})
-        if any(v["vr"] is None for v in values):
+            values.append({"variant": n, "value": value,
+                           **(s or {"vr": None, "rew": None, "ok": None, "cannot_run": None})})
+        runnable = [v for v in values if v["cannot_run"] is None]
+        if missing:
             chosen, rule = None, "undecided: cells missing"
         elif any(v["ok"] for v in values):
             ok = [v for v in values if v["ok"]]
             chosen = min(ok, key=lambda v: (v["vr"], -v["rew"], v["variant"] != BASELINE))
             chosen, rule = chosen["variant"], f"lowest mean VR among REW >= {REW_MIN} on every task"
-        else:
-            best = max(values, key=lambda v: (v["rew"], -v["vr"], v["variant"] == BASELINE))
+        elif runnable:
+            best = max(runnable, key=lambda v: (v["rew"], -v["vr"], v["variant"] == BASELINE))
             chosen, rule = best["variant"], f"no value has REW >= {REW_MIN} on every task: " \
                                             f"highest mean REW"
+        else:
+            chosen, rule = None, "no value runs on every task"
         out.append({"setting": setting, "values": values, "chosen": chosen, "rule": rule})
     return out
 
@@ -306,6 +325,8 @@ def rates(budget: str) -> dict[str, float]:
             continue
         per: dict[str, list] = {}
         for c in json.loads(path.read_text()).get("cells", {}).values():
+            if "cannot_run" in c:
+                continue
             per.setdefault(c["task"], []).append((c["compute_s"], c["trained_steps"]))
         out = {t: min(s / n for s, n in v) for t, v in per.items()}
         if out:
@@ -420,6 +441,10 @@ def render(data: dict, tasks_rule: list[str]) -> str:
             if c is None:
                 lines.append(f"| {name} | not run | | | | | | | | | |")
                 continue
+            if "cannot_run" in c:
+                lines.append(f"| {name} | cannot run: {md_cell(c['cannot_run'])} | | | | | | | "
+                             f"| | {c['wall_s'] / 60:.1f} |")
+                continue
             ps = c["per_seed"]
             sel = "; ".join(f"{md_cell(s['selected']['formula_unicode'])} "
                             f"(r{s['selected']['round']})" for s in ps)
@@ -447,8 +472,10 @@ def render(data: dict, tasks_rule: list[str]) -> str:
     for d in chosen_defaults(cells, tasks_rule):
         for v in d["values"]:
             mark = "**yes**" if v["variant"] == d["chosen"] else ""
+            ok = "–" if v["ok"] is None else f"cannot run ({v['cannot_run']})" \
+                if v["cannot_run"] else v["ok"]
             lines.append(f"| {d['setting']} | {v['value']} ({v['variant']}) | {_f(v['vr'])} | "
-                         f"{_f(v['rew'], 3)} | {'–' if v['ok'] is None else v['ok']} | {mark} |")
+                         f"{_f(v['rew'], 3)} | {ok} | {mark} |")
         lines.append(f"| | *{d['rule']}* | | | | |")
     return "\n".join(lines) + "\n"
 
@@ -517,13 +544,16 @@ def main(argv=None) -> None:
                       finished=f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC")
         data["cells"][f"{record['variant']}/{record['task']}"] = record
         write(data, tasks_rule)
+        bar.update()
+        if "cannot_run" in record:
+            bar.write(f"{record['variant']}/{record['task']}: cannot run: {record['cannot_run']}")
+            return
         m = record["selected_mean"]
         bar.write(f"{record['variant']}/{record['task']}: Eq. (13) "
                   + "; ".join(s["selected"]["formula_unicode"] for s in record["per_seed"])
                   + f" train VR {m['vr']:.1f}% REW {m['rew']:.3f} | {ORACLE_LABEL} "
                   f"{record['oracle']['formula_unicode']} VR {record['oracle']['train']['vr']:.1f}%"
                   f" REW {record['oracle']['train']['rew']:.3f} | {record['wall_s'] / 60:.1f} min")
-        bar.update()
 
     bar = tqdm(total=len(todo), desc="settings cells", unit="cell", disable=not todo)
     jobs = [k.split("/") for k in todo]

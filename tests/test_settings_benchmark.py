@@ -145,6 +145,47 @@ def test_cells_are_written_one_by_one_and_finished_ones_skipped(settings, monkey
     assert "0 to run" in out and "done" in out and calls == []
 
 
+def test_a_cell_that_cannot_run_is_recorded_not_retried_and_never_chosen(settings, monkeypatch,
+                                                                          tmp_path, capsys):
+    calls = []
+
+    def fake_learn(task, budget, seeds, config, out_dir, resume, progress):
+        calls.append(str(out_dir))
+        if config.get("learner_filter"):
+            raise ValueError("round 1: learner_filter left no learner trajectory")
+        return [_fake_result(s, vr=40.0) for s in seeds]
+
+    monkeypatch.setattr(settings, "learn", fake_learn)
+    monkeypatch.setattr(settings, "RESULTS", tmp_path)
+    argv = ["--budget", "tiny", "--tasks", "peg", "--variants", "baseline,learner_filter",
+            "--runs", str(tmp_path / "runs")]
+    settings.main(argv)
+    assert "learner_filter/peg: cannot run: round 1: learner_filter left" in capsys.readouterr().out
+    data = json.loads((tmp_path / "settings_tiny.json").read_text())
+    c = data["cells"]["learner_filter/peg"]
+    assert c["cannot_run"] == "round 1: learner_filter left no learner trajectory"
+    assert c["config"]["learner_filter"] is True and c["commit"] and c["demos"]
+    md = (tmp_path / "settings_tiny.md").read_text()
+    assert "| learner_filter | cannot run: `round 1: learner_filter left no learner" in md
+    calls.clear()
+    settings.main(argv)
+    assert calls == []                                              # not retried
+    # never chosen, even where its other tasks would win; the rate ignores it
+    cells = {"baseline/navigation-gt1": _cell(50.0, 0.9), "baseline/peg": _cell(30.0, 0.9),
+             "learner_filter/navigation-gt1": _cell(1.0, 1.0),
+             "learner_filter/peg": {"task": "peg", "cannot_run": "no learner"}}
+    d = {d["setting"]: d for d in settings.chosen_defaults(cells, ["navigation-gt1", "peg"])}
+    f = d["learner set of Eq. (6)"]
+    assert f["chosen"] == "baseline"
+    value = settings.BY_NAME["learner_filter"].value
+    assert f["values"][1] == {"variant": "learner_filter", "value": value, "vr": 1.0,
+                              "rew": 1.0, "ok": False, "cannot_run": "peg: no learner"}
+    low = dict(cells, **{"baseline/peg": _cell(30.0, 0.1)})      # the fallback skips it too
+    d = {d["setting"]: d for d in settings.chosen_defaults(low, ["navigation-gt1", "peg"])}
+    assert d["learner set of Eq. (6)"]["chosen"] == "baseline"
+    assert set(settings.rates("tiny")) == {"peg", "*", "source"}
+
+
 def test_dry_run_estimates_from_the_measured_rate(settings, monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(settings, "RESULTS", tmp_path)
     monkeypatch.setattr(settings, "learn", lambda *a, **k: pytest.fail("dry run learned"))
