@@ -292,11 +292,16 @@ def pack(run_dir, task: str, root=None) -> Path:
                          f"than the cache's {MAX_PACK_BYTES / 1e6:.0f} MB (largest: "
                          f"{', '.join(f'{b} {sizes[b] / 1e6:.2f} MB' for b in big)})")
     wall = float(sum(h["seconds"] for h in result.history) + transfer_seconds(run))
+    seeds = sorted({int(s) for k in range(1, cfg.rounds + 1) for s in read_json(
+        run / f"round_{k}" / "round.json", "learn the run again").get("lockstep_seeds", [])}
+        | {int(result.seed)})
+    source = _portable(run)
     manifest = {
-        "task": spec.name, "seed": result.seed, "budget": "paper", "source": str(run),
+        "task": spec.name, "seed": result.seed, "budget": "paper", "source": source,
         "command": f"python -m ilcl_lite learn --task {spec.name} --budget paper "
-                   f"--seed {result.seed}",
-        "packed_by": f"python -m ilcl_lite.course pack {run} --task {spec.name}",
+                   + (f"--seeds {' '.join(map(str, seeds))}" if len(seeds) > 1
+                      else f"--seed {result.seed}"),
+        "packed_by": f"python -m ilcl_lite.course pack {source} --task {spec.name}",
         "commit": git_commit(), "packed_at": datetime.datetime.now(datetime.timezone.utc)
         .strftime("%Y-%m-%dT%H:%M:%SZ"),
         "wall_s": wall, "rounds": cfg.rounds, "selected": result.selected,
@@ -317,6 +322,18 @@ def pack(run_dir, task: str, root=None) -> Path:
         if tmp.exists():
             shutil.rmtree(tmp)
     return target
+
+
+def _portable(path: Path) -> str:
+    """``path`` as a manifest records it: relative to the working directory when inside it,
+    else from its nearest ``runs`` folder on (never a machine's absolute path)."""
+    path = path.resolve()
+    try:
+        return path.relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        parts = path.parts
+        i = max((k for k, x in enumerate(parts) if x == "runs"), default=len(parts) - 1)
+        return Path(*parts[i:]).as_posix()
 
 
 class LessonRun(NamedTuple):

@@ -234,6 +234,8 @@ def test_pack_ships_the_small_files_and_cached_run_loads_them(tiny_paper_run, tm
                        "transfer/test_0.pt"]
     info = json.loads((folder / "pack.json").read_text())
     assert info["command"] == f"python -m ilcl_lite learn --task {TASK} --budget paper --seed 0"
+    assert not Path(info["source"]).is_absolute() and info["source"].endswith(bare.name)
+    assert not Path(info["packed_by"].split()[4]).is_absolute()
     assert info["commit"] and info["transfer_envs"] == 1 and info["test_envs"] == 10
     assert info["wall_s"] > 0 and info["formula"] == result.constraint
 
@@ -248,6 +250,13 @@ def test_pack_ships_the_small_files_and_cached_run_loads_them(tiny_paper_run, tm
     shown = course.lesson_run(TASK, quick=False, cached=True, root=root)
     assert shown.source == "cached" and shown.budget == "paper" and shown.folder == folder
     assert "showing the cached paper-budget run (seed 0" in capsys.readouterr().out
+
+    # a run of a lockstep learn (seeds 0 1 2): the manifest names the command that played it
+    r1 = bare / "round_1" / "round.json"
+    r1.write_text(json.dumps({**json.loads(r1.read_text()), "lockstep_seeds": [0, 1, 2]}))
+    course.pack(bare, TASK, root)
+    info = json.loads((folder / "pack.json").read_text())
+    assert info["command"].endswith("--budget paper --seeds 0 1 2") and info["seed"] == 0
 
     (folder / "transfer" / "test_0.pt").unlink()                # a damaged cache is loud
     with pytest.raises(ValueError, match="has no policy test_0.pt"):
