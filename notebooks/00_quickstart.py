@@ -24,11 +24,10 @@
 #   units 1-7.
 # - **Paper:** the abstract, sections IV-A (the game, Eqs. 3-5), IV-C (Eq. 13), V-B (metrics).
 # - **Run time (2 shared cores, see COURSE.md):** quick 129 s with the quick ILCL run in
-#   `runs/quick/`, +225 s the first time (it computes that run); full with `cached=True` loads the
-#   shipped paper-budget run in seconds, then trains one 60k-step policy under GT (none is
-#   shipped yet: it trains the class run instead, 13 min 14 s measured at load 4-8); full with
-#   `cached=False` hours: the paper-budget run took 91.5-93.5 min per seed
-#   (`benchmarks/results/ilcl_navigation.md`).
+#   `runs/quick/`, +225 s the first time (it computes that run); full with `cached=True` 174 s
+#   at load 3 (the shipped paper-budget run loads in seconds, then one 60k-step policy trains
+#   under GT); full with `cached=False` hours: the paper-budget run of 3 seeds in lockstep took
+#   1.72 h of one core, rounds and transfers (`benchmarks/results/table1.md`).
 
 # %% [markdown]
 # ILCL (Inverse Logic-Constraint Learning, RA-L 2025) watches an expert that obeys an *unknown*
@@ -148,7 +147,7 @@ else:
     if gt_m.vr > 10:
         print("Part of the gap is the policy player's budget, not the formula: even the true "
               "constraint is not learned to 10% here. The paper-budget runs are in "
-              "benchmarks/results/ilcl_navigation.md.")
+              "benchmarks/results/table1.md.")
 
 # %% [markdown]
 # ## 3b. Beside it: the paper-budget run

@@ -24,9 +24,9 @@
 #   builds on); the problem (3).
 # - **Paper:** section IV-A (Eqs. 3-5), the end of IV-C (Eq. 13), section VI-A.
 # - **Run time (2 shared cores, see COURSE.md):** quick 35 s with the quick run in `runs/quick/`
-#   (+225 s the first time); full with `cached=True` minutes (the shipped run loads; none is
-#   shipped yet, so the class run trains once: 13 min 14 s measured at load 4-8); full with
-#   `cached=False` hours (91.5-93.5 min per seed, `benchmarks/results/ilcl_navigation.md`).
+#   (+225 s the first time); full with `cached=True` 96 s at load 3-4 (the shipped paper-budget
+#   run loads); full with `cached=False` hours (3 seeds in lockstep: 1.72 h of one core, rounds
+#   and transfers, `benchmarks/results/table1.md`).
 
 # %% [markdown]
 # ILCL replaces the intractable problem (3) by a game of two players (paper IV-A):
@@ -163,7 +163,7 @@ for r in result.rounds:
 # - The learner never sees GT: Eq. (13) chooses by imitation error on the demonstrations' states,
 #   which need not be the round with the lowest GT violation.
 # - Where this run misses part of GT is printed in sections 1 and 3; the paper-budget rounds and
-#   their diagnosis are in `benchmarks/results/ilcl_navigation.md` and
+#   their diagnosis are in `benchmarks/results/table1.md` and
 #   `benchmarks/diagnostics/results/`.
 #
 # ## Exercises

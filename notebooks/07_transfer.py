@@ -23,8 +23,8 @@
 #   "Inverse constraint learning and generalization by transferable reward decomposition").
 # - **Paper:** sections V-A 1 (the test environments), V-B (test protocol), VI-A.
 # - **Run time (2 shared cores, see COURSE.md):** quick 34 s with the quick run in `runs/quick/`
-#   (+225 s the first time); full as 06 (the cached and the class run include their transfers:
-#   the class run's 13 min 14 s, measured at load 4-8, hold 109 s of them).
+#   (+225 s the first time); full with `cached=True` 71 s at load 3-4 (the shipped run loads
+#   with its 10 transfers); full with `cached=False` as 06.
 
 # %% [markdown]
 # A policy is tied to the workspace it was trained in; a *constraint* is not. The paper's test
@@ -132,7 +132,7 @@ if m.vr > 20:
           f"{'GT' if pretty(result.formula, names) == pretty(phi_gt, names) else 'not GT'} "
           f"(section 1 prints both)"
           + (", and the fresh policy does not even keep its own constraint" if own_vr > 10
-             else "") + ". The paper-budget transfers: benchmarks/results/ilcl_navigation.md.")
+             else "") + ". The paper-budget transfers of 3 seeds: benchmarks/results/table1.md.")
 
 # %% [markdown]
 # ## 4. Transferred policies at work

@@ -212,7 +212,7 @@ plt.show()
 # VR / REW / TR on the train split (section V-B). A Markovian cost can fail in two ways: leave
 # the temporal constraint unenforced (high VR) or over-constrain the policy (low REW); the cell
 # says which this run shows, per method (VR above 10% counts as unenforced, REW below 0.8 as
-# over-constrained: the targets of `benchmarks/results/ilcl_navigation.md`).
+# over-constrained).
 
 # %%
 print(f"{'method':8s} {'VR %':>6s} {'REW':>6s} {'TR':>7s}")
