@@ -145,10 +145,11 @@ def main(argv=None) -> None:
     for i, ax in enumerate(axes):
         draw_navigation(ax, TASK, args.seed + i, best["states"][i], q=best["q"][i],
                         title=f"round {best['k']}, episode {i}")
-    fig.tight_layout()
-    fig.savefig(RESULTS.with_suffix(".png"), dpi=80)
     command = "python benchmarks/diagnostics/round_policies.py " + " ".join(
         sys.argv[1:] if argv is None else argv)
+    fig.tight_layout()
+    fig.savefig(RESULTS.with_suffix(".png"), dpi=80,
+                metadata={"Description": f"written by {command.strip()}"})
     source = "the cached run (`ilcl_lite/data/cached/navigation-gt1/`)" if not args.run \
         else f"`{args.run}`"
     lines = [
