@@ -26,8 +26,8 @@
 # - **Paper:** section IV-C ("Lagrangian CRL"), Eqs. (10)-(12) and the threshold $d$ of IV-C; the
 #   ILCL-Delay ablation of section VI-A.
 # - **Run time (2 shared cores, see COURSE.md):** quick 78 s; full not run here: three 60k-step
-#   trainings; 180k steps of 3 seeds as one ensemble took 3045 s at load 3-4
-#   (`benchmarks/results/crl_navigation.md`), so expect 15-30 min.
+#   trainings, each like the one unit 00 trains at full parameters (that unit took 174 s in
+#   all at load 3), so expect 5-15 min.
 
 # %% [markdown]
 # The policy player of ILCL (paper section IV-C) trains a policy that maximises the task reward
