@@ -38,7 +38,8 @@ RESULTS = Path(__file__).resolve().parent / "results" / "crl_navigation.md"
 NEEDS: list[str] = []
 WRITES: list[str] = ["benchmarks/results/crl_navigation.md",
                      "benchmarks/results/crl_navigation_<settings>.md",
-                     "benchmarks/results/crl_<task>[_<settings>].md"]
+                     "benchmarks/results/crl_<task>.md",
+                     "benchmarks/results/crl_<task>_<settings>.md"]
 
 
 def failures(states: np.ndarray) -> dict[str, float]:
