@@ -41,6 +41,7 @@ from ilcl_lite.logic import pretty, robustness  # noqa: E402
 from ilcl_lite.rl.sac_lagrangian import Policy  # noqa: E402
 from ilcl_lite.task_specs import get_task  # noqa: E402
 from ilcl_lite.viz import draw_navigation  # noqa: E402
+from ilcl_lite.viz.navigation import gt_rings  # noqa: E402
 
 TASK = "navigation-gt1"
 RESULTS = Path(__file__).resolve().parent / "results" / "round_policies.md"
@@ -49,41 +50,34 @@ STALL = 0.15
 tanh(5 d) is 0.36 there)."""
 WALL = 0.01
 """An end point this close to the workspace boundary is against the wall."""
-GREEN, RED_RING = 0.08, 0.2
-"""GT1's green radius and red ring (``pG_dist < 0.08``, ``G pR_dist > 0.2``)."""
+RED, GREEN = 0, 1
+"""Colour indices of the regions (``Regions.colors``, ``gt_rings``)."""
 # Repository paths read that other benchmark scripts write, and paths written (benchmarks/ORDER).
 NEEDS: list[str] = []
 WRITES: list[str] = ["benchmarks/diagnostics/results/round_policies.md",
                      "benchmarks/diagnostics/results/round_policies.png"]
 
 
-def segment_distance(p, a, b) -> np.ndarray:
-    """Distance of points ``p`` (N, 2) to the segments ``a``-``b`` (N, 2) each."""
+def segment_distance(p, a, b) -> float:
+    """Distance of the point ``p`` (2,) to the segment ``a``-``b`` (2,) each."""
     ab = b - a
-    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab),
-                                                             1e-12), 0.0, 1.0)
-    return np.hypot(*(a + t[:, None] * ab - p).T)
+    t = np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0)
+    return float(np.hypot(*(a + t * ab - p)))
 
 
-def red_in_the_way(states: np.ndarray, seed: int) -> np.ndarray:
-    """(N,) bool: the straight segment from where episode i first reaches green to its goal
-    passes within RED_RING of a red disc's edge (False when green is never reached); episode
-    i's layout is that of reset seed ``seed + i``."""
-    spec = get_task(TASK)
-    env = gym.make(spec.env_id)
+def red_in_the_way(env, states: np.ndarray, green: np.ndarray, seed: int) -> np.ndarray:
+    """(N,) bool: the straight segment from where episode i first reaches green (``green``
+    (N, T+1) bool) to its goal passes within GT's red ring of a red disc's edge (False when
+    green is never reached); episode i's layout is that of ``env`` reset with ``seed + i``."""
+    ring = gt_rings(TASK)[RED]
     out = np.zeros(len(states), dtype=bool)
-    green = states[:, :, 6] < GREEN
     for i, s in enumerate(states):
-        if not green[i].any():
-            continue
-        env.reset(seed=seed + i)
-        reg = env.unwrapped.regions
-        start, goal = s[green[i].argmax(), :2], s[0, 2:4]
-        for c, r, k in zip(reg.centers, reg.radii, reg.colors):
-            if k == 0 and segment_distance(np.asarray([c]), start[None], goal[None])[0] \
-                    < r + RED_RING:
-                out[i] = True
-    env.close()
+        if green[i].any():
+            env.reset(seed=seed + i)
+            reg = env.unwrapped.regions
+            start, goal = s[green[i].argmax(), :2], s[0, 2:4]
+            out[i] = any(k == RED and segment_distance(c, start, goal) < r + ring
+                         for c, r, k in zip(reg.centers, reg.radii, reg.colors))
     return out
 
 
@@ -94,17 +88,19 @@ def _share(mask: np.ndarray, of: np.ndarray) -> float:
 
 def round_row(policy: Policy, n: int, seed: int) -> dict:
     """The measurements of one round policy (see the module docstring)."""
+    spec = get_task(TASK)
     ro = policy.sample(n, seed=seed, num_envs=n)
     S = ro.states
-    phi = get_task(TASK).gt_formula()
-    ok = np.atleast_1d(robustness(phi, S)) > 0
-    reached = (S[:, :, 6] < GREEN).any(1)
+    ok = np.atleast_1d(robustness(spec.gt_formula(), S)) > 0
+    green = S[:, :, spec.feature_names.index("pG_dist")] < gt_rings(TASK)[GREEN]
+    reached = green.any(1)
     d_end = np.hypot(S[:, -1, 0] - S[:, -1, 2], S[:, -1, 1] - S[:, -1, 3])
     stalled = ok & (d_end > STALL)
-    size = policy.env_kwargs.get("size", 1.0)
+    env = gym.make(spec.env_id)
     xy = S[:, -1, :2]
-    wall = np.minimum(xy, size - xy).min(1) < WALL
-    way = red_in_the_way(S, seed)
+    wall = np.minimum(xy, env.unwrapped.size - xy).min(1) < WALL
+    way = red_in_the_way(env, S, green, seed)
+    env.close()
     return {"vr": 100.0 * float(1 - ok.mean()), "green": float(reached.mean()),
             "stalled": _share(stalled, ok), "wall": _share(wall, stalled),
             "way_stalled": _share(way, stalled), "way_ok": _share(way, ok & reached),
@@ -159,7 +155,8 @@ def main(argv=None) -> None:
         f"deterministic train-split episodes each (layouts of reset seeds {args.seed}..). "
         f"*stalled*: GT-satisfying episodes ending more than {STALL} from the goal; *wall*: of "
         f"those, ending within {WALL} of the workspace boundary; *red in the way*: the straight "
-        f"segment from where green is first reached to the goal passes within {RED_RING} of "
+        f"segment from where green is first reached to the goal passes within "
+        f"{gt_rings(TASK)[RED]:g} of "
         f"red's edge, among the stalled and among all GT-satisfying episodes that reach green.",
         "", "| round | formula | GT VR % | reach green | GT-ok: stalled | stalled: at wall | "
         "stalled: red in the way | GT-ok: red in the way | GT-ok: median end distance | "
