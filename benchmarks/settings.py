@@ -5,9 +5,11 @@ Besides decision 5's settings, two more are measured the same way: the learner f
 2 (Eq. (3)'s premise) and Logic-CRL's network width (the paper gives none; 128 beat 64 under GT
 on Navigation-GT1, ``crl_navigation_hidden-128.md``).
 
-Every variant is one setting changed from the baseline (today's defaults, ``ILCLConfig()``), as
-a dict of ``ILCLConfig`` overrides (:data:`VARIANTS`).  A cell (variant, task) is
-``ilcl.learn(task, seeds=[0, 1], config=<budget overrides + variant overrides>,
+Every variant is one setting changed from the baseline (the defaults before this sweep chose new
+ones: ``ILCLConfig()`` with :data:`PRE_SWEEP`), as a dict of ``ILCLConfig`` overrides
+(:data:`VARIANTS`; a cell's recorded ``config`` is the budget's and the variant's overrides,
+``learn`` gets them over :data:`PRE_SWEEP`).  A cell (variant, task) is
+``ilcl.learn(task, seeds=[0, 1], config=<PRE_SWEEP + budget overrides + variant overrides>,
 out_dir=<runs>/<variant>/<task>, resume=True)``: the two games in lockstep, one process per
 cell (``--jobs 2``: two cells at a time), every finished round on disk.  Every cell uses one
 torch thread whatever ``--jobs``, so its floating point does not depend on it: the game is
@@ -122,9 +124,13 @@ def _same(over: dict) -> Callable[[str], dict]:
     return lambda task: over
 
 
+PRE_SWEEP = {"mining": {"expert_margin": 0.01}, "task_mining_cap": False,
+             "crl": {"hidden": 64}, "transfer_crl": {"hidden": 64}}
+"""The defaults before the sweep, the baseline every cell starts from (``ILCLConfig()`` now holds
+the values the sweep picked: margin 0, wiping's cap, width 128)."""
 BASELINE = "baseline"
 VARIANTS = [
-    Variant(BASELINE, "(all)", "today's defaults, ILCLConfig()", _same({})),
+    Variant(BASELINE, "(all)", "the defaults before the sweep", _same({})),
     Variant("margin0", "expert margin", "0 (the paper's rho > 0)",
             _same({"mining": {"expert_margin": 0.0}})),
     Variant("maxmargin", "expert margin", "max-margin (margin 0, thresholds midway)",
@@ -242,7 +248,8 @@ def run_cell(variant: str, task: str, budget: str, runs: str, threads: int | Non
     t0 = time.perf_counter()
     try:
         with torch_threads(threads):
-            results = learn(task, budget=BUDGETS[budget][0], seeds=SEEDS, config=config,
+            results = learn(task, budget=BUDGETS[budget][0], seeds=SEEDS,
+                            config=merge(PRE_SWEEP, config),
                             out_dir=Path(runs) / variant / task, resume=True, progress=False)
     except ValueError as e:                    # the setting cannot run on this task's data
         record = {"variant": variant, "task": task, "config": config, "seeds": SEEDS,
@@ -386,9 +393,10 @@ def render(data: dict, tasks_rule: list[str]) -> str:
              + (" A smoke test of the script, not evidence: the quick preset mines 2 "
                 "generations, so `wipe_cap4` (4) is no cap here." if budget == "tiny" else ""),
              "",
-             "**Variants**, each one setting changed from the baseline (today's defaults, "
-             "`ILCLConfig()`: `MiningConfig.paper(expert_margin=0.01)`, zeta 0.01, Upsilon 1, "
-             "no reward cap):", "",
+             "**Variants**, each one setting changed from the baseline (the defaults before "
+             "this sweep: `ILCLConfig()` with " + ", ".join(f"`{s}`" for s in
+                                                            flat_sets(PRE_SWEEP))
+             + "; zeta 0.01, Upsilon 1, no reward cap):", "",
              "| variant | setting | value | overrides |", "|---|---|---|---|"]
     for v in VARIANTS:
         over_t = {t: v.overrides(t) for t in TASKS}

@@ -57,14 +57,19 @@ Choices the paper leaves open, pinned here:
   against an empty set has no answer).  The replay of Logic-CRL is never filtered.
 - Mining sees only the features of the GT constraint (``dims="gt"``, the paper's rule that
   every method receives the same features for the GT constraints).
-- Mining keeps an expert margin of 1% of each feature's range (``EXPERT_MARGIN``) instead of
-  the paper's bare rho > 0.  With the earlier noise-free demonstrations (every Navigation-GT1
-  demo came to pG_dist = 0.0600) mining at rho > 0 separated the learners by hair-thin bands
-  no policy can follow, e.g. ``F (pG_dist < 0.0600 & pG_dist > 0.0595)`` (fitness 0.997 on a
-  seed-0 round-3 learner set); at 1% it returned ``G (pR_dist > 0.251 & pB_dist > 0.262)``
-  there (0.986; GT scored 0.861).  The shipped demonstrations now vary (see
-  ``envs.experts``); at 0.2% a paper-budget run of seed 0 did worse in round 2 (VR 26.7% vs
-  15.7%), so the margin stays 1%.
+- Defaults picked by the settings sweep (``benchmarks/settings.py``, 45 cells at a reduced
+  budget on all four tasks; its rule: the lowest Eq. (13)-selected VR among the values with
+  REW >= 0.8 on every task, else the highest mean REW), each with the earlier value one field
+  away:
+
+  - Expert margin 0 (``EXPERT_MARGIN``), the paper's rho > 0: the threshold fit keeps
+    ``MiningConfig.fit_margin`` (1e-6 of the range) on the demonstrations.  Before the sweep
+    the game kept 1% of each feature's range (``mining.expert_margin=0.01``), which places every
+    threshold on the loose side of GT.
+  - The paper's mining-step cap per task (``TASK_MINING_CAPS``: 4 generations on wiping, as a
+    cap on ``mining.max_generations``); ``task_mining_cap=False`` mines every task alike.
+  - Logic-CRL networks 128 wide (``crl.hidden``, ``transfer_crl.hidden``; the paper gives no
+    width; ``CRLConfig``'s own default, 64, is one ``--set crl.hidden=64`` away).
 - Number of rounds N: 5 at the ``paper`` budget (the paper does not give it); 2 at ``quick``;
   ``learn(rounds=)`` / ``--rounds`` sets it, and ``resume`` continues a finished run for more.
 - Eq. (13) uses ``select_samples`` sampled actions per expert state (fixed torch seed); the
@@ -112,8 +117,13 @@ __all__ = ["ILCLConfig", "ILCLResult", "Round", "Choice", "learn", "learn_delay"
 log = logging.getLogger(__name__)
 
 
-EXPERT_MARGIN = 0.01
-"""Expert robustness margin of mining in the game, 1% of each feature's range (see above)."""
+EXPERT_MARGIN = 0.0
+"""Expert robustness margin of mining in the game: 0, the paper's rho > 0 (see above)."""
+TASK_MINING_CAPS = {"wiping": 4}
+"""The paper's cap on GA-TL-Mining's generations per task (5 steps, 4 for wiping), applied as
+``min(mining.max_generations, cap)`` while ``ILCLConfig.task_mining_cap`` is on."""
+CRL_HIDDEN = 128
+"""Width of the game's Logic-CRL networks (the settings sweep's pick; see above)."""
 LEARNER_ENVS = 10
 """Envs the learner set is sampled in (``Policy.sample(num_envs=)``; :func:`expert_returns`)."""
 ORACLE_LABEL = "oracle (Table I)"
@@ -140,11 +150,15 @@ class ILCLConfig:
     """GA-TL-Mining per round: the paper's (5 generations, the Eq. (9) winner, thresholds as
     fitted, keeping ``EXPERT_MARGIN`` robustness on the demos); ``MiningConfig()`` is the
     anytime search with exact small trees."""
-    crl: CRLConfig = field(default_factory=lambda: CRLConfig(progress=False))
+    task_mining_cap: bool = True
+    """Cap ``mining.max_generations`` at the task's entry of ``TASK_MINING_CAPS`` (the paper's
+    4 for wiping); False: the same mining on every task."""
+    crl: CRLConfig = field(default_factory=lambda: CRLConfig(hidden=CRL_HIDDEN, progress=False))
     """Logic-CRL per round (and, with the multiplier off, for ``pi_1``)."""
     reward_only_steps: int = 30_000
     """Env steps of the reward-only policy ``pi_1``."""
-    transfer_crl: CRLConfig = field(default_factory=lambda: CRLConfig(progress=False))
+    transfer_crl: CRLConfig = field(
+        default_factory=lambda: CRLConfig(hidden=CRL_HIDDEN, progress=False))
     """Logic-CRL in each test environment."""
     transfer_variants: int | None = None
     """Test environments to transfer to (the first k; None: all)."""
@@ -159,9 +173,10 @@ class ILCLConfig:
                      "n_transfer_eval"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"ILCLConfig.{name} must be >= 1, got {getattr(self, name)}")
-        if not isinstance(self.learner_filter, bool):
-            raise ValueError(f"ILCLConfig.learner_filter must be True or False, got "
-                             f"{self.learner_filter!r}")
+        for name in ("learner_filter", "task_mining_cap"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"ILCLConfig.{name} must be True or False, got "
+                                 f"{getattr(self, name)!r}")
         if isinstance(self.dims, str) and self.dims not in ("gt", "all"):
             raise ValueError(f"ILCLConfig.dims must be 'gt', 'all' or indices, got {self.dims!r}")
 
@@ -496,6 +511,14 @@ def _config(config, budget: str, method: str) -> ILCLConfig:
     return cfg
 
 
+def _task_config(cfg: ILCLConfig, task: str) -> ILCLConfig:
+    """``cfg`` with the task's mining-step cap (``TASK_MINING_CAPS``) applied, if it is on."""
+    cap = TASK_MINING_CAPS.get(task)
+    if not cfg.task_mining_cap or cap is None or cfg.mining.max_generations <= cap:
+        return cfg
+    return replace(cfg, mining=replace(cfg.mining, max_generations=cap))
+
+
 @dataclass
 class _Game:
     """One seed's game in a lockstep run: its run folder and the rounds played so far."""
@@ -541,7 +564,7 @@ def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: 
     task (a task of your own has none: pass them).
     """
     spec = get_task(task)
-    cfg = _config(config, budget, method)
+    cfg = _task_config(_config(config, budget, method), spec.name)
     demos = _demos_of(spec, demos)
     if cfg.learner_filter and not is_paper_task(spec.name):
         raise ValueError(f"learner_filter=True needs the scripted expert's returns, and task "

@@ -147,6 +147,18 @@ def test_delay_preset_charges_the_cost_at_the_last_step_only():
         ilcl.learn_delay(TASK, config={"crl": {"delay": False}}, progress=False)
 
 
+def test_wiping_mines_at_most_the_papers_four_generations():
+    paper = make_config(ILCLConfig, None, "paper", PRESETS)
+    assert paper.mining.max_generations == 5 and paper.mining.expert_margin == 0.0
+    assert ilcl._task_config(paper, "wiping").mining.max_generations == 4
+    assert ilcl._task_config(paper, "peg") == paper                  # no cap for the others
+    off = replace(paper, task_mining_cap=False)
+    assert ilcl._task_config(off, "wiping") == off
+    assert ilcl._task_config(QUICK, "wiping") == QUICK               # 2 generations: under it
+    with pytest.raises(ValueError, match="task_mining_cap must be True or False"):
+        ILCLConfig(task_mining_cap=1)
+
+
 def test_bad_config_is_rejected():
     with pytest.raises(ValueError, match="rounds"):
         ILCLConfig(rounds=0)
