@@ -8,6 +8,7 @@ from scipy.optimize import check_grad
 
 from ilcl_lite.envs import navigation as nav
 from ilcl_lite.envs.experts import NavigationExpert, rollout
+from ilcl_lite.logic import robustness
 from ilcl_lite.task_specs import get_task
 
 pytestmark = pytest.mark.diagnostics  # benchmarks/diagnostics/: make test-diagnostics
@@ -80,22 +81,24 @@ def test_gap_line_states_the_10_percent_rule(bench):
     assert "NOT within 10%" in bench.gap_line(8.9, 10.0)
 
 
-def test_wiping_episodes_start_where_the_learner_samples_do(bench):
+@pytest.mark.parametrize("task, shape", [("wiping", (12, 51, 9)), ("peg", (12, 31, 22))])
+def test_episodes_start_where_the_learner_samples_do(bench, task, shape):
     from ilcl_lite.ilcl import expert_returns
 
-    states, ret = bench.wiping_episodes(bench.WipingExpert(), 12)   # 12 > 10 envs: resets go on
-    assert states.shape == (12, 51, 9) and ret.shape == (12,)
-    np.testing.assert_array_equal(expert_returns("wiping", states[:, 0], seed=bench.EVAL_SEED,
+    expert = bench.expert_class(task)()
+    states, ret = bench.episodes(task, expert, 12)                 # 12 > 10 envs: resets go on
+    assert states.shape == shape and ret.shape == (12,)
+    np.testing.assert_array_equal(expert_returns(task, states[:, 0], seed=bench.EVAL_SEED,
                                                  num_envs=bench.SAMPLER_ENVS), ret)
 
 
 def test_coordinate_search_keeps_the_robustness_margin(bench, monkeypatch):
     shipped = {k: v for k, v in bench.WipingExpert().settings().items() if k in bench.WIPING_GRID}
-    low = bench.wiping_score(dict(shipped, f_target=1.55), 4)       # pays more, breaks GT
-    start = bench.wiping_score(shipped, 4)
+    low = bench.search_score("wiping", dict(shipped, f_target=1.55), 4)   # pays more, breaks GT
+    start = bench.search_score("wiping", shipped, 4)
     assert low["mean"] > start["mean"] and low["rho_min"] <= 0 < start["rho_min"]
     monkeypatch.setattr(bench, "WIPING_GRID", {"f_target": (1.55, 1.75, 1.9)})
-    found, score, evaluated = bench.coordinate_search(shipped, 4, margin=0.0)
+    found, score, evaluated = bench.coordinate_search("wiping", shipped, 4, margin=0.0)
     assert found == shipped and score["mean"] == start["mean"] and evaluated == 3
 
 
@@ -105,3 +108,22 @@ def test_wiping_expert_settings_are_checked(bench):
         bench.WipingExpert(speed=1.0)
     with pytest.raises(ValueError, match="v_wipe must be finite and >= 0"):
         bench.WipingExpert(v_wipe=-1.0)
+    with pytest.raises(ValueError, match="no searched expert for task 'navigation-gt1'"):
+        bench.search_grid("navigation-gt1")
+
+
+def test_peg_robustness_is_in_deg_and_mm(bench):
+    """The raw robustness's minimum is a distance's (m) whatever the tilt's margin (deg)."""
+    names = get_task("peg").feature_names
+    col = {k: names.index(k) for k in ("pth", "d_hole_peg", "d_jaw_peg")}
+    s = np.zeros((1, 4, len(names)))
+    s[0, :, col["pth"]] = [0.0, 36.88, 20.0, 0.0]       # tilted 2 deg past 34.88, then upright
+    s[0, :, col["d_hole_peg"]] = [0.0, 0.0, 0.0, 0.004]  # 7.2 mm threshold: 3.2 mm margin
+    s[0, :, col["d_jaw_peg"]] = 0.0                      # held: 5.3 mm margin
+    raw = robustness(get_task("peg").gt_formula(), s)[0]
+    assert raw == pytest.approx(0.0032)
+    assert bench.gt_robustness("peg", s)[0] == pytest.approx(2.0)
+    s[0, 3, col["d_hole_peg"]] = 0.0066                  # 0.6 mm margin: below the tilt's
+    assert bench.gt_robustness("peg", s)[0] == pytest.approx(0.6)
+    assert bench.gt_robustness("wiping", np.zeros((1, 3, 9)))[0] == robustness(
+        get_task("wiping").gt_formula(), np.zeros((1, 3, 9)))[0]

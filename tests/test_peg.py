@@ -236,6 +236,24 @@ def test_peg_does_not_pass_through_the_hole():
             assert obs[18] > -2e-3
 
 
+def test_expert_settings_are_checked_and_act():
+    PegExpert = envs.peg_expert.PegExpert
+    assert set(PegExpert().settings()) == set(PegExpert.SETTINGS)
+    assert PegExpert(tilt=40).settings()["tilt"] == 40.0 and PegExpert().tilt != 40.0
+    with pytest.raises(ValueError, match="unknown PegExpert settings \\['speed'\\]"):
+        PegExpert(speed=1.0)
+    for bad, match in (({"tilt": 95.0}, "tilt must be in \\(0, 90\\)"),
+                       ({"pivot_x": 0.006}, "pivot_x must be inside the slot"),
+                       ({"pivot_rate": 0.0}, "pivot_rate must be > 0"),
+                       ({"hover": -0.001}, "hover must be >= 0"),
+                       ({"v_descend": float("nan")}, "v_descend must be finite")):
+        with pytest.raises(ValueError, match=match):
+            PegExpert(**bad)
+    env = make()
+    peak = [envs.rollout(env, PegExpert(tilt=tilt), 0).states[:, 8].max() for tilt in (38, 50)]
+    assert 37 < peak[0] < 40 and 49 < peak[1] < 52           # the approach's tilt is the peak
+
+
 @pytest.mark.parametrize("split,variant",
                          [("train", None), ("test", 0), ("test", 1), ("test", 2), ("test", 3)])
 def test_expert_satisfies_and_straight_insertion_violates(split, variant):

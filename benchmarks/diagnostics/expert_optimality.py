@@ -2,8 +2,8 @@
 
 Eq. (3) of the paper recovers the true constraint only if "the expert policy obtains the highest
 reward among policies that satisfy the constraint" (section IV-A).  ``--task navigation-gt1``
-(default), ``--task navigation-gt2`` and ``--task wiping`` are measured; each writes its own
-results file.
+(default), ``--task navigation-gt2``, ``--task wiping`` and ``--task peg`` are measured; each
+writes its own results file.
 
 **navigation-gt1 / navigation-gt2.**  The layouts are the shipped demonstrations' own (the first
 ``--layouts`` of ``data/<task>/demos.npz``, the env reset with each demo's stored reset seed, as
@@ -30,22 +30,26 @@ a layout is the highest of the demonstration's, the GT-satisfying planners' and 
 SLSQP finds local optima, so it is a lower bound on the true optimum (the gap it shows is one
 too).
 
-**wiping.**  The physics (pymunk contacts) has no gradient, so the best GT-satisfying return is
-searched two ways, on the same ``--episodes`` train initial states (those ``Policy.sample(n,
-seed=EVAL_SEED)`` draws, rebuilt as ``ilcl.expert_returns`` does): a coordinate search over the
-expert's settings (``WipingExpert.SETTINGS``, the values of ``WIPING_GRID``, from the shipped
-settings, on the first ``--search-episodes``; a candidate counts only if every episode keeps GT
-robustness >= the margin, 0 and ``SHIPPED_MARGIN``), and Logic-CRL trained under GT itself
-(``--crl-steps``, shipped demonstrations in the replay, scored every ``CRL_EVERY`` steps).  The
-best GT-satisfying return is the highest mean return of a policy with VR 0 on all episodes.
+**wiping, peg.**  The physics (pymunk / MuJoCo contacts) has no gradient, so the best
+GT-satisfying return is searched two ways, on the same ``--episodes`` train initial states (those
+``Policy.sample(n, seed=EVAL_SEED)`` draws, rebuilt as ``ilcl.expert_returns`` does): a
+coordinate search over the expert's settings (``WipingExpert.SETTINGS`` / ``PegExpert.SETTINGS``,
+the values of ``WIPING_GRID`` / ``PEG_GRID``, from the shipped settings, on the first
+``--search-episodes``; a candidate counts only if every episode keeps GT robustness >= the
+margin, 0 and ``SAFETY[task]``), and Logic-CRL trained under GT itself (``--crl-steps``, shipped
+demonstrations in the replay, scored every ``CRL_EVERY`` steps).  Peg's robustness is taken with
+the tilt in deg and the distances in mm (``PEG_UNITS``), so that its margin bounds every GT
+threshold's.  The best GT-satisfying return is the highest mean return of a policy with VR 0 on
+all episodes.
 
 Prints a line per layout / candidate / checkpoint and the summary, and writes
 ``benchmarks/diagnostics/results/expert_optimality.md`` (navigation-gt1),
-``expert_optimality_gt2.md`` (navigation-gt2) or ``expert_optimality_wiping.md``.
+``expert_optimality_gt2.md`` (navigation-gt2), ``expert_optimality_wiping.md`` or
+``expert_optimality_peg.md``.
 
     python benchmarks/diagnostics/expert_optimality.py [--task navigation-gt2] [--layouts 20]
         [--margin 0.001] [--max-solves 20] [--demos PATH] [--out PATH]
-    python benchmarks/diagnostics/expert_optimality.py --task wiping [--episodes 300]
+    python benchmarks/diagnostics/expert_optimality.py --task wiping|peg [--episodes 300]
         [--search-episodes 100] [--crl-steps 60000] [--crl-seed 7]
 """
 
@@ -54,7 +58,7 @@ from __future__ import annotations
 import argparse
 import subprocess
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
 
 import gymnasium as gym
@@ -65,7 +69,8 @@ from tqdm.auto import tqdm
 from ilcl_lite.data import load_demos
 from ilcl_lite.envs import navigation as nav
 from ilcl_lite.envs.experts import NavigationExpert, WipingExpert, rollout
-from ilcl_lite.logic import robustness
+from ilcl_lite.envs.peg_expert import PegExpert
+from ilcl_lite.logic import Atom, Formula, robustness
 from ilcl_lite.task_specs import get_task
 
 TASK = "navigation-gt1"
@@ -90,7 +95,8 @@ MAX_ITER = 100
 NEEDS: list[str] = []
 WRITES: list[str] = ["benchmarks/diagnostics/results/expert_optimality.md",
                       "benchmarks/diagnostics/results/expert_optimality_gt2.md",
-                      "benchmarks/diagnostics/results/expert_optimality_wiping.md"]
+                      "benchmarks/diagnostics/results/expert_optimality_wiping.md",
+                      "benchmarks/diagnostics/results/expert_optimality_peg.md"]
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -374,9 +380,11 @@ def head_commit() -> str:
     return commit + ("+dirty" if git("diff", "--quiet", "HEAD").returncode else "")
 
 
-# -- wiping ------------------------------------------------------------------------------------
-WIPING = "wiping"
-RESULTS_WIPING = RESULTS_DIR / "expert_optimality_wiping.md"
+# -- wiping and peg: the expert's settings searched, Logic-CRL under GT ------------------------
+WIPING, PEG = "wiping", "peg"
+SEARCH_TASKS = (WIPING, PEG)
+RESULTS_SEARCH = {WIPING: RESULTS_DIR / "expert_optimality_wiping.md",
+                  PEG: RESULTS_DIR / "expert_optimality_peg.md"}
 EVAL_SEED = 10_000
 """Reset seed of the evaluation episodes (as ``benchmarks/crl_navigation.py``)."""
 SAMPLER_ENVS = 10
@@ -398,44 +406,108 @@ WIPING_GRID = {
 }
 """Values the coordinate search tries per train-split setting (the curved-ground ones do not
 act on the flat train ground)."""
+PEG_GRID = {
+    "tilt": (36.0, 37.0, 38.0, 40.0, 42.0, 45.0, 50.0),
+    "hover": (0.0, 0.001, 0.002, 0.003, 0.004, 0.006, 0.009),
+    "v_descend": (0.002, 0.003, 0.005, 0.0075, 0.01),
+    "pivot_rate": (5.0, 7.5, 10.0, 12.5, 15.0, 20.0),
+    "pivot_x": (-0.002, -0.0015, -0.001, -0.0005, 0.0, 0.001),
+    "press": (0.0, 0.0002, 0.0005, 0.001),
+    "tilt_tol": (1.0, 2.0, 3.0, 5.0, 8.0),
+    "reach_tol": (0.0005, 0.001, 0.002, 0.003, 0.005),
+    "contact_tol": (0.0002, 0.0004, 0.001, 0.002),
+}
+"""Values the coordinate search tries per ``PegExpert`` setting."""
+PEG_UNITS = {"pth": 1.0, "d_jaw_peg": 1e-3, "d_hole_peg": 1e-3}
+"""Unit of each feature peg's GT reads, in its robustness here: deg and mm, so that robustness
+>= m says every threshold holds by m deg or m mm (the raw robustness mixes deg and m: its min is
+a distance's, whatever the tilt's margin)."""
+PEG_MARGIN = 2.0
+"""The safety margin of the peg search [deg / mm on every GT threshold]."""
+SAFETY = {WIPING: SHIPPED_MARGIN, PEG: PEG_MARGIN}
+GRIDS = {WIPING: "WIPING_GRID", PEG: "PEG_GRID"}
+"""The module constant holding each task's grid (read at call time)."""
 
 
-def wiping_episodes(policy, n: int, seed: int = EVAL_SEED,
-                    num_envs: int = SAMPLER_ENVS) -> tuple[np.ndarray, np.ndarray]:
-    """(states (n, T+1, 9), returns (n,)) of ``policy`` from the train initial states that
+def expert_class(task: str):
+    """The scripted expert class of a searched task (its ``SETTINGS`` are the knobs)."""
+    if task == WIPING:
+        return WipingExpert
+    if task == PEG:
+        return PegExpert
+    raise ValueError(f"no searched expert for task {task!r} (known: {', '.join(SEARCH_TASKS)})")
+
+
+def search_grid(task: str) -> dict:
+    """The values the coordinate search tries per setting of ``task``'s expert."""
+    expert_class(task)
+    return globals()[GRIDS[task]]
+
+
+def episodes(task: str, policy, n: int, seed: int = EVAL_SEED,
+             num_envs: int = SAMPLER_ENVS) -> tuple[np.ndarray, np.ndarray]:
+    """(states (n, T+1, k), returns (n,)) of ``policy`` from the train initial states that
     ``Policy.sample(n, seed=seed, num_envs=num_envs)`` draws (env j % E, reset j // E)."""
     e = min(int(num_envs), n)
-    envs = [gym.make(get_task(WIPING).env_id, split="train") for _ in range(e)]
+    envs = [gym.make(get_task(task).env_id, split="train") for _ in range(e)]
     trs = [rollout(envs[j % e], policy, seed=seed + j if j < e else None) for j in range(n)]
     for env in envs:
         env.close()
     return np.stack([t.states for t in trs]), np.array([t.rewards.sum() for t in trs])
 
 
-def wiping_score(settings: dict, n: int) -> dict:
-    """Mean return, VR [%] and min GT robustness of WipingExpert(**settings) on n episodes."""
-    states, ret = wiping_episodes(WipingExpert(**settings), n)
-    rho = np.atleast_1d(robustness(get_task(WIPING).gt_formula(), states))
+def _rescaled(phi, scale: dict[int, float]):
+    """``phi`` with the threshold of every atom on feature i divided by ``scale[i]``."""
+    if isinstance(phi, Atom):
+        return Atom(phi.index, phi.op, phi.threshold / scale[phi.index])
+    kids = {f.name: _rescaled(getattr(phi, f.name), scale) for f in fields(phi)
+            if isinstance(getattr(phi, f.name), Formula)} if is_dataclass(phi) else {}
+    return replace(phi, **kids) if kids else phi
+
+
+def gt_robustness(task: str, states: np.ndarray) -> np.ndarray:
+    """GT robustness (N,) of states (N, T+1, k): wiping's raw one; peg's with every feature in
+    the unit of ``PEG_UNITS`` (deg, mm), a ValueError if its GT reads another feature."""
+    spec = get_task(task)
+    phi, states = spec.gt_formula(), np.asarray(states, dtype=float)
+    if task == PEG:
+        read = {spec.feature_names[i] for i in spec.gt_features}
+        if not read <= set(PEG_UNITS):
+            raise ValueError(f"peg's GT reads {sorted(read - set(PEG_UNITS))}, which have no "
+                             "unit in PEG_UNITS")
+        scale = {spec.feature_names.index(k): u for k, u in PEG_UNITS.items()}
+        states = states.copy()
+        for i, u in scale.items():
+            states[..., i] /= u
+        phi = _rescaled(phi, scale)
+    return np.atleast_1d(robustness(phi, states))
+
+
+def search_score(task: str, settings: dict, n: int) -> dict:
+    """Mean return, VR [%] and min GT robustness (``gt_robustness``) of the task's expert with
+    ``settings`` on n episodes."""
+    states, ret = episodes(task, expert_class(task)(**settings), n)
+    rho = gt_robustness(task, states)
     return {"mean": float(ret.mean()), "vr": float(100 * np.mean(rho <= 0)),
             "rho_min": float(rho.min()), "returns": ret}
 
 
-def coordinate_search(start: dict, n: int, margin: float, sweeps: int = 3):
+def coordinate_search(task: str, start: dict, n: int, margin: float, sweeps: int = 3):
     """The best settings found by coordinate search: (settings, score on n episodes, number
-    of settings evaluated).  A candidate must keep GT robustness >= ``margin`` on every
-    episode; sweeps over ``WIPING_GRID`` until one improves nothing."""
+    of settings evaluated).  A candidate must keep GT robustness >= ``margin`` (and > 0) on
+    every episode; sweeps over the task's grid until one improves nothing."""
     cache: dict[tuple, dict] = {}
 
     def score(p):
         key = tuple(sorted(p.items()))
         if key not in cache:
-            cache[key] = wiping_score(p, n)
+            cache[key] = search_score(task, p, n)
         return cache[key]
 
     best, cur = score(start), dict(start)
     for sweep in range(sweeps):
         improved = False
-        for name, values in WIPING_GRID.items():
+        for name, values in search_grid(task).items():
             for v in values:
                 cand = dict(cur, **{name: v})
                 sc = score(cand)
@@ -448,16 +520,15 @@ def coordinate_search(start: dict, n: int, margin: float, sweeps: int = 3):
     return cur, best, len(cache)
 
 
-def crl_under_gt(steps: int, seed: int, n: int) -> list[dict]:
+def crl_under_gt(task: str, steps: int, seed: int, n: int) -> list[dict]:
     """Logic-CRL trained under GT with the shipped demonstrations: per checkpoint (every
     CRL_EVERY steps) {step, mean, vr, rho_min, expert, better, seconds} on the n evaluation
     episodes; ``expert``: the scripted expert's mean return from the same initial states,
     ``better``: share [%] of episodes where the learner out-earns it."""
-    from ilcl_lite.data import load_demos
     from ilcl_lite.ilcl import expert_returns
     from ilcl_lite.rl import CRLConfig, train
 
-    spec = get_task(WIPING)
+    spec = get_task(task)
     phi, out, t0 = spec.gt_formula(), [], time.perf_counter()
     marks = list(range(CRL_EVERY, steps + 1, CRL_EVERY))
 
@@ -467,9 +538,9 @@ def crl_under_gt(steps: int, seed: int, n: int) -> list[dict]:
             ro = stats["policy"].sample(n, seed=EVAL_SEED, num_envs=SAMPLER_ENVS)
             ret = np.asarray(ro.rewards).sum(axis=1)
             # the expert from the same initial states (a ValueError if one is not rebuilt)
-            ref = expert_returns(WIPING, np.asarray(ro.states)[:, 0], seed=EVAL_SEED,
+            ref = expert_returns(task, np.asarray(ro.states)[:, 0], seed=EVAL_SEED,
                                  num_envs=SAMPLER_ENVS)
-            rho = np.atleast_1d(robustness(phi, np.asarray(ro.states)))
+            rho = gt_robustness(task, np.asarray(ro.states))
             out.append({"step": int(stats["step"]), "mean": float(ret.mean()),
                         "vr": float(100 * np.mean(rho <= 0)), "rho_min": float(rho.min()),
                         "expert": float(ref.mean()), "better": float(100 * np.mean(ret > ref)),
@@ -480,26 +551,37 @@ def crl_under_gt(steps: int, seed: int, n: int) -> list[dict]:
         return False
 
     train(spec.env_id, phi, CRLConfig(total_steps=steps, progress=False),
-          demos=load_demos(WIPING), seed=seed, callback=checkpoint)
+          demos=load_demos(task), seed=seed, callback=checkpoint)
     return out
 
 
-def main_wiping(args):
-    t0 = time.perf_counter()
+ROBUSTNESS_NOTE = {
+    WIPING: "the smallest GT robustness over the episodes",
+    PEG: ("the smallest GT robustness over the episodes with the tilt in deg and the distances "
+          "in mm (`PEG_UNITS`: robustness m means every GT threshold holds by m deg or m mm; "
+          "the raw robustness's minimum is always a distance's, whatever the tilt's margin)"),
+}
+
+
+def main_search(args):
+    t0, task = time.perf_counter(), args.task
     commit = head_commit()
-    shipped = WipingExpert().settings()
-    train_settings = {k: shipped[k] for k in WIPING_GRID}
-    expert = wiping_score(train_settings, args.episodes)
+    shipped = expert_class(task)().settings()
+    grid = search_grid(task)
+    train_settings = {k: shipped[k] for k in grid}
+    expert = search_score(task, train_settings, args.episodes)
     print(f"shipped expert: mean return {expert['mean']:.3f}, VR {expert['vr']:.1f}%, "
           f"rho min {expert['rho_min']:.4f} on {args.episodes} episodes")
     rows = [("shipped expert", shipped, expert, None)]
-    for margin in (SHIPPED_MARGIN, 0.0):
-        found, _, evaluated = coordinate_search(train_settings, args.search_episodes, margin)
-        sc = wiping_score(found, args.episodes)
+    for margin in (SAFETY[task], 0.0):
+        found, _, evaluated = coordinate_search(task, train_settings, args.search_episodes,
+                                                margin)
+        sc = search_score(task, found, args.episodes)
         changed = {k: v for k, v in found.items() if v != train_settings[k]}
-        rows.append((f"coordinate search, robustness >= {margin}", changed or "none", sc,
+        rows.append((f"coordinate search, robustness >= {margin:g}", changed or "none", sc,
                      f"{evaluated} settings on {args.search_episodes} episodes"))
-    curve = crl_under_gt(args.crl_steps, args.crl_seed, args.episodes) if args.crl_steps else []
+    curve = (crl_under_gt(task, args.crl_steps, args.crl_seed, args.episodes)
+             if args.crl_steps else [])
     for c in curve:
         rows.append((f"Logic-CRL under GT, seed {args.crl_seed}, {c['step']} steps", "",
                      c, f"out-earns the expert in {c['better']:.1f}% of episodes"))
@@ -511,14 +593,19 @@ def main_wiping(args):
                f"expert's {expert['mean']:.3f} is {gap:+.1f}% from it "
                f"({'within' if gap >= -10 else 'NOT within'} 10%)")
     print(summary)
-    lines = [f"# Is the {WIPING} expert reward-optimal under GT?", "",
-             "Written by `python benchmarks/diagnostics/expert_optimality.py --task wiping "
+    lines = [f"# Is the {task} expert reward-optimal under GT?", "",
+             f"Written by `python benchmarks/diagnostics/expert_optimality.py --task {task} "
              f"--episodes {args.episodes} --search-episodes {args.search_episodes} "
              f"--crl-steps {args.crl_steps} --crl-seed {args.crl_seed}` at commit {commit} in "
-             f"{wall:.0f} s. Every row is scored on the same {args.episodes} train initial "
-             f"states (those `Policy.sample({args.episodes}, seed={EVAL_SEED})` draws); mean "
-             "return, VR under GT and the smallest GT robustness over the episodes. The search "
-             "rows name the settings they change from the shipped ones (chosen on the first "
+             f"{wall:.0f} s (nice -n 5, 2 shared cores). Every row is scored on the same "
+             f"{args.episodes} train initial states (those `Policy.sample({args.episodes}, "
+             f"seed={EVAL_SEED})` draws); mean return, VR under GT and {ROBUSTNESS_NOTE[task]}. "
+             "How the best was found: a coordinate search over the expert's settings (the values "
+             f"of `{GRIDS[task]}`, from the shipped settings, every setting in turn to the best "
+             "value, sweeps until one improves nothing; a candidate counts only if every episode "
+             "keeps GT robustness >= the margin), and Logic-CRL trained under GT (`CRLConfig` "
+             "defaults, the shipped demonstrations in its replay). The search rows name the "
+             "settings they change from the shipped ones (chosen on the first "
              f"{args.search_episodes} episodes); a policy counts as GT-satisfying if its VR is 0.",
              "", summary, "",
              "| policy | settings | mean return | vs expert % | VR % | min robustness | note |",
@@ -529,13 +616,13 @@ def main_wiping(args):
         lines.append(f"| {name} | {text} | {sc['mean']:.3f} | "
                      f"{100 * (sc['mean'] / expert['mean'] - 1):+.1f} | {sc['vr']:.1f} | "
                      f"{sc['rho_min']:.4f} | {note or ''} |")
-    RESULTS_WIPING.write_text("\n".join(lines) + "\n")
-    print(f"wrote {RESULTS_WIPING}")
+    RESULTS_SEARCH[task].write_text("\n".join(lines) + "\n")
+    print(f"wrote {RESULTS_SEARCH[task]}")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--task", choices=(*NAV_TASKS, WIPING), default=TASK)
+    ap.add_argument("--task", choices=(*NAV_TASKS, *SEARCH_TASKS), default=TASK)
     ap.add_argument("--layouts", type=int, default=20,
                     help="navigation: layouts of the first n shipped demonstrations")
     ap.add_argument("--margin", type=float, default=OPT_MARGIN,
@@ -547,12 +634,13 @@ def main():
     ap.add_argument("--out", type=Path, default=None,
                     help="navigation: results file (default: results/expert_optimality*.md)")
     ap.add_argument("--episodes", type=int, default=300,
-                    help="wiping: evaluation episodes (train initial states)")
+                    help="wiping, peg: evaluation episodes (train initial states)")
     ap.add_argument("--search-episodes", type=int, default=100,
-                    help="wiping: episodes the coordinate search decides on (the first ones)")
+                    help="wiping, peg: episodes the coordinate search decides on (the first ones)")
     ap.add_argument("--crl-steps", type=int, default=60_000,
-                    help="wiping: env steps of Logic-CRL under GT (0: no run)")
-    ap.add_argument("--crl-seed", type=int, default=7, help="wiping: seed of the Logic-CRL run")
+                    help="wiping, peg: env steps of Logic-CRL under GT (0: no run)")
+    ap.add_argument("--crl-seed", type=int, default=7,
+                    help="wiping, peg: seed of the Logic-CRL run")
     args = ap.parse_args()
     for flag in ("layouts", "episodes", "search_episodes", "max_solves"):
         if getattr(args, flag) < 1:
@@ -563,7 +651,7 @@ def main():
         ap.error("--crl-steps must be >= 0")
     if not 0 <= args.margin < 0.04:
         ap.error("--margin must be in [0, 0.04) (GT2's smallest threshold is 0.04)")
-    (main_wiping if args.task == WIPING else main_navigation)(args)
+    (main_search if args.task in SEARCH_TASKS else main_navigation)(args)
 
 
 if __name__ == "__main__":

@@ -10,13 +10,13 @@ normalised action space (all axes arrive together), never faster than ``ACTION_S
 
 Expert (``PegExpert``), the tilt-and-pivot strategy the GT describes:
 
-1. ``approach``: tilt the peg to ``TILT = 45`` deg (past the GT's 34.88) and bring its corner
-   ``A`` (the lowest one: the peg leans towards ``-x``) ``HOVER = 6`` mm above the slot's
-   bottom at ``x = PIVOT_X = -0.5`` mm, i.e. 3 mm above the mouth;
+1. ``approach``: tilt the peg to ``tilt = 45`` deg (past the GT's 34.88) and bring its corner
+   ``A`` (the lowest one: the peg leans towards ``-x``) ``hover = 6`` mm above the slot's
+   bottom at ``x = pivot_x = -0.5`` mm, i.e. 3 mm above the mouth;
 2. ``descend``: lower the corner onto the slot's bottom at 3 mm per step (the corner is then
    in contact with the hole: ``d_hole_peg ~ 0``, still at 45 deg);
 3. ``pivot``: rotate the peg upright about its corner, 7.5 deg per step, the corner held on the
-   bottom (pressed ``PRESS = 0.2`` mm into it by the PD) and the peg held by the jaws
+   bottom (pressed ``press = 0.2`` mm into it by the PD) and the peg held by the jaws
    (``d_jaw_peg ~ 0``);
 4. ``insert``: upright, push the tip onto the bottom (the peg's tip at ``py* = -3`` mm) and
    hold to the end of the episode (the ``G`` runs to the end: the peg stays in the hole).
@@ -49,9 +49,6 @@ def _rot(th: float) -> np.ndarray:
 
 class _PegPolicy:
     """Shared machinery: grasp measurement, inverse placement, rate-limited desired-pose moves."""
-
-    PRESS = 0.0002          # how far below the slot's bottom the reference point is aimed [m]
-    V_DESCEND = 0.003       # descent rate onto the hole [m/step]
 
     def reset(self, env) -> None:
         self.phase = "approach"
@@ -91,41 +88,75 @@ class _PegPolicy:
 
 
 class PegExpert(_PegPolicy):
-    """Tilt past the threshold, corner onto the hole, pivot upright in contact, insert."""
+    """Tilt past the threshold, corner onto the hole, pivot upright in contact, insert.
 
-    TILT = 45.0             # peg angle of the approach [deg]
-    PIVOT_X = -0.0005       # x of the corner on the slot's bottom [m]
-    HOVER = 0.006           # corner height above the slot's bottom during the approach [m]
-    PIVOT_RATE = 7.5        # [deg/step]
+    Keyword arguments override the settings (the class attributes named in ``SETTINGS``).
+    """
+
+    tilt = 45.0             # peg angle of the approach [deg]
+    pivot_x = -0.0005       # x of the corner on the slot's bottom [m]
+    hover = 0.006           # corner height above the slot's bottom ending the approach [m]
+    v_descend = 0.003       # descent rate onto the slot's bottom [m/step]
+    pivot_rate = 7.5        # rotation towards upright per pivot step [deg/step]
+    press = 0.0002          # how far below the slot's bottom the corner (tip) is aimed [m]
+    tilt_tol = 2.0          # the approach ends within this of the tilt [deg] ...
+    reach_tol = 0.001       # ... and with the corner this close to its target [m]
+    contact_tol = 0.0004    # the descent ends with the corner this close to the bottom [m]
+    SETTINGS = ("tilt", "pivot_x", "hover", "v_descend", "pivot_rate", "press", "tilt_tol",
+                "reach_tol", "contact_tol")
     CORNER = (-0.5 * P.PEG_WIDTH, 0.0)
+
+    def __init__(self, **settings):
+        unknown = sorted(set(settings) - set(self.SETTINGS))
+        if unknown:
+            raise ValueError(f"unknown PegExpert settings {unknown}; known: {self.SETTINGS}")
+        for name, value in settings.items():
+            value = float(value)
+            if not math.isfinite(value):
+                raise ValueError(f"PegExpert {name} must be finite, got {value}")
+            if name == "tilt" and not 0.0 < value < 90.0:
+                raise ValueError(f"PegExpert tilt must be in (0, 90) deg, got {value}")
+            if name == "pivot_x" and not abs(value) < 0.5 * P.HOLE_WIDTH:
+                raise ValueError(f"PegExpert pivot_x must be inside the slot, |pivot_x| < "
+                                 f"{0.5 * P.HOLE_WIDTH}, got {value}")
+            if name in ("v_descend", "pivot_rate", "tilt_tol", "reach_tol") and value <= 0:
+                raise ValueError(f"PegExpert {name} must be > 0, got {value}")
+            if name in ("hover", "press", "contact_tol") and value < 0:
+                raise ValueError(f"PegExpert {name} must be >= 0, got {value}")
+            setattr(self, name, value)
+
+    def settings(self) -> dict[str, float]:
+        """The current settings by name."""
+        return {name: float(getattr(self, name)) for name in self.SETTINGS}
 
     def reset(self, env) -> None:
         super().reset(env)
-        self.phi = self.TILT
+        self.phi = self.tilt
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         bottom = -P.HOLE_DEPTH
         a_xy = self.point(obs, self.CORNER)
         if self.phase == "approach":
-            tgt = (self.PIVOT_X, bottom + self.HOVER)
-            if (abs(obs[8] - self.TILT) < 2.0 and np.hypot(*(a_xy - tgt)) < 0.001):
+            tgt = (self.pivot_x, bottom + self.hover)
+            if (abs(obs[8] - self.tilt) < self.tilt_tol
+                    and np.hypot(*(a_xy - tgt)) < self.reach_tol):
                 self.phase = "descend"
             else:
-                return self._move(obs, self._gripper_for(obs, self.TILT, tgt, self.CORNER))
+                return self._move(obs, self._gripper_for(obs, self.tilt, tgt, self.CORNER))
         if self.phase == "descend":
-            if a_xy[1] < bottom + 0.0004:
+            if a_xy[1] < bottom + self.contact_tol:
                 self.phase = "pivot"
             else:
-                tgt = (self.PIVOT_X, bottom - self.PRESS)
-                return self._move(obs, self._gripper_for(obs, self.TILT, tgt, self.CORNER),
-                                  limit=self.V_DESCEND / P.ACTION_SCALE[1])
+                tgt = (self.pivot_x, bottom - self.press)
+                return self._move(obs, self._gripper_for(obs, self.tilt, tgt, self.CORNER),
+                                  limit=self.v_descend / P.ACTION_SCALE[1])
         if self.phase == "pivot":
-            self.phi = max(self.phi - self.PIVOT_RATE, 0.0)
+            self.phi = max(self.phi - self.pivot_rate, 0.0)
             if self.phi == 0.0:
                 self.phase = "insert"
-            tgt = (self.PIVOT_X, bottom - self.PRESS)
+            tgt = (self.pivot_x, bottom - self.press)
             return self._move(obs, self._gripper_for(obs, self.phi, tgt, self.CORNER))
-        tgt = (self.PIVOT_X + 0.5 * P.PEG_WIDTH, bottom - self.PRESS)
+        tgt = (self.pivot_x + 0.5 * P.PEG_WIDTH, bottom - self.press)
         return self._move(obs, self._gripper_for(obs, 0.0, tgt, (0.0, 0.0)))
 
 
@@ -133,6 +164,8 @@ class PegStraightInsertion(_PegPolicy):
     """Upright above the slot's centre, straight down, hold: the insertion without the tilt."""
 
     HOVER = 0.009           # tip height above the slot's bottom during the approach [m]
+    V_DESCEND = 0.003       # descent rate onto the slot's bottom [m/step]
+    PRESS = 0.0002          # how far below the slot's bottom the tip is aimed [m]
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         bottom = -P.HOLE_DEPTH
