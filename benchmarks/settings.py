@@ -124,10 +124,12 @@ def _same(over: dict) -> Callable[[str], dict]:
     return lambda task: over
 
 
+_PRE_SWEEP_CRL = {"hidden": 64, "actor_lr": 4e-3, "critic_lr": 4e-3}
 PRE_SWEEP = {"mining": {"expert_margin": 0.01}, "task_mining_cap": False,
-             "crl": {"hidden": 64}, "transfer_crl": {"hidden": 64}}
+             "crl": _PRE_SWEEP_CRL, "transfer_crl": _PRE_SWEEP_CRL}
 """The defaults before the sweep, the baseline every cell starts from (``ILCLConfig()`` now holds
-the values the sweep picked: margin 0, wiping's cap, width 128)."""
+the values the sweep picked: margin 0, wiping's cap, width 128; and wiping's learning rates,
+``ilcl.TASK_DEFAULTS``)."""
 BASELINE = "baseline"
 VARIANTS = [
     Variant(BASELINE, "(all)", "the defaults before the sweep", _same({})),

@@ -70,6 +70,12 @@ Choices the paper leaves open, pinned here:
     cap on ``mining.max_generations``); ``task_mining_cap=False`` mines every task alike.
   - Logic-CRL networks 128 wide (``crl.hidden``, ``transfer_crl.hidden``; the paper gives no
     width; ``CRLConfig``'s own default, 64, is one ``--set crl.hidden=64`` away).
+- Per-task settings (``TASK_DEFAULTS``, between the budget preset and the caller's overrides;
+  a config instance is used as is): on wiping, Logic-CRL's learning rates are 1e-3 instead of
+  4e-3.  Trained under GT (``benchmarks/crl_navigation.py --task wiping``, 3 seeds, 128 wide),
+  4e-3 reaches VR 34.2% / REW 0.562 at 20k steps and collapses to 85.8% / 0.097 at 60k, while
+  1e-3 holds 1.5% / 0.917, 0.8% / 0.982 and 0.5% / 0.974 at 20k, 40k and 60k
+  (``crl_wiping_hidden-128*.md``).  On Navigation-GT1 1e-3 learns slower, so the default stays.
 - Number of rounds N: 5 at the ``paper`` budget (the paper does not give it); 2 at ``quick``;
   ``learn(rounds=)`` / ``--rounds`` sets it, and ``resume`` continues a finished run for more.
 - Eq. (13) uses ``select_samples`` sampled actions per expert state (fixed torch seed); the
@@ -124,6 +130,9 @@ TASK_MINING_CAPS = {"wiping": 4}
 ``min(mining.max_generations, cap)`` while ``ILCLConfig.task_mining_cap`` is on."""
 CRL_HIDDEN = 128
 """Width of the game's Logic-CRL networks (the settings sweep's pick; see above)."""
+TASK_DEFAULTS = {"wiping": {"crl": {"actor_lr": 1e-3, "critic_lr": 1e-3},
+                            "transfer_crl": {"actor_lr": 1e-3, "critic_lr": 1e-3}}}
+"""Per-task overrides between the budget preset and the caller's config (see above)."""
 LEARNER_ENVS = 10
 """Envs the learner set is sampled in (``Policy.sample(num_envs=)``; :func:`expert_returns`)."""
 ORACLE_LABEL = "oracle (Table I)"
@@ -500,23 +509,22 @@ def _recompute_after(out: Path, k: int) -> None:
         (out / f"round_{j}" / "round.json").unlink()
 
 
-def _config(config, budget: str, method: str) -> ILCLConfig:
+def _config(config, budget: str, method: str, task: str | None = None) -> ILCLConfig:
     """The config of a run: ``config`` (None, a dict of overrides, an instance) over the
-    method's budget preset (:data:`PRESETS`, ILCL-Delay's :data:`DELAY_PRESETS`)."""
+    method's budget preset (:data:`PRESETS`, ILCL-Delay's :data:`DELAY_PRESETS`) and, for a
+    ``task``, over its :data:`TASK_DEFAULTS` (an instance is used as is), with the task's
+    mining-step cap (:data:`TASK_MINING_CAPS`) if ``task_mining_cap`` is on."""
+    if task is not None and not isinstance(config, ILCLConfig):
+        config = merge(TASK_DEFAULTS.get(task, {}), config or {})
     cfg = make_config(ILCLConfig, config, budget,
                       DELAY_PRESETS if method == "ilcl-delay" else PRESETS)
     if method == "ilcl-delay" and not (cfg.crl.delay and cfg.transfer_crl.delay):
         raise ValueError("ilcl-delay charges the trajectory cost at the last step: its "
                          "crl.delay and transfer_crl.delay stay True")
-    return cfg
-
-
-def _task_config(cfg: ILCLConfig, task: str) -> ILCLConfig:
-    """``cfg`` with the task's mining-step cap (``TASK_MINING_CAPS``) applied, if it is on."""
     cap = TASK_MINING_CAPS.get(task)
-    if not cfg.task_mining_cap or cap is None or cfg.mining.max_generations <= cap:
-        return cfg
-    return replace(cfg, mining=replace(cfg.mining, max_generations=cap))
+    if cfg.task_mining_cap and cap is not None and cfg.mining.max_generations > cap:
+        cfg = replace(cfg, mining=replace(cfg.mining, max_generations=cap))
+    return cfg
 
 
 @dataclass
@@ -564,7 +572,7 @@ def learn(task: str | TaskSpec = "navigation-gt1", budget: str = "quick", seed: 
     task (a task of your own has none: pass them).
     """
     spec = get_task(task)
-    cfg = _task_config(_config(config, budget, method), spec.name)
+    cfg = _config(config, budget, method, spec.name)
     demos = _demos_of(spec, demos)
     if cfg.learner_filter and not is_paper_task(spec.name):
         raise ValueError(f"learner_filter=True needs the scripted expert's returns, and task "

@@ -147,14 +147,26 @@ def test_delay_preset_charges_the_cost_at_the_last_step_only():
         ilcl.learn_delay(TASK, config={"crl": {"delay": False}}, progress=False)
 
 
-def test_wiping_mines_at_most_the_papers_four_generations():
-    paper = make_config(ILCLConfig, None, "paper", PRESETS)
+def test_task_defaults_and_the_papers_mining_cap_on_wiping():
+    paper = ilcl._config(None, "paper", "ilcl")
     assert paper.mining.max_generations == 5 and paper.mining.expert_margin == 0.0
-    assert ilcl._task_config(paper, "wiping").mining.max_generations == 4
-    assert ilcl._task_config(paper, "peg") == paper                  # no cap for the others
-    off = replace(paper, task_mining_cap=False)
-    assert ilcl._task_config(off, "wiping") == off
-    assert ilcl._task_config(QUICK, "wiping") == QUICK               # 2 generations: under it
+    assert paper.crl.hidden == paper.transfer_crl.hidden == 128
+    wiping = ilcl._config(None, "paper", "ilcl", "wiping")
+    assert wiping.mining.max_generations == 4                       # the paper's cap
+    assert wiping.crl.actor_lr == wiping.transfer_crl.critic_lr == 1e-3
+    assert wiping == replace(paper, mining=replace(paper.mining, max_generations=4),
+                             crl=replace(paper.crl, actor_lr=1e-3, critic_lr=1e-3),
+                             transfer_crl=replace(paper.transfer_crl, actor_lr=1e-3,
+                                                  critic_lr=1e-3))
+    assert ilcl._config(None, "paper", "ilcl", "peg") == paper       # no task defaults
+    # the caller's overrides win over the task's; the cap is one field away
+    mine = ilcl._config({"crl": {"actor_lr": 4e-3}, "task_mining_cap": False}, "paper",
+                        "ilcl", "wiping")
+    assert mine.crl.actor_lr == 4e-3 and mine.crl.critic_lr == 1e-3
+    assert mine.mining.max_generations == 5
+    assert ilcl._config(None, "quick", "ilcl", "wiping").mining.max_generations == 2  # under it
+    assert ilcl._config(paper, "paper", "ilcl", "wiping") == replace(
+        paper, mining=replace(paper.mining, max_generations=4))      # an instance: as is + cap
     with pytest.raises(ValueError, match="task_mining_cap must be True or False"):
         ILCLConfig(task_mining_cap=1)
 
