@@ -36,11 +36,11 @@ GT-satisfying return is searched two ways, on the same ``--episodes`` train init
 coordinate search over the expert's settings (``WipingExpert.SETTINGS`` / ``PegExpert.SETTINGS``,
 the values of ``WIPING_GRID`` / ``PEG_GRID``, from the shipped settings, on the first
 ``--search-episodes``; a candidate counts only if every episode keeps GT robustness >= the
-margin, 0 and ``SAFETY[task]``), and Logic-CRL trained under GT itself (``--crl-steps``, shipped
-demonstrations in the replay, scored every ``CRL_EVERY`` steps).  Peg's robustness is taken with
-the tilt in deg and the distances in mm (``PEG_UNITS``), so that its margin bounds every GT
-threshold's.  The best GT-satisfying return is the highest mean return of a policy with VR 0 on
-all episodes.
+margin, 0 and ``SAFETY[task]``, the latter searched from margin 0's best too), and Logic-CRL
+trained under GT itself (``--crl-steps``, shipped demonstrations in the replay, scored every
+``CRL_EVERY`` steps).  Peg's robustness is taken with the tilt in deg and the distances in mm
+(``PEG_UNITS``), so that its margin bounds every GT threshold's.  The best GT-satisfying return
+is the highest mean return of a policy with VR 0 on all episodes.
 
 Prints a line per layout / candidate / checkpoint and the summary, and writes
 ``benchmarks/diagnostics/results/expert_optimality.md`` (navigation-gt1),
@@ -407,7 +407,7 @@ WIPING_GRID = {
 """Values the coordinate search tries per train-split setting (the curved-ground ones do not
 act on the flat train ground)."""
 PEG_GRID = {
-    "tilt": (36.0, 37.0, 38.0, 40.0, 42.0, 45.0, 50.0),
+    "tilt": (36.0, 37.0, 37.5, 38.0, 39.0, 40.0, 42.0, 45.0, 50.0),
     "hover": (0.0, 0.001, 0.002, 0.003, 0.004, 0.006, 0.009),
     "v_descend": (0.002, 0.003, 0.005, 0.0075, 0.01),
     "pivot_rate": (5.0, 7.5, 10.0, 12.5, 15.0, 20.0),
@@ -495,7 +495,8 @@ def search_score(task: str, settings: dict, n: int) -> dict:
 def coordinate_search(task: str, start: dict, n: int, margin: float, sweeps: int = 3):
     """The best settings found by coordinate search: (settings, score on n episodes, number
     of settings evaluated).  A candidate must keep GT robustness >= ``margin`` (and > 0) on
-    every episode; sweeps over the task's grid until one improves nothing."""
+    every episode; sweeps over the task's grid until one improves nothing.  A start that
+    breaks the margin is left for the first candidate that keeps it (None: none did)."""
     cache: dict[tuple, dict] = {}
 
     def score(p):
@@ -504,20 +505,26 @@ def coordinate_search(task: str, start: dict, n: int, margin: float, sweeps: int
             cache[key] = search_score(task, p, n)
         return cache[key]
 
-    best, cur = score(start), dict(start)
+    def ok(sc):
+        return sc["rho_min"] >= margin and sc["rho_min"] > 0
+
+    cur = dict(start)
+    best = score(cur) if ok(score(cur)) else None
     for sweep in range(sweeps):
         improved = False
         for name, values in search_grid(task).items():
             for v in values:
                 cand = dict(cur, **{name: v})
                 sc = score(cand)
-                if sc["rho_min"] >= margin and sc["rho_min"] > 0 and sc["mean"] > best["mean"]:
+                if ok(sc) and (best is None or sc["mean"] > best["mean"]):
                     cur, best, improved = cand, sc, True
-        tqdm.write(f"margin {margin}: sweep {sweep}: mean return {best['mean']:.3f} "
-                   f"(rho min {best['rho_min']:.4f}, {len(cache)} settings evaluated)")
+        tqdm.write(f"margin {margin:g}: sweep {sweep}: " + (
+            "no candidate keeps the margin" if best is None else
+            f"mean return {best['mean']:.3f} (rho min {best['rho_min']:.4f}, "
+            f"{len(cache)} settings evaluated)"))
         if not improved:
             break
-    return cur, best, len(cache)
+    return (cur, best, len(cache)) if best is not None else (None, None, len(cache))
 
 
 def crl_under_gt(task: str, steps: int, seed: int, n: int) -> list[dict]:
@@ -573,13 +580,19 @@ def main_search(args):
     print(f"shipped expert: mean return {expert['mean']:.3f}, VR {expert['vr']:.1f}%, "
           f"rho min {expert['rho_min']:.4f} on {args.episodes} episodes")
     rows = [("shipped expert", shipped, expert, None)]
-    for margin in (SAFETY[task], 0.0):
-        found, _, evaluated = coordinate_search(task, train_settings, args.search_episodes,
-                                                margin)
-        sc = search_score(task, found, args.episodes)
-        changed = {k: v for k, v in found.items() if v != train_settings[k]}
-        rows.append((f"coordinate search, robustness >= {margin:g}", changed or "none", sc,
-                     f"{evaluated} settings on {args.search_episodes} episodes"))
+    starts = {"the shipped settings": train_settings}
+    for margin in (0.0, SAFETY[task]):          # the safety margin also from margin 0's best
+        for start_name, start in list(starts.items()):
+            found, _, evaluated = coordinate_search(task, start, args.search_episodes, margin)
+            if found is None:
+                continue
+            sc = search_score(task, found, args.episodes)
+            changed = {k: v for k, v in found.items() if v != train_settings[k]}
+            rows.append((f"coordinate search, robustness >= {margin:g}", changed or "none", sc,
+                         f"from {start_name}: {evaluated} settings on {args.search_episodes} "
+                         "episodes"))
+            if margin == 0.0:
+                starts["margin 0's best"] = found
     curve = (crl_under_gt(task, args.crl_steps, args.crl_seed, args.episodes)
              if args.crl_steps else [])
     for c in curve:
@@ -601,11 +614,12 @@ def main_search(args):
              f"{args.episodes} train initial states (those `Policy.sample({args.episodes}, "
              f"seed={EVAL_SEED})` draws); mean return, VR under GT and {ROBUSTNESS_NOTE[task]}. "
              "How the best was found: a coordinate search over the expert's settings (the values "
-             f"of `{GRIDS[task]}`, from the shipped settings, every setting in turn to the best "
-             "value, sweeps until one improves nothing; a candidate counts only if every episode "
-             "keeps GT robustness >= the margin), and Logic-CRL trained under GT (`CRLConfig` "
-             "defaults, the shipped demonstrations in its replay). The search rows name the "
-             "settings they change from the shipped ones (chosen on the first "
+             f"of `{GRIDS[task]}`, every setting in turn to the best value, sweeps until one "
+             "improves nothing; a candidate counts only if every episode keeps GT robustness >= "
+             f"the margin, 0 or {SAFETY[task]:g}; margin 0 from the shipped settings, margin "
+             f"{SAFETY[task]:g} from them and from margin 0's best), and Logic-CRL trained under "
+             "GT (`CRLConfig` defaults, the shipped demonstrations in its replay). The search "
+             "rows name the settings they change from the shipped ones (chosen on the first "
              f"{args.search_episodes} episodes); a policy counts as GT-satisfying if its VR is 0.",
              "", summary, "",
              "| policy | settings | mean return | vs expert % | VR % | min robustness | note |",
