@@ -127,9 +127,9 @@ for k, (split, v) in enumerate(scenes):
     show(env, axes[0, k], f"{split} reset, theta_h = {env.unwrapped.theta_h:+.1f}")
     policy = make_expert("peg")
     policy.reset(env)
-    for _ in range(8):                         # a few expert steps: tilted, corner near the hole
+    for _ in range(5):                         # a few expert steps: tilted, corner near the hole
         obs, *_ = env.step(policy(obs))
-    show(env, axes[1, k], f"step 8, peg at {obs[IDX['pth']]:.0f} deg")
+    show(env, axes[1, k], f"step 5, peg at {obs[IDX['pth']]:.0f} deg")
     env.close()
 fig.tight_layout()
 plt.show()
@@ -202,10 +202,10 @@ feature_curves([demos.states[i]], [f"demo {i}"],
 plt.show()
 
 # %% [markdown]
-# The peg tilts to 45° during the approach; its corner touches the slot's bottom while it is
+# The peg tilts to 37.5° during the approach; its corner touches the slot's bottom while it is
 # still tilted (`d_hole_peg` drops to ~0). The `F`'s witness $t$ is not that touch but the first
 # tilted step from which both obligations hold, already within 7.2 mm of the hole (exercise 1
-# computes it). From the touch the expert pivots upright about the corner at 7.5° per step, the
+# computes it). From the touch the expert pivots upright about the corner at 10° per step, the
 # corner pressed on the bottom and the peg held by the jaws, and ends inserted and upright. The
 # robustness (printed below) is a few millimetres: the formula mixes degrees and metres, so the
 # metre-valued atoms set the scale.

@@ -8,23 +8,30 @@ angle. The action moves the desired pose towards that gripper pose along a strai
 normalised action space (all axes arrive together), never faster than ``ACTION_SCALE`` per step
 (slower while descending onto the hole). The jaws stay commanded closed (the 6 N grasp).
 
-Expert (``PegExpert``), the tilt-and-pivot strategy the GT describes:
+Expert (``PegExpert``), the tilt-and-pivot strategy the GT describes, as fast as the action
+allows (``ACTION_SCALE``: 10 mm and 10 deg per step); its settings (``PegExpert.SETTINGS``)
+are those of ``benchmarks/diagnostics/expert_optimality.py --task peg``'s coordinate search that
+keep 2 deg / 2 mm on every GT threshold:
 
-1. ``approach``: tilt the peg to ``tilt = 45`` deg (past the GT's 34.88) and bring its corner
-   ``A`` (the lowest one: the peg leans towards ``-x``) ``hover = 6`` mm above the slot's
-   bottom at ``x = pivot_x = -0.5`` mm, i.e. 3 mm above the mouth;
-2. ``descend``: lower the corner onto the slot's bottom at 3 mm per step (the corner is then
-   in contact with the hole: ``d_hole_peg ~ 0``, still at 45 deg);
-3. ``pivot``: rotate the peg upright about its corner, 7.5 deg per step, the corner held on the
-   bottom (pressed ``press = 0.2`` mm into it by the PD) and the peg held by the jaws
-   (``d_jaw_peg ~ 0``);
+1. ``approach``: tilt the peg to ``tilt = 37.5`` deg (past the GT's 34.88) and bring its corner
+   ``A`` (the lowest one: the peg leans towards ``-x``) towards the slot's mouth, ``hover = 3``
+   mm above its bottom at ``x = pivot_x = 0``; the approach ends within ``tilt_tol = 8`` deg of
+   the tilt and ``reach_tol = 5`` mm of that point (the tilt goes on during the descent);
+2. ``descend``: lower the corner onto the slot's bottom at up to ``v_descend = 10`` mm per
+   step until it is within ``contact_tol = 2`` mm of it (the corner then touches the hole:
+   ``d_hole_peg ~ 0``, at ~37.5 deg);
+3. ``pivot``: rotate the peg upright about its corner, ``pivot_rate = 20`` deg per step of the
+   target (the peg turns at the action's 10 deg per step), the corner aimed ``press = 0.5`` mm
+   into the bottom and the peg held by the jaws (``d_jaw_peg ~ 0``);
 4. ``insert``: upright, push the tip onto the bottom (the peg's tip at ``py* = -3`` mm) and
    hold to the end of the episode (the ``G`` runs to the end: the peg stays in the hole).
 
-Geometry: at 45 deg with ``A`` at ``x = -0.5`` mm on the bottom, the peg's left side clears the
-slot's left rim by 1.5 mm and its right corner lies inside the slot; upright, the peg spans
-``x in [-0.5, 3.5]`` mm of the 10 mm slot. The GT holds with margin ~5 mm on the distances and
-~10 deg on the tilt.
+The peg is inserted (the reward's ``+5``) 7 to 11 steps after the start (8 on average), once
+it is back below ~14 deg: it turns 10 deg per step at most, so past 34.88 deg and back takes 6
+to 8 steps. Geometry: at 37.5 deg with ``A`` at ``x = 0`` on the bottom, the peg's left side
+clears the slot's left rim by 2.7 mm and its right corner lies inside the slot; upright, the peg
+spans ``x in [0, 4]`` mm of the 10 mm slot. The GT holds with margin ~5 mm on the distances and
+~2.4 deg on the tilt (the peg peaks at 37.3-37.5 deg).
 
 Straight insertion (``PegStraightInsertion``, the unconstrained policy): upright, tip 6 mm above
 the slot's centre, then down onto the bottom and hold -- it never tilts past 34.88 deg, so it
@@ -93,15 +100,15 @@ class PegExpert(_PegPolicy):
     Keyword arguments override the settings (the class attributes named in ``SETTINGS``).
     """
 
-    tilt = 45.0             # peg angle of the approach [deg]
-    pivot_x = -0.0005       # x of the corner on the slot's bottom [m]
-    hover = 0.006           # corner height above the slot's bottom ending the approach [m]
-    v_descend = 0.003       # descent rate onto the slot's bottom [m/step]
-    pivot_rate = 7.5        # rotation towards upright per pivot step [deg/step]
-    press = 0.0002          # how far below the slot's bottom the corner (tip) is aimed [m]
-    tilt_tol = 2.0          # the approach ends within this of the tilt [deg] ...
-    reach_tol = 0.001       # ... and with the corner this close to its target [m]
-    contact_tol = 0.0004    # the descent ends with the corner this close to the bottom [m]
+    tilt = 37.5             # peg angle of the approach [deg]
+    pivot_x = 0.0           # x of the corner on the slot's bottom [m]
+    hover = 0.003           # corner height above the slot's bottom ending the approach [m]
+    v_descend = 0.01        # descent rate onto the slot's bottom [m/step]
+    pivot_rate = 20.0       # target's rotation towards upright per pivot step [deg/step]
+    press = 0.0005          # how far below the slot's bottom the corner (tip) is aimed [m]
+    tilt_tol = 8.0          # the approach ends within this of the tilt [deg] ...
+    reach_tol = 0.005       # ... and with the corner this close to its target [m]
+    contact_tol = 0.002     # the descent ends with the corner this close to the bottom [m]
     SETTINGS = ("tilt", "pivot_x", "hover", "v_descend", "pivot_rate", "press", "tilt_tol",
                 "reach_tol", "contact_tol")
     CORNER = (-0.5 * P.PEG_WIDTH, 0.0)
