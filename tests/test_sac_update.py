@@ -120,6 +120,41 @@ def test_actor_and_temperature_grads_match_autograd(n):
     assert not torch.allclose(grads[0][0], torch.zeros_like(grads[0][0]))
 
 
+def test_clipped_cost_value_grads_match_autograd():
+    """With ``qc_bounds`` the actor's loss holds lam * clamp(Q_C): samples whose Q_C is outside
+    the range give the actor no cost gradient (autograd's clamp)."""
+    gen = torch.Generator().manual_seed(5)
+    E, B, D, m, H, n = 2, 40, 6, 2, 8, 3
+    actor = _params(E, [D, H, H, 2 * m], gen)
+    critics = _params(E * n, [D + m, H, H, 1], gen)
+    obs = torch.randn(E, B, D, generator=gen, dtype=F64)
+    ent, lam = torch.tensor([[0.3], [0.05]], dtype=F64), torch.tensor([[0.7], [2.5]], dtype=F64)
+    grads, g_ent = [torch.empty_like(p) for p in actor], torch.empty(E, dtype=F64)
+    torch.manual_seed(7)
+    leaves = _leaves(actor)
+    mean, u = _plain_mlp(obs, leaves).chunk(2, -1)
+    log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(u) + 1)
+    noise = torch.randn(mean.shape, dtype=F64)
+    y = torch.tanh(mean + log_std.exp() * noise)
+    q = _critics_q(torch.cat([obs, y], -1), critics, n)
+    lo, hi = (float(q[:, 2].detach().quantile(p)) for p in (0.3, 0.8))   # clip half of them
+    torch.manual_seed(7)
+    loss = actor_grads(obs, actor, critics, ent, lam, -2.0, grads, g_ent, ws={},
+                       qc_bounds=(lo, hi))
+    x = mean + log_std.exp() * noise
+    logp = (torch.distributions.Normal(mean, log_std.exp()).log_prob(x)
+            - torch.log(1 - y.square())).sum(-1)
+    ref = (ent * logp - torch.minimum(q[:, 0], q[:, 1]) + lam * q[:, 2].clamp(lo, hi))
+    ref = ref.mean(-1).sum()
+    torch.testing.assert_close(loss, ref.detach(), rtol=1e-10, atol=1e-10)
+    for a, b in zip(grads, torch.autograd.grad(ref, leaves)):
+        torch.testing.assert_close(a, b, **TOL)
+    unclipped = [torch.empty_like(p) for p in actor]
+    torch.manual_seed(7)
+    actor_grads(obs, actor, critics, ent, lam, -2.0, unclipped, g_ent, ws={})
+    assert not torch.allclose(grads[0], unclipped[0])             # the clip changes the step
+
+
 def test_min_ties_share_the_gradient_as_autograd():
     """Identical twin heads tie everywhere: autograd halves min's gradient, so must we."""
     gen = torch.Generator().manual_seed(3)
@@ -147,12 +182,18 @@ def test_min_ties_share_the_gradient_as_autograd():
         torch.testing.assert_close(a, b, **TOL)
 
 
-def test_update_step_matches_an_autograd_update():
-    """Three ``SACLag.update`` steps of two members equal three autograd SAC-Lag steps."""
+@pytest.mark.parametrize("bounds", [True, False])
+def test_update_step_matches_an_autograd_update(bounds):
+    """Three ``SACLag.update`` steps of two members equal three autograd SAC-Lag steps (with
+    ``cost_bounds``: Q_C clipped to [0, 1 / (1 - cost_gamma)] in the target and the actor)."""
     old = torch.get_default_dtype()
     torch.set_default_dtype(F64)
     try:
-        cfg = CRLConfig(hidden=8, batch_size=16, progress=False)
+        cfg = CRLConfig(hidden=8, batch_size=16, progress=False, cost_bounds=bounds)
+        hi = 1.0 / (1.0 - cfg.cost_gamma)
+
+        def clip(qc):
+            return qc.clamp(0.0, hi) if bounds else qc
         E, D, m, B = 2, 6, 2, cfg.batch_size
         agent = SACLag(cfg, D, m, seeds=[0, 1])
         lam = torch.tensor([[0.4], [1.5]])
@@ -181,7 +222,7 @@ def test_update_step_matches_an_autograd_update():
                 qt = _critics_q(torch.cat([nobs, na], -1), target, 3)
                 y = rew + cfg.gamma * (1 - done) * (torch.minimum(qt[:, 0], qt[:, 1])
                                                     - ent * nlogp)
-                yc = cost + cfg.cost_gamma * (1 - done) * qt[:, 2]
+                yc = cost + cfg.cost_gamma * (1 - done) * clip(qt[:, 2])
             q = _critics_q(torch.cat([obs, act], -1), critics, 3)
             q_loss = (q - torch.stack([y, y, yc], 1)).square().mean(-1).sum()
             c_opt.zero_grad()
@@ -189,7 +230,7 @@ def test_update_step_matches_an_autograd_update():
             c_opt.step()
             a, logp = sample(obs)
             qa = _critics_q(torch.cat([obs, a], -1), [p.detach() for p in critics], 3)
-            a_loss = (ent * logp - torch.minimum(qa[:, 0], qa[:, 1]) + lam * qa[:, 2]) \
+            a_loss = (ent * logp - torch.minimum(qa[:, 0], qa[:, 1]) + lam * clip(qa[:, 2])) \
                 .mean(-1).sum()
             e_loss = -(log_ent * (logp.detach().mean(-1) - m)).sum()
             a_opt.zero_grad()

@@ -38,7 +38,15 @@ Choices the paper leaves open, pinned here:
   measured ``C'(xi)``.
 - **Cost critic.**  One head (no twin), TD target ``c + gamma_c (1 - done) Q_C'(s', a')`` with
   ``gamma_c = gamma = 0.99``: discounted like the reward so the actor trades the two on the same
-  horizon; ``Q_C(s_t, a_t) ~ C'(xi) (1 - gamma^(T-t)) / (1 - gamma)``.
+  horizon; ``Q_C(s_t, a_t) ~ C'(xi) (1 - gamma^(T-t)) / (1 - gamma)``.  The actor minimises
+  ``lambda Q_C`` through this single critic, so the critic's errors on the low side attract it:
+  trained under GT on Navigation-GT1 (20k steps), Q_C averages well below 0 over the
+  demonstrations' states, where the true value is about 0
+  (``benchmarks/diagnostics/cost_critic.py``).  ``cost_bounds=True`` keeps Q_C in its range
+  ``[0, 1 / (1 - gamma_c)]`` (the target bootstraps from the clipped target value, the actor's
+  ``lambda Q_C`` is clipped, with no gradient outside); it is off by default because it did not
+  change VR on Navigation-GT1 (3 seeds, 60k steps: 22.0% / REW 0.296 on, 22.0% / 0.272 off,
+  ``crl_navigation_hidden-128*.md``).
 - **Finite horizon, time feature.**  The PCMDP has a fixed horizon T and no termination.  The
   network input is ``[s, onehot(q), t/T]``: with the normalised time the augmented state
   ``(s, q, t)`` is Markov for a finite-horizon policy (paper IV-C note), so the end of the horizon
@@ -156,6 +164,10 @@ class CRLConfig:
     """PID integral gain."""
     pid_kd: float = 0.0
     """PID derivative gain."""
+    cost_bounds: bool = False
+    """Keep Q_C in its range ``[0, 1 / (1 - cost_gamma)]`` (the step costs of Eq. (11) lie in
+    [0, 1]): the TD targets bootstrap from the clipped target value, and the actor's
+    ``lambda Q_C`` term is clipped (no gradient outside the range)."""
     reward_cap: float | None = None
     """IV-C, only accepting states carry high reward: a step whose next DFA state is not
     accepting earns at most this (None: the env's rewards as they are)."""
@@ -467,6 +479,7 @@ class SACLag:
             if self.constrained else []
         self.lam = torch.tensor([[lg.value] for lg in self.lagranges]) if self.constrained \
             else torch.zeros(E, 1)
+        self.qc_max = 1.0 / (1.0 - cfg.cost_gamma) if cfg.cost_bounds else None
         self.updates = 0
         # the batch the replay writes into, and the update's workspace (sac_update)
         self.batch = (torch.zeros(E, B, D), torch.zeros(E, B, m), torch.zeros(E, B),
@@ -496,7 +509,8 @@ class SACLag:
         torch.addcmul(rew, notdone, soft, value=cfg.gamma, out=targets[:, 0])
         targets[:, 1] = targets[:, 0]
         if self.constrained:                                                 # Eq. (11) costs
-            torch.addcmul(cost, notdone, qt[:, 2], value=cfg.cost_gamma, out=targets[:, 2])
+            qc = qt[:, 2].clamp(0.0, self.qc_max) if self.qc_max is not None else qt[:, 2]
+            torch.addcmul(cost, notdone, qc, value=cfg.cost_gamma, out=targets[:, 2])
         q_loss = critic_grads(obs, act, targets, self.critic_params, self.critic_opt.grad_views,
                               ws)
         self.critic_opt.step()
@@ -504,7 +518,8 @@ class SACLag:
         # temperature's loss sees log pi fixed
         views = self.actor_opt.grad_views
         actor_loss = actor_grads(obs, self.actor.params(), self.critic_params, ent, self.lam,
-                                 self.target_entropy, views[:6], views[6], ws)
+                                 self.target_entropy, views[:6], views[6], ws,
+                                 qc_bounds=None if self.qc_max is None else (0.0, self.qc_max))
         self.actor_opt.step()
         self.ent = self.log_ent.detach().exp()[:, None]
         self.target_flat.lerp_(self.critic_opt.flat, cfg.tau)

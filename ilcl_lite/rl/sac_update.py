@@ -152,7 +152,7 @@ def critic_grads(obs, act, targets, params, out, ws: dict | None = None):
 
 
 def actor_grads(obs, actor, critics, ent, lam, target_entropy: float, out, ent_out,
-                ws: dict | None = None):
+                ws: dict | None = None, qc_bounds: tuple[float, float] | None = None):
     """Gradients of the actor loss of Eq. (12) and of the entropy temperature's loss.
 
     Actor loss ``sum_e mean_B (ent_e log pi - min(Q1, Q2) + lam_e Q_C)`` at actions sampled at
@@ -180,8 +180,14 @@ def actor_grads(obs, actor, critics, ent, lam, target_entropy: float, out, ent_o
     coef = torch.tensor([[-0.5 / B], [0.5 / B]], dtype=obs.dtype)
     torch.mul(s, coef, out=g_q[:, :2]).add_(-0.5 / B)
     if n == 3:
-        loss.addcmul_(lam, qa[:, 2])
-        g_q[:, 2] = lam * (1.0 / B)
+        qc = qa[:, 2]
+        if qc_bounds is None:
+            loss.addcmul_(lam, qc)
+            g_q[:, 2] = lam * (1.0 / B)
+        else:                             # lam * clamp(Q_C, lo, hi): no gradient outside
+            loss.addcmul_(lam, qc.clamp(*qc_bounds))
+            inside = (qc > qc_bounds[0]) & (qc < qc_bounds[1])
+            torch.mul(inside, lam * (1.0 / B), out=g_q[:, 2])
     g_y = mlp_backward(xs, c1, c2, g_q.view(G, 1, B), critics[0], critics[2], critics[4],
                        input_cols=slice(D, None), ws=ws, key="c").view(E, n, -1, B).sum(1) \
         .transpose(1, 2)
