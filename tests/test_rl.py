@@ -189,6 +189,8 @@ def test_train_tiny_save_load_sample(tmp_path):
 def test_bad_input():
     with pytest.raises(ValueError, match="lagrangian"):
         CRLConfig(lagrangian="adam")
+    with pytest.raises(ValueError, match="cost_critics must be 1 or 2"):
+        CRLConfig(cost_critics=3)
     with pytest.raises(TypeError, match="Formula"):
         train(GT1.env_id, "G s4 > 0.2", CRLConfig(total_steps=10, progress=False))
 

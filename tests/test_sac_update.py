@@ -83,7 +83,7 @@ def test_critic_grads_match_autograd():
         torch.testing.assert_close(a, b, **TOL)
 
 
-@pytest.mark.parametrize("n", [3, 2])                 # SAC-Lag, and plain SAC (no cost head)
+@pytest.mark.parametrize("n", [3, 4, 2])     # SAC-Lag (one or twin cost heads), plain SAC
 def test_actor_and_temperature_grads_match_autograd(n):
     gen = torch.Generator().manual_seed(2)
     E, B, D, m, H = 2, 11, 6, 2, 8
@@ -111,6 +111,8 @@ def test_actor_and_temperature_grads_match_autograd(n):
     ref = ent * logp - torch.minimum(q[:, 0], q[:, 1])
     if n == 3:
         ref = ref + lam * q[:, 2]
+    if n == 4:                                                       # pessimistic cost twins
+        ref = ref + lam * torch.maximum(q[:, 2], q[:, 3])
     ref = ref.mean(-1).sum()
     ent_loss = -(log_ent * (logp.detach().mean(-1) + target_entropy)).sum()
     torch.testing.assert_close(loss, ref.detach(), rtol=1e-10, atol=1e-10)
@@ -182,14 +184,16 @@ def test_min_ties_share_the_gradient_as_autograd():
         torch.testing.assert_close(a, b, **TOL)
 
 
-@pytest.mark.parametrize("bounds", [True, False])
-def test_update_step_matches_an_autograd_update(bounds):
+@pytest.mark.parametrize("bounds, twins", [(True, False), (False, False), (True, True)])
+def test_update_step_matches_an_autograd_update(bounds, twins):
     """Three ``SACLag.update`` steps of two members equal three autograd SAC-Lag steps (with
     ``cost_bounds``: Q_C clipped to [0, 1 / (1 - cost_gamma)] in the target and the actor)."""
     old = torch.get_default_dtype()
     torch.set_default_dtype(F64)
     try:
-        cfg = CRLConfig(hidden=8, batch_size=16, progress=False, cost_bounds=bounds)
+        cfg = CRLConfig(hidden=8, batch_size=16, progress=False, cost_bounds=bounds,
+                        cost_critics=2 if twins else 1)
+        n = 4 if twins else 3
         hi = 1.0 / (1.0 - cfg.cost_gamma)
 
         def clip(qc):
@@ -219,18 +223,20 @@ def test_update_step_matches_an_autograd_update(bounds):
             ent = log_ent.detach().exp()[:, None]
             with torch.no_grad():
                 na, nlogp = sample(nobs)
-                qt = _critics_q(torch.cat([nobs, na], -1), target, 3)
+                qt = _critics_q(torch.cat([nobs, na], -1), target, n)
                 y = rew + cfg.gamma * (1 - done) * (torch.minimum(qt[:, 0], qt[:, 1])
                                                     - ent * nlogp)
-                yc = cost + cfg.cost_gamma * (1 - done) * clip(qt[:, 2])
-            q = _critics_q(torch.cat([obs, act], -1), critics, 3)
-            q_loss = (q - torch.stack([y, y, yc], 1)).square().mean(-1).sum()
+                qc = torch.maximum(qt[:, 2], qt[:, 3]) if twins else qt[:, 2]
+                yc = cost + cfg.cost_gamma * (1 - done) * clip(qc)
+            q = _critics_q(torch.cat([obs, act], -1), critics, n)
+            q_loss = (q - torch.stack([y, y] + [yc] * (n - 2), 1)).square().mean(-1).sum()
             c_opt.zero_grad()
             q_loss.backward()
             c_opt.step()
             a, logp = sample(obs)
-            qa = _critics_q(torch.cat([obs, a], -1), [p.detach() for p in critics], 3)
-            a_loss = (ent * logp - torch.minimum(qa[:, 0], qa[:, 1]) + lam * clip(qa[:, 2])) \
+            qa = _critics_q(torch.cat([obs, a], -1), [p.detach() for p in critics], n)
+            qc = torch.maximum(qa[:, 2], qa[:, 3]) if twins else qa[:, 2]
+            a_loss = (ent * logp - torch.minimum(qa[:, 0], qa[:, 1]) + lam * clip(qc)) \
                 .mean(-1).sum()
             e_loss = -(log_ent * (logp.detach().mean(-1) - m)).sum()
             a_opt.zero_grad()

@@ -46,7 +46,9 @@ Choices the paper leaves open, pinned here:
   ``[0, 1 / (1 - gamma_c)]`` (the target bootstraps from the clipped target value, the actor's
   ``lambda Q_C`` is clipped, with no gradient outside); it is off by default because it did not
   change VR on Navigation-GT1 (3 seeds, 60k steps: 22.0% / REW 0.296 on, 22.0% / 0.272 off,
-  ``crl_navigation_hidden-128*.md``).
+  ``crl_navigation_hidden-128*.md``).  ``cost_critics=2`` makes the cost critic pessimistic
+  instead, as the twin reward critics are optimistic's remedy: two cost heads, both learning
+  from the larger target value, the actor seeing the larger of the two.
 - **Finite horizon, time feature.**  The PCMDP has a fixed horizon T and no termination.  The
   network input is ``[s, onehot(q), t/T]``: with the normalised time the augmented state
   ``(s, q, t)`` is Markov for a finite-horizon policy (paper IV-C note), so the end of the horizon
@@ -164,6 +166,9 @@ class CRLConfig:
     """PID integral gain."""
     pid_kd: float = 0.0
     """PID derivative gain."""
+    cost_critics: int = 1
+    """Cost critics: 1 (one head), or 2, pessimistic twins as the reward's: both learn the
+    target of the larger target value and the actor sees the larger of the two."""
     cost_bounds: bool = False
     """Keep Q_C in its range ``[0, 1 / (1 - cost_gamma)]`` (the step costs of Eq. (11) lie in
     [0, 1]): the TD targets bootstrap from the clipped target value, and the actor's
@@ -190,6 +195,8 @@ class CRLConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.utd < 0:
             raise ValueError(f"utd must be >= 0, got {self.utd}")
+        if self.cost_critics not in (1, 2):
+            raise ValueError(f"cost_critics must be 1 or 2, got {self.cost_critics!r}")
 
 
 # -- networks ----------------------------------------------------------------------------
@@ -449,7 +456,7 @@ class SACLag:
     def __init__(self, cfg: CRLConfig, obs_dim: int, act_dim: int, seeds: Sequence[int]):
         self.cfg, self.E, self.D, self.m = cfg, len(seeds), int(obs_dim), int(act_dim)
         self.constrained = cfg.lagrangian != "none"
-        n_heads = 3 if self.constrained else 2
+        n_heads = 2 + cfg.cost_critics if self.constrained else 2
         E, D, m, B = self.E, self.D, self.m, cfg.batch_size
         self.actor = EnsembleActor(D, m, cfg.hidden, seeds)
         self.critics = Critics(D + m, cfg.hidden, n_heads, E, [s + 1 for s in seeds])
@@ -509,8 +516,11 @@ class SACLag:
         torch.addcmul(rew, notdone, soft, value=cfg.gamma, out=targets[:, 0])
         targets[:, 1] = targets[:, 0]
         if self.constrained:                                                 # Eq. (11) costs
-            qc = qt[:, 2].clamp(0.0, self.qc_max) if self.qc_max is not None else qt[:, 2]
+            qc = qt[:, 2] if n == 3 else torch.maximum(qt[:, 2], qt[:, 3])   # pessimistic
+            if self.qc_max is not None:
+                qc = qc.clamp(0.0, self.qc_max)
             torch.addcmul(cost, notdone, qc, value=cfg.cost_gamma, out=targets[:, 2])
+            targets[:, 3:] = targets[:, 2:3]
         q_loss = critic_grads(obs, act, targets, self.critic_params, self.critic_opt.grad_views,
                               ws)
         self.critic_opt.step()

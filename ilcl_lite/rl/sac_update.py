@@ -155,7 +155,8 @@ def actor_grads(obs, actor, critics, ent, lam, target_entropy: float, out, ent_o
                 ws: dict | None = None, qc_bounds: tuple[float, float] | None = None):
     """Gradients of the actor loss of Eq. (12) and of the entropy temperature's loss.
 
-    Actor loss ``sum_e mean_B (ent_e log pi - min(Q1, Q2) + lam_e Q_C)`` at actions sampled at
+    Actor loss ``sum_e mean_B (ent_e log pi - min(Q1, Q2) + lam_e Q_C)`` (n = 4 heads: ``Q_C =
+    max(C1, C2)``; ``qc_bounds``: ``Q_C`` clamped to them) at actions sampled at
     obs (E, B, D) (critic weights held fixed; ``lam`` is None or zero-width for plain SAC);
     temperature loss ``-sum_e log_ent_e (mean_B log pi + target_entropy)`` (log pi held fixed).
     ``actor``/``critics``: ``(w1, .., b3)`` of E and E * n stacked MLPs; ent, lam (E, 1).
@@ -179,15 +180,19 @@ def actor_grads(obs, actor, critics, ent, lam, target_entropy: float, out, ent_o
     g_q = _buf(ws, "g_q", (E, n, B), obs)
     coef = torch.tensor([[-0.5 / B], [0.5 / B]], dtype=obs.dtype)
     torch.mul(s, coef, out=g_q[:, :2]).add_(-0.5 / B)
-    if n == 3:
-        qc = qa[:, 2]
-        if qc_bounds is None:
-            loss.addcmul_(lam, qc)
-            g_q[:, 2] = lam * (1.0 / B)
-        else:                             # lam * clamp(Q_C, lo, hi): no gradient outside
-            loss.addcmul_(lam, qc.clamp(*qc_bounds))
-            inside = (qc > qc_bounds[0]) & (qc < qc_bounds[1])
-            torch.mul(inside, lam * (1.0 / B), out=g_q[:, 2])
+    if n > 2:                             # the cost heads: one, or twins seen through max
+        qc = qa[:, 2] if n == 3 else torch.maximum(qa[:, 2], qa[:, 3])
+        g_c = lam * (1.0 / B)                                          # (E, 1)
+        if qc_bounds is not None:         # lam * clamp(Q_C, lo, hi): no gradient outside
+            g_c = g_c * ((qc > qc_bounds[0]) & (qc < qc_bounds[1]))
+            qc = qc.clamp(*qc_bounds)
+        loss.addcmul_(lam, qc)
+        if n == 3:
+            g_q[:, 2] = g_c
+        else:                             # max's gradient as autograd's (ties halved)
+            sc = torch.sub(qa[:, 3], qa[:, 2]).sign_()
+            g_q[:, 2] = g_c * (1.0 - sc) * 0.5
+            g_q[:, 3] = g_c * (1.0 + sc) * 0.5
     g_y = mlp_backward(xs, c1, c2, g_q.view(G, 1, B), critics[0], critics[2], critics[4],
                        input_cols=slice(D, None), ws=ws, key="c").view(E, n, -1, B).sum(1) \
         .transpose(1, 2)
