@@ -47,8 +47,11 @@ Choices the paper leaves open, pinned here:
   ``lambda Q_C`` is clipped, with no gradient outside); it is off by default because it did not
   change VR on Navigation-GT1 (3 seeds, 60k steps: 22.0% / REW 0.296 on, 22.0% / 0.272 off,
   ``crl_navigation_hidden-128*.md``).  ``cost_critics=2`` makes the cost critic pessimistic
-  instead, as the twin reward critics are optimistic's remedy: two cost heads, both learning
-  from the larger target value, the actor seeing the larger of the two.
+  instead, the mirror of the twin reward critics' minimum: two cost heads, both learning from
+  the larger target value, the actor seeing the larger of the two.  On Navigation-GT1 (3 seeds,
+  60k steps) it gives VR 25.3% / REW 0.376 against one head's 22.0% / 0.272
+  (``crl_navigation_hidden-128_cost_critics-2.md``): more reward, no fewer violations, so one
+  head stays the default.
 - **Finite horizon, time feature.**  The PCMDP has a fixed horizon T and no termination.  The
   network input is ``[s, onehot(q), t/T]``: with the normalised time the augmented state
   ``(s, q, t)`` is Markov for a finite-horizon policy (paper IV-C note), so the end of the horizon
