@@ -70,9 +70,10 @@ def test_the_order_runs_every_script_after_the_writers_of_its_needs():
 def test_the_old_alphabetical_bench_is_caught():
     """What `make bench` ran before: every script by file name, diagnostics included."""
     by_name = sorted(LASTING + DIAGNOSTICS, key=lambda s: Path(s).name)
-    assert order_problems(by_name) == [
-        f"benchmarks/diagnostics/ilcl_diagnosis.py reads {need} before a script writes it"
-        for need in declared("benchmarks/diagnostics/ilcl_diagnosis.py")[0]]
+    early = ["benchmarks/diagnostics/ilcl_diagnosis.py",      # both read runs table1.py writes
+             "benchmarks/diagnostics/size_tradeoff.py"]
+    assert order_problems(by_name) == [f"{script} reads {need} before a script writes it"
+                                       for script in early for need in declared(script)[0]]
 
 
 def test_make_bench_runs_the_order_and_no_diagnostic():
