@@ -134,7 +134,7 @@ def test_the_tests_of_the_diagnostics_leave_the_default_run():
     files = sorted(p.relative_to(REPO).as_posix() for p in (REPO / "tests").glob("test_*.py")
                    if p.name != Path(__file__).name
                    and 'load_benchmark("diagnostics/' in p.read_text())
-    assert len(files) == 4                                   # one per tested diagnostic
+    assert len(files) == 5                                   # one per tested diagnostic
     assert _collected(*files) == []
     marked = _collected("-m", "diagnostics", *files)
     assert {t.split("::")[0] for t in marked} == set(files)
