@@ -58,10 +58,10 @@ def rows_of(task: str, folder: Path, zeta: float) -> list[dict]:
     names = spec.feature_names
     experts = np.asarray(load_demos(spec.name).states)
     out = []
+    samples = [np.load(folder / f"round_{j}" / "samples.npz")["states"] for j in range(2)]
     k = 2
     while (folder / f"round_{k}" / "round.json").exists():
-        learners = np.concatenate([np.load(folder / f"round_{j}" / "samples.npz")["states"]
-                                   for j in range(k)])
+        learners = np.concatenate(samples)                            # Xi_{1:k}
         mined = json.loads((folder / f"round_{k}" / "round.json").read_text())["formula"]
         scored = {}
         for name, text in (("mined", mined), ("GT", spec.gt_constraint),
@@ -75,6 +75,8 @@ def rows_of(task: str, folder: Path, zeta: float) -> list[dict]:
             s["break_even"] = break_even(s["F"], s["size"], m["F"], m["size"], zeta)
         out.append({"round": k, "learners": len(learners), **scored})
         k += 1
+        if (folder / f"round_{k}" / "round.json").exists():       # Xi_{1:k+1} adds round k's
+            samples.append(np.load(folder / f"round_{k - 1}" / "samples.npz")["states"])
     return out
 
 
