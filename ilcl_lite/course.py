@@ -206,12 +206,12 @@ def cached_run(task: str, root=None):
     return result
 
 
-def _paper_config_json() -> dict:
-    """The ILCL config of the ``paper`` budget, as ``run.json`` records it."""
-    from .configs import make_config
-    from .ilcl import PRESETS, ILCLConfig
+def _paper_config_json(task: str) -> dict:
+    """The ILCL config of ``task`` at the ``paper`` budget (its per-task defaults and mining cap
+    included, as ``learn`` builds it), as ``run.json`` records it."""
+    from .ilcl import _config
 
-    return make_config(ILCLConfig, None, "paper", PRESETS).to_json()
+    return _config(None, "paper", "ilcl", task).to_json()
 
 
 def _differences(held, now, prefix: str = "") -> list[str]:
@@ -260,7 +260,7 @@ def pack(run_dir, task: str, root=None) -> Path:
 
         sets = " ".join(f"--set {x}" for x in flat_sets(meta["overrides"]))
         raise ValueError(f"{run} overrides the paper budget ({sets}): not a paper-budget run")
-    differ = _differences(meta.get("config") or {}, _paper_config_json())
+    differ = _differences(meta.get("config") or {}, _paper_config_json(spec.name))
     if differ:
         raise ValueError(f"{run}'s config differs from the paper budget in {', '.join(differ)}")
     from .data import load_demos

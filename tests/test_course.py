@@ -185,7 +185,7 @@ def test_pack_refuses_runs_that_are_not_finished_paper_budget_runs(tiny_paper_ru
     with pytest.raises(ValueError, match=r"config differs from the paper budget in "
                                          r"crl\.batch_size, .*n_eval"):
         course.pack(bare, TASK, root)
-    monkeypatch.setattr(course, "_paper_config_json", lambda: meta["config"])
+    monkeypatch.setattr(course, "_paper_config_json", lambda task: meta["config"])
     with pytest.raises(ValueError, match=r"a run of task 'navigation-gt1', not 'wiping'"):
         course.pack(bare, "wiping", root)
     quick = tmp_path / "quick"
@@ -209,6 +209,17 @@ def test_pack_refuses_runs_that_are_not_finished_paper_budget_runs(tiny_paper_ru
     assert not root.exists() or not any(root.iterdir())          # nothing half-written
 
 
+def test_a_pack_checks_the_paper_budget_of_its_own_task():
+    from ilcl_lite import course
+
+    gt1 = course._paper_config_json("navigation-gt1")
+    wiping = course._paper_config_json("wiping")
+    assert sorted(course._differences(wiping, gt1)) == [
+        "crl.actor_lr", "crl.critic_lr", "mining.max_generations", "transfer_crl.actor_lr",
+        "transfer_crl.critic_lr"]
+    assert wiping["mining"]["max_generations"] == 4 and wiping["crl"]["actor_lr"] == 1e-3
+
+
 def test_pack_ships_the_small_files_and_cached_run_loads_them(tiny_paper_run, tmp_path,
                                                               monkeypatch, capsys):
     import json
@@ -218,7 +229,7 @@ def test_pack_ships_the_small_files_and_cached_run_loads_them(tiny_paper_run, tm
     run, result = tiny_paper_run
     bare, meta = _as_paper(run, tmp_path)
     (bare / "big.rrd").write_bytes(b"x" * 1000)                 # not one of the small files
-    monkeypatch.setattr(course, "_paper_config_json", lambda: meta["config"])
+    monkeypatch.setattr(course, "_paper_config_json", lambda task: meta["config"])
     root = tmp_path / "cached"
     assert course.cached_run(TASK, root) is None
     assert course.cached_dir(TASK) == course.CACHED_ROOT / TASK
