@@ -68,6 +68,16 @@ margin: zero force until above A's window, the force above 1.6 from inside it to
 episode (the ``G`` of Table I's formula runs to the end of the trace, so the roller keeps
 pressing at B).
 
+The demonstrating wiping expert (``make_expert("wiping", rng)``, what ``data/`` holds) varies
+per episode like the navigation one: at every reset it draws the wiping force ``f_target`` from
+``U(1.68, 1.82)`` and the touch-down point ``land_offset`` from ``U(0.02, 0.06)``
+(``DEMO_WIPING_RANGES``, both centred on the nominal settings).  With the nominal settings every
+demonstration ended holding ``f_c = 1.7500`` to four decimals, and at expert margin 0
+GA-TL-Mining separated the learners by a 0.001-wide force band around it
+(``□◇(f_c < 1.75 ∧ f_c > 1.749)``) that no policy holds, so Logic-CRL found no satisfying
+trajectory, the learner set stopped growing and the game stalled (in Table I's wiping run,
+``benchmarks/results/table1.md``: seed 0 from round 4, seed 2 from round 2).
+
 Unconstrained policies (``make_unconstrained``) are the experts' goal-seeking parts with the
 constraint ignored: navigation heads straight to the goal at top speed; wiping lands straight
 below where it starts and rolls to B pressing (skipping the flight to A).
@@ -87,7 +97,7 @@ from . import wiping as wip
 from .planning import check_norm, path_length, resample_path, shortest_path
 
 __all__ = ["NavigationExpert", "NavigationGreedy", "WipingExpert", "WipingGreedy",
-           "make_expert", "make_unconstrained", "rollout", "Trajectory"]
+           "make_expert", "make_unconstrained", "rollout", "Trajectory", "DEMO_WIPING_RANGES"]
 
 MARGIN = 0.02
 DEMO_MARGIN_RANGE = (0.005, 0.03)
@@ -96,6 +106,8 @@ DEMO_ACTION_NOISE = 0.005
 """Std of the demonstrating navigation expert's action noise (``V_MAX`` = 0.15)."""
 DEMO_NORM = "chebyshev"
 """Path length the demonstrating navigation expert minimises: the box-speed planner."""
+DEMO_WIPING_RANGES = {"f_target": (1.68, 1.82), "land_offset": (0.02, 0.06)}
+"""Settings of the demonstrating wiping expert drawn per episode, ``U(low, high)`` each."""
 
 
 def _cut_at_disc(path: np.ndarray, center: np.ndarray, radius: float) -> np.ndarray:
@@ -309,6 +321,9 @@ class WipingExpert:
 
     Keyword arguments override the settings (the class attributes named in ``SETTINGS``);
     ``skip_to_contact`` lands straight below the start instead of at A (``WipingGreedy``).
+    With ``rng`` the expert varies from episode to episode (the shipped demonstrations, see
+    ``make_expert``): every ``reset`` draws the settings named in ``ranges`` (default
+    ``DEMO_WIPING_RANGES``) from ``U(low, high)``; without it every episode uses the settings.
     """
 
     v_fly = 1.0           # flight speed limit per axis [m/s]
@@ -325,15 +340,24 @@ class WipingExpert:
     SETTINGS = ("v_fly", "a_fly", "v_land", "land_offset", "land_tol", "v_wipe", "a_wipe",
                 "stop_offset", "f_target", "curved_margin", "a_curved")
 
-    def __init__(self, skip_to_contact: bool = False, **settings):
-        unknown = sorted(set(settings) - set(self.SETTINGS))
+    def __init__(self, skip_to_contact: bool = False,
+                 rng: np.random.Generator | int | None = None,
+                 ranges: dict[str, tuple[float, float]] | None = None, **settings):
+        ranges = dict(DEMO_WIPING_RANGES if ranges is None else ranges)
+        unknown = sorted((set(settings) | set(ranges)) - set(self.SETTINGS))
         if unknown:
             raise ValueError(f"unknown WipingExpert settings {unknown}; known: {self.SETTINGS}")
         for name, value in settings.items():
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"WipingExpert {name} must be finite and >= 0, got {value}")
             setattr(self, name, float(value))
+        for name, (lo, hi) in ranges.items():
+            if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo <= hi):
+                raise ValueError(f"WipingExpert range of {name} must satisfy 0 <= low <= high, "
+                                 f"got {(lo, hi)}")
         self.skip_to_contact = skip_to_contact
+        self.rng = None if rng is None else np.random.default_rng(rng)
+        self.ranges = {name: (float(lo), float(hi)) for name, (lo, hi) in ranges.items()}
 
     def settings(self) -> dict[str, float]:
         """The current settings by name."""
@@ -341,6 +365,9 @@ class WipingExpert:
 
     def reset(self, env) -> None:
         e = env.unwrapped
+        if self.rng is not None:
+            for name, (lo, hi) in self.ranges.items():
+                setattr(self, name, float(self.rng.uniform(lo, hi)))
         # slow down on a curved (test) ground so that the centripetal term m v^2 kappa stays
         # below 0.3 N: kappa_max = A (2 pi f)^2 for y = A sin(2 pi f x)
         f = getattr(e, "frequency", 0.0) or 0.0
@@ -417,14 +444,15 @@ class WipingGreedy(WipingExpert):
 def make_expert(task: str, rng: np.random.Generator | int | None = None):
     """The scripted expert policy of a task name.
 
-    The navigation expert is the box-speed planner (``norm=DEMO_NORM``); ``rng`` makes it vary
-    per episode (margins and action noise, see ``NavigationExpert``), as the shipped
-    demonstrations do; the other experts ignore it.
+    The navigation expert is the box-speed planner (``norm=DEMO_NORM``); ``rng`` makes the
+    navigation and wiping experts vary per episode (navigation: margins and action noise, see
+    ``NavigationExpert``; wiping: force and touch-down point, ``DEMO_WIPING_RANGES``), as the
+    shipped demonstrations do; the peg expert ignores it.
     """
     if task in ("navigation-gt1", "navigation-gt2"):
         return NavigationExpert(rng=rng, norm=DEMO_NORM)
     if task == "wiping":
-        return WipingExpert()
+        return WipingExpert(rng=rng)
     if task == "peg":
         from .peg_expert import PegExpert
         return PegExpert()
