@@ -62,6 +62,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 from _ilcl import cell as md_cell
 from _ilcl import commit, load_results, results_files
+from table1 import PAPER
 from tqdm.auto import tqdm
 
 from ilcl_lite.configs import flat_sets, make_config, merge
@@ -81,6 +82,8 @@ WRITES: list[str] = ["benchmarks/results/settings.md", "benchmarks/results/setti
 SEEDS = [0, 1]
 REW_MIN = 0.8
 """The issue's REW floor of the chosen defaults."""
+PER_TASK_REW_SLACK = 0.1
+""":func:`chosen_per_task`'s REW bound: the paper's Table I REW of the task minus this."""
 BUDGETS = {
     "reduced": ("paper", {"rounds": 3, "crl": {"total_steps": 30_000},
                           "reward_only_steps": 15_000, "n_eval": 300}),
@@ -265,9 +268,9 @@ def run_cell(variant: str, task: str, budget: str, runs: str, threads: int | Non
 
 
 # ---------------------------------------------------------------------------------------------
-def _score(cells: dict, variant: str, tasks: list[str]) -> dict | None:
+def _score(cells: dict, variant: str, tasks: list[str], rew_min: float = REW_MIN) -> dict | None:
     """A variant's ``{"vr", "rew"}`` (means over the tasks it ran on), ``"ok"`` (it ran on every
-    task, each with REW >= REW_MIN) and ``"cannot_run"`` ("task: reason; ..." or None), or None
+    task, each with REW >= ``rew_min``) and ``"cannot_run"`` ("task: reason; ..." or None), or None
     when one of its cells is missing."""
     got = {t: cells.get("/".join(runs_of(variant, t))) for t in tasks}
     if any(c is None for c in got.values()):
@@ -278,11 +281,12 @@ def _score(cells: dict, variant: str, tasks: list[str]) -> dict | None:
     rew = [c["selected_mean"]["rew"] for c in ran]
     return {"vr": float(np.mean(vr)) if ran else None,
             "rew": float(np.mean(rew)) if ran else None,
-            "ok": not cannot and min(rew) >= REW_MIN, "cannot_run": cannot or None}
+            "ok": not cannot and min(rew) >= rew_min, "cannot_run": cannot or None}
 
 
-def chosen_defaults(cells: dict, tasks: list[str]) -> list[dict]:
-    """Per setting, the issue's rule over its values (the baseline and its variants):
+def chosen_defaults(cells: dict, tasks: list[str], rew_min: float = REW_MIN) -> list[dict]:
+    """Per setting, the issue's rule over its values (the baseline and its variants), REW
+    bound ``rew_min``:
     ``{"setting", "values": [{"variant", "value", "vr", "rew", "ok", "cannot_run"}], "chosen",
     "rule"}``; ``chosen`` is None (``rule`` says why) while a cell is missing.  A value that
     cannot run on some task (its cell records why) is never chosen.  ``cells``: "variant/task"
@@ -292,7 +296,7 @@ def chosen_defaults(cells: dict, tasks: list[str]) -> list[dict]:
         names = [BASELINE] + [v.name for v in VARIANTS if v.setting == setting]
         values, missing = [], False
         for n in names:
-            s = _score(cells, n, tasks)
+            s = _score(cells, n, tasks, rew_min)
             missing |= s is None
             value = BASELINE_VALUE[setting] if n == BASELINE else BY_NAME[n].value
             values.append({"variant": n, "value": value,
@@ -303,15 +307,22 @@ def chosen_defaults(cells: dict, tasks: list[str]) -> list[dict]:
         elif any(v["ok"] for v in values):
             ok = [v for v in values if v["ok"]]
             chosen = min(ok, key=lambda v: (v["vr"], -v["rew"], v["variant"] != BASELINE))
-            chosen, rule = chosen["variant"], f"lowest mean VR among REW >= {REW_MIN} on every task"
+            chosen, rule = chosen["variant"], f"lowest mean VR among REW >= {rew_min:g} on every task"
         elif runnable:
             best = max(runnable, key=lambda v: (v["rew"], -v["vr"], v["variant"] == BASELINE))
-            chosen, rule = best["variant"], f"no value has REW >= {REW_MIN} on every task: " \
+            chosen, rule = best["variant"], f"no value has REW >= {rew_min:g} on every task: " \
                                             f"highest mean REW"
         else:
             chosen, rule = None, "no value runs on every task"
         out.append({"setting": setting, "values": values, "chosen": chosen, "rule": rule})
     return out
+
+
+def chosen_per_task(cells: dict, tasks: list[str]) -> dict[str, list[dict]]:
+    """The rule of :func:`chosen_defaults` on each task alone, with that task's REW bound of
+    the issue's acceptance for Eq. (13) (the paper's Table I REW minus 0.1, ``table1.PAPER``)
+    instead of 0.8 on every task: task -> ``chosen_defaults(cells, [task], rew_min)``."""
+    return {t: chosen_defaults(cells, [t], PAPER[t]["rew"] - PER_TASK_REW_SLACK) for t in tasks}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -487,13 +498,31 @@ def render(data: dict, tasks_rule: list[str]) -> str:
             lines.append(f"| {d['setting']} | {v['value']} ({v['variant']}) | {_f(v['vr'])} | "
                          f"{_f(v['rew'], 3)} | {ok} | {mark} |")
         lines.append(f"| | *{d['rule']}* | | | | |")
+    lines += ["", "## Chosen per task", "",
+              f"Computed by `chosen_per_task`: the same rule on each task alone, with the REW bound "
+              f"of the issue's Eq. (13) acceptance on that task (the paper's Table I REW minus "
+              f"{PER_TASK_REW_SLACK}) instead of {REW_MIN} on every task. Two seeds per cell at the "
+              f"reduced budget: read a choice as a candidate to measure at the paper budget, not "
+              f"as settled. Only the settings whose choice differs from the baseline are listed.",
+              "", "| task | REW bound | setting | chosen | VR % | REW | baseline VR % | "
+              "baseline REW | rule |", "|---|---:|---|---|---:|---:|---:|---:|---|"]
+    for task, decided in chosen_per_task(cells, tasks_rule).items():
+        for d in decided:
+            if d["chosen"] in (None, BASELINE):
+                continue
+            got = {v["variant"]: v for v in d["values"]}
+            c, b = got[d["chosen"]], got[BASELINE]
+            lines.append(f"| {task} | {PAPER[task]['rew'] - PER_TASK_REW_SLACK:.2f} | "
+                         f"{d['setting']} | {c['value']} ({d['chosen']}) | {_f(c['vr'])} | "
+                         f"{_f(c['rew'], 3)} | {_f(b['vr'])} | {_f(b['rew'], 3)} | {d['rule']} |")
     return "\n".join(lines) + "\n"
 
 
 def write(data: dict, tasks_rule: list[str]) -> None:
     json_path, md_path = paths(data["budget"])
     data.update(commit=commit(), written=f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC",
-                chosen=chosen_defaults(data["cells"], tasks_rule))
+                chosen=chosen_defaults(data["cells"], tasks_rule),
+                chosen_per_task=chosen_per_task(data["cells"], tasks_rule))
     RESULTS.mkdir(parents=True, exist_ok=True)
     json_path.write_text(json.dumps(data, indent=1, default=_jsonable) + "\n")
     md_path.write_text(render(data, tasks_rule))

@@ -93,6 +93,26 @@ def test_chosen_defaults_lowest_mean_vr_among_the_values_with_rew_on_every_task(
     assert d["wiping mining-step cap"]["values"][1]["vr"] == 15.0
 
 
+def test_chosen_per_task_uses_each_tasks_own_rew_bound(settings):
+    bound = settings.PAPER["navigation-gt2"]["rew"] - settings.PER_TASK_REW_SLACK   # 0.59
+    cells = {"baseline/navigation-gt1": _cell(20.0, 0.9), "baseline/navigation-gt2": _cell(90.0, 0.9),
+             "smallest/navigation-gt1": _cell(25.0, 0.9),
+             "smallest/navigation-gt2": _cell(50.0, bound + 0.01),
+             "zeta0.003/navigation-gt1": _cell(10.0, 0.9),
+             "zeta0.003/navigation-gt2": _cell(40.0, bound - 0.01)}
+    tasks = ["navigation-gt1", "navigation-gt2"]
+    got = {t: {d["setting"]: d for d in ds}
+           for t, ds in settings.chosen_per_task(cells, tasks).items()}
+    assert got["navigation-gt2"]["mining returns"]["chosen"] == "smallest"   # REW 0.6 < 0.8
+    assert got["navigation-gt1"]["mining returns"]["chosen"] == "baseline"
+    assert got["navigation-gt2"]["zeta of Eq. (9)"]["chosen"] == "baseline"  # below 0.59
+    assert got["navigation-gt1"]["zeta of Eq. (9)"]["chosen"] == "zeta0.003"
+    assert "REW >= 0.59" in got["navigation-gt2"]["zeta of Eq. (9)"]["rule"]
+    # over both tasks at 0.8 smallest fails the REW floor on GT2
+    both = {d["setting"]: d for d in settings.chosen_defaults(cells, tasks)}
+    assert both["mining returns"]["chosen"] == "baseline"
+
+
 def _fake_result(seed, formula="pB_dist > 0.25 U pG_dist < 0.08", vr=10.0):
     h = [{"round": k, "formula": f, "formula_unicode": f, "fitness": fit, "VR": v, "REW": 0.9,
           "TR": 0.01, "n": 50, "action_error": 0.1, "seconds": 2.0}
