@@ -454,8 +454,14 @@ def render(data: dict, tasks_rule: list[str]) -> str:
                   f"{ORACLE_LABEL}: the lowest-VR round over both seeds (reads GT); Eq. (6) "
                   f"fitness of rounds 1.. per seed; ILCL min: the rounds' recorded seconds summed "
                   f"over seeds; wall min: the call that finished the cell (short when it resumed "
-                  f"finished rounds).", "",
-                  "| variant | Eq. (13) formula per seed | VR % | REW | TR | "
+                  f"finished rounds).", ""]
+        stale = sorted({c["demos"] for _, c in rows if c and c.get("demos") != demos_of(task)})
+        if stale:
+            lines += [f"*These cells were learned on earlier demonstrations of {task} (fingerprint "
+                      f"{', '.join(stale)}; today's are {demos_of(task)}): their numbers stand for "
+                      f"those, and `--tasks {task}` would run them again (Upsilon per task as "
+                      f"each cell's `config` records it).*", ""]
+        lines += ["| variant | Eq. (13) formula per seed | VR % | REW | TR | "
                   f"{ORACLE_LABEL} | VR % | REW | fitness per round | ILCL min | wall min |",
                   "|---|---|---:|---:|---:|---|---:|---:|---|---:|---:|"]
         for name, c in rows:
@@ -522,7 +528,8 @@ def write(data: dict, tasks_rule: list[str]) -> None:
     json_path, md_path = paths(data["budget"])
     data.update(commit=commit(), written=f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC",
                 chosen=chosen_defaults(data["cells"], tasks_rule),
-                chosen_per_task=chosen_per_task(data["cells"], tasks_rule))
+                chosen_per_task={t: {d["setting"]: d["chosen"] for d in ds} for t, ds in
+                                 chosen_per_task(data["cells"], tasks_rule).items()})
     RESULTS.mkdir(parents=True, exist_ok=True)
     json_path.write_text(json.dumps(data, indent=1, default=_jsonable) + "\n")
     md_path.write_text(render(data, tasks_rule))
