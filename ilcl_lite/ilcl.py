@@ -76,6 +76,14 @@ Choices the paper leaves open, pinned here:
   4e-3 reaches VR 34.2% / REW 0.562 at 20k steps and collapses to 85.8% / 0.097 at 60k, while
   1e-3 holds 1.5% / 0.917, 0.8% / 0.982 and 0.5% / 0.974 at 20k, 40k and 60k
   (``crl_wiping_hidden-128*.md``).  On Navigation-GT1 1e-3 learns slower, so the default stays.
+  On Navigation-GT2 and wiping mining returns the Eq. (6) maximiser, the smallest tree of
+  highest fitness (``mining.returns="smallest"``), not the Eq. (9) winner: the settings sweep's
+  rule applied to each task alone (``benchmarks/results/settings.md``, "Chosen per task": the
+  lowest Eq. (13)-selected VR with REW at least the paper's minus 0.1) picks it on both, the
+  largest drop of any setting there (GT2 98.8% -> 55.2%, wiping 100% -> 51.0%, 2 seeds at the
+  reduced budget).  On GT2 Eq. (9)'s size penalty is what keeps GT's three visits from being
+  returned (``diagnostics/results/size_tradeoff_navigation-gt2.md``); the GA still ranks its
+  population by Eq. (9).
 - Number of rounds N: 5 at the ``paper`` budget (the paper does not give it); 2 at ``quick``;
   ``learn(rounds=)`` / ``--rounds`` sets it, and ``resume`` continues a finished run for more.
 - Eq. (13) uses ``select_samples`` sampled actions per expert state (fixed torch seed); the
@@ -130,8 +138,10 @@ TASK_MINING_CAPS = {"wiping": 4}
 ``min(mining.max_generations, cap)`` while ``ILCLConfig.task_mining_cap`` is on."""
 CRL_HIDDEN = 128
 """Width of the game's Logic-CRL networks (the settings sweep's pick; see above)."""
-TASK_DEFAULTS = {"wiping": {"crl": {"actor_lr": 1e-3, "critic_lr": 1e-3},
-                            "transfer_crl": {"actor_lr": 1e-3, "critic_lr": 1e-3}}}
+TASK_DEFAULTS = {"navigation-gt2": {"mining": {"returns": "smallest"}},
+                 "wiping": {"crl": {"actor_lr": 1e-3, "critic_lr": 1e-3},
+                            "transfer_crl": {"actor_lr": 1e-3, "critic_lr": 1e-3},
+                            "mining": {"returns": "smallest"}}}
 """Per-task overrides between the budget preset and the caller's config (see above)."""
 LEARNER_ENVS = 10
 """Envs the learner set is sampled in (``Policy.sample(num_envs=)``; :func:`expert_returns`)."""

@@ -215,8 +215,8 @@ def test_a_pack_checks_the_paper_budget_of_its_own_task():
     gt1 = course._paper_config_json("navigation-gt1")
     wiping = course._paper_config_json("wiping")
     assert sorted(course._differences(wiping, gt1)) == [
-        "crl.actor_lr", "crl.critic_lr", "mining.max_generations", "transfer_crl.actor_lr",
-        "transfer_crl.critic_lr"]
+        "crl.actor_lr", "crl.critic_lr", "mining.max_generations", "mining.returns",
+        "transfer_crl.actor_lr", "transfer_crl.critic_lr"]
     assert wiping["mining"]["max_generations"] == 4 and wiping["crl"]["actor_lr"] == 1e-3
 
 

@@ -154,11 +154,15 @@ def test_task_defaults_and_the_papers_mining_cap_on_wiping():
     wiping = ilcl._config(None, "paper", "ilcl", "wiping")
     assert wiping.mining.max_generations == 4                       # the paper's cap
     assert wiping.crl.actor_lr == wiping.transfer_crl.critic_lr == 1e-3
-    assert wiping == replace(paper, mining=replace(paper.mining, max_generations=4),
+    assert paper.mining.returns == "regularized" and wiping.mining.returns == "smallest"
+    assert wiping == replace(paper, mining=replace(paper.mining, max_generations=4,
+                                                   returns="smallest"),
                              crl=replace(paper.crl, actor_lr=1e-3, critic_lr=1e-3),
                              transfer_crl=replace(paper.transfer_crl, actor_lr=1e-3,
                                                   critic_lr=1e-3))
     assert ilcl._config(None, "paper", "ilcl", "peg") == paper       # no task defaults
+    assert ilcl._config(None, "paper", "ilcl", "navigation-gt2") == replace(
+        paper, mining=replace(paper.mining, returns="smallest"))
     # the caller's overrides win over the task's; the cap is one field away
     mine = ilcl._config({"crl": {"actor_lr": 4e-3}, "task_mining_cap": False}, "paper",
                         "ilcl", "wiping")
