@@ -133,7 +133,7 @@ def task_entry(task: str, records: list[dict]) -> dict:
             r["red_after_green"] = rejects_red_after_green(r["selected"]["formula"], task)
     oracle = oracle_of(records)
     return {"gt": get_task(task).gt_constraint, "paper": PAPER[task], "seeds": records,
-            "oracle": oracle, "wall_s": float(sum(r["wall_s"] for r in records)),
+            "demos": load_demos(get_task(task).name).fingerprint(), "oracle": oracle, "wall_s": float(sum(r["wall_s"] for r in records)),
             "acceptance": [{"target": t, "met": bool(m)}
                            for t, m in acceptance(task, records, oracle)]}
 
@@ -175,8 +175,13 @@ def render(data: dict, command: str, keep: str = "") -> str:
                   f"{', '.join(str(r['seed']) for r in recs)}; train scores on "
                   f"{recs[0]['selected']['train']['n']} deterministic episodes per round; "
                   f"{len(recs[0]['test_per_env'])} test environments of "
-                  f"{recs[0]['selected']['test']['n']} episodes in all.", "",
-                  "| row | constraint | VR % | REW | TR | test VR % | test REW |",
+                  f"{recs[0]['selected']['test']['n']} episodes in all.", ""]
+        today = load_demos(get_task(task).name).fingerprint()
+        if entry.get("demos", today) != today:
+            lines += [f"*These runs were learned on earlier demonstrations of {task} (fingerprint "
+                      f"{entry['demos']}; today's are {today}): the numbers below stand for "
+                      f"those.*", ""]
+        lines += ["| row | constraint | VR % | REW | TR | test VR % | test REW |",
                   "|---|---|---:|---:|---:|---:|---:|",
                   _metric_row("paper (Table I)", cell(paper_f),
                               {k: f"{p[k]:g}" for k in ("vr", "rew", "tr")}),

@@ -92,6 +92,11 @@ def test_the_table_puts_the_paper_beside_ours_and_keeps_the_closing_note(table1,
     (tmp_path / "table1.md").write_text(md + "\n## Closing note\n\nGT1 misses test VR: ...\n")
     table1.write(data, "paper", "python benchmarks/table1.py")
     assert (tmp_path / "table1.md").read_text().endswith("GT1 misses test VR: ...\n")
+    assert s["demos"] == load_demos(GT1.name).fingerprint() and "earlier demonstr" not in md
+    data["tasks"][GT1.name]["demos"] = "0" * 16                 # learned on other demos
+    table1.write(data, "paper", "python benchmarks/table1.py")
+    assert ("*These runs were learned on earlier demonstrations of navigation-gt1 (fingerprint "
+            + "0" * 16) in (tmp_path / "table1.md").read_text()
 
 
 def test_run_folders_are_the_study_cells_and_must_be_seed_siblings(load_benchmark, tmp_path):
