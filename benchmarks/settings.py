@@ -306,8 +306,9 @@ def chosen_defaults(cells: dict, tasks: list[str], rew_min: float = REW_MIN) -> 
             chosen, rule = None, "undecided: cells missing"
         elif any(v["ok"] for v in values):
             ok = [v for v in values if v["ok"]]
-            chosen = min(ok, key=lambda v: (v["vr"], -v["rew"], v["variant"] != BASELINE))
-            chosen, rule = chosen["variant"], f"lowest mean VR among REW >= {rew_min:g} on every task"
+            chosen = min(ok, key=lambda v: (v["vr"], -v["rew"],
+                                            v["variant"] != BASELINE))["variant"]
+            rule = f"lowest mean VR among REW >= {rew_min:g} on every task"
         elif runnable:
             best = max(runnable, key=lambda v: (v["rew"], -v["vr"], v["variant"] == BASELINE))
             chosen, rule = best["variant"], f"no value has REW >= {rew_min:g} on every task: " \
@@ -505,11 +506,12 @@ def render(data: dict, tasks_rule: list[str]) -> str:
                          f"{_f(v['rew'], 3)} | {ok} | {mark} |")
         lines.append(f"| | *{d['rule']}* | | | | |")
     lines += ["", "## Chosen per task", "",
-              f"Computed by `chosen_per_task`: the same rule on each task alone, with the REW bound "
-              f"of the issue's Eq. (13) acceptance on that task (the paper's Table I REW minus "
-              f"{PER_TASK_REW_SLACK}) instead of {REW_MIN} on every task. Two seeds per cell at the "
-              f"reduced budget: read a choice as a candidate to measure at the paper budget, not "
-              f"as settled. Only the settings whose choice differs from the baseline are listed.",
+              f"Computed by `chosen_per_task`: the same rule on each task alone, with the REW "
+              f"bound of the issue's Eq. (13) acceptance on that task (the paper's Table I REW "
+              f"minus {PER_TASK_REW_SLACK}) instead of {REW_MIN} on every task. Two seeds per cell "
+              f"at the reduced budget: read a choice as a candidate to measure at the paper "
+              f"budget, not as settled. Only the settings whose choice differs from the baseline "
+              f"are listed.",
               "", "| task | REW bound | setting | chosen | VR % | REW | baseline VR % | "
               "baseline REW | rule |", "|---|---:|---|---|---:|---:|---:|---:|---|"]
     for task, decided in chosen_per_task(cells, tasks_rule).items():

@@ -133,7 +133,8 @@ def task_entry(task: str, records: list[dict]) -> dict:
             r["red_after_green"] = rejects_red_after_green(r["selected"]["formula"], task)
     oracle = oracle_of(records)
     return {"gt": get_task(task).gt_constraint, "paper": PAPER[task], "seeds": records,
-            "demos": load_demos(get_task(task).name).fingerprint(), "oracle": oracle, "wall_s": float(sum(r["wall_s"] for r in records)),
+            "demos": load_demos(get_task(task).name).fingerprint(), "oracle": oracle,
+            "wall_s": float(sum(r["wall_s"] for r in records)),
             "acceptance": [{"target": t, "met": bool(m)}
                            for t, m in acceptance(task, records, oracle)]}
 
@@ -228,6 +229,19 @@ def write(data: dict, budget: str, command: str) -> None:
     md_path.write_text(render(data, command, keep))
 
 
+def render_only(budget: str, runs: Path) -> None:
+    """``--render``: table1.md again from table1.json, keeping the json's command; entries
+    written before they recorded ``demos`` take it from their first seed's ``run.json``."""
+    json_path, md_path = paths(budget)
+    data = load(json_path, budget)
+    for task, entry in data["tasks"].items():
+        held = cell_folder(runs, task, "ilcl", entry["seeds"][0]["seed"]) / "run.json"
+        if "demos" not in entry and held.is_file():
+            entry["demos"] = json.loads(held.read_text())["demos"]
+    write(data, budget, data["command"])
+    print(f"wrote {md_path} and {json_path}")
+
+
 def _jsonable(x):
     if isinstance(x, (np.floating, np.integer)):
         return x.item()
@@ -246,7 +260,16 @@ def main(argv=None) -> None:
                     help="tasks run at a time (each one process, its seeds in lockstep)")
     ap.add_argument("--runs", help="the study's --out: run folders <runs>/<task>/ilcl/<seed> "
                     "(default: the study's, runs/study or runs/quick/study)")
+    ap.add_argument("--render", action="store_true",
+                    help="run nothing: rewrite table1.md from table1.json (an entry without its "
+                    "demonstrations' fingerprint gets it from its run folders' run.json)")
     args = ap.parse_args(argv)
+    if args.render:
+        if not paths(args.budget)[0].exists():
+            ap.error(f"--render: no {paths(args.budget)[0].name} to render; run the tasks "
+                     f"first (--tasks)")
+        return render_only(args.budget, Path(args.runs) if args.runs
+                           else default_study_out(args.budget))
     tasks = list(TASKS) if args.tasks == ["all"] else args.tasks
     for t in tasks:
         if t not in TASKS:

@@ -95,7 +95,8 @@ def test_chosen_defaults_lowest_mean_vr_among_the_values_with_rew_on_every_task(
 
 def test_chosen_per_task_uses_each_tasks_own_rew_bound(settings):
     bound = settings.PAPER["navigation-gt2"]["rew"] - settings.PER_TASK_REW_SLACK   # 0.59
-    cells = {"baseline/navigation-gt1": _cell(20.0, 0.9), "baseline/navigation-gt2": _cell(90.0, 0.9),
+    cells = {"baseline/navigation-gt1": _cell(20.0, 0.9),
+             "baseline/navigation-gt2": _cell(90.0, 0.9),
              "smallest/navigation-gt1": _cell(25.0, 0.9),
              "smallest/navigation-gt2": _cell(50.0, bound + 0.01),
              "zeta0.003/navigation-gt1": _cell(10.0, 0.9),

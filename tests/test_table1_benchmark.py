@@ -99,6 +99,29 @@ def test_the_table_puts_the_paper_beside_ours_and_keeps_the_closing_note(table1,
             + "0" * 16) in (tmp_path / "table1.md").read_text()
 
 
+def test_render_rewrites_the_table_from_the_json_and_fills_in_the_demos(table1, tmp_path,
+                                                                        monkeypatch, capsys):
+    from ilcl_lite.study import cell_folder
+
+    monkeypatch.setattr(table1, "RESULTS", tmp_path)
+    with pytest.raises(SystemExit) as e:
+        table1.main(["--render", "--runs", str(tmp_path / "runs")])
+    assert e.value.code == 2 and "--render: no table1.json to render" in capsys.readouterr().err
+    entry = table1.task_entry(GT1.name, [record(3, 4.0, 0.9, "G pR_dist > 0.2")])
+    del entry["demos"]                                          # written before the field
+    data = {"budget": "paper", "tasks": {GT1.name: entry}}
+    table1.write(data, "paper", "python benchmarks/table1.py --tasks navigation-gt1")
+    folder = cell_folder(tmp_path / "runs", GT1.name, "ilcl", 3)
+    folder.mkdir(parents=True)
+    (folder / "run.json").write_text(json.dumps({"demos": "f" * 16}))
+    table1.main(["--render", "--runs", str(tmp_path / "runs")])
+    md = (tmp_path / "table1.md").read_text()
+    assert "Written by `python benchmarks/table1.py --tasks navigation-gt1` at" in md
+    assert "earlier demonstrations of navigation-gt1 (fingerprint " + "f" * 16 in md
+    assert json.loads((tmp_path / "table1.json").read_text())["tasks"][GT1.name]["demos"] \
+        == "f" * 16
+
+
 def test_run_folders_are_the_study_cells_and_must_be_seed_siblings(load_benchmark, tmp_path):
     from ilcl_lite.study import cell_folder
 
