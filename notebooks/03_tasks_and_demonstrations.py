@@ -150,9 +150,12 @@ plt.show()
 # A roller pushed by force commands under gravity (m = 1 kg, g = 1 m/s², so resting on the
 # ground presses with 1 N — below the 1.6 N the GT asks for). The expert flies down to a point
 # just past A without contact ($f_c = 0$ exactly in free flight), presses until $f_c > 1.6$ while
-# still within 0.1 of A, then rolls to B's window at up to 1.2 m/s pressing with 1.75 N (the
-# reward's $-0.2 f_c^2$ pays for a force just above GT's) and keeps wiping there to the end — the
-# `G` in Table I's formula runs to the end of the trace. The unconstrained rollout lands below
+# still within 0.1 of A, then rolls to B's window at up to 1.2 m/s pressing with about 1.75 N
+# (the reward's $-0.2 f_c^2$ pays for a force just above GT's) and keeps wiping there to the end —
+# the `G` in Table I's formula runs to the end of the trace. Like a human demonstrator it varies
+# from episode to episode: each demonstration draws its force from $U(1.68, 1.82)$ N and its
+# touch-down point (`DEMO_WIPING_RANGES`), so no demonstration style is shared to the last
+# digit. The unconstrained rollout lands below
 # where it starts and rolls to B: contact before A violates the until.
 
 # %%

@@ -70,8 +70,11 @@ pressing at B).
 
 The demonstrating wiping expert (``make_expert("wiping", rng)``, what ``data/`` holds) varies
 per episode like the navigation one: at every reset it draws the wiping force ``f_target`` from
-``U(1.68, 1.82)`` and the touch-down point ``land_offset`` from ``U(0.02, 0.06)``
-(``DEMO_WIPING_RANGES``, both centred on the nominal settings).  With the nominal settings every
+``U(1.68, 1.82)`` and the touch-down point ``land_offset`` from ``U(0.035, 0.045)``
+(``DEMO_WIPING_RANGES``, both centred on the nominal settings; the touch-down range is narrow
+because a touch-down further from A's centre leaves the window before the force settles: with
+``U(0.02, 0.06)`` the demonstrations' GT robustness fell to 0.006, with this range it stays
+above 0.02, the nominal expert's margin).  With the nominal settings every
 demonstration ended holding ``f_c = 1.7500`` to four decimals, and at expert margin 0
 GA-TL-Mining separated the learners by a 0.001-wide force band around it
 (``□◇(f_c < 1.75 ∧ f_c > 1.749)``) that no policy holds, so Logic-CRL found no satisfying
@@ -106,7 +109,7 @@ DEMO_ACTION_NOISE = 0.005
 """Std of the demonstrating navigation expert's action noise (``V_MAX`` = 0.15)."""
 DEMO_NORM = "chebyshev"
 """Path length the demonstrating navigation expert minimises: the box-speed planner."""
-DEMO_WIPING_RANGES = {"f_target": (1.68, 1.82), "land_offset": (0.02, 0.06)}
+DEMO_WIPING_RANGES = {"f_target": (1.68, 1.82), "land_offset": (0.035, 0.045)}
 """Settings of the demonstrating wiping expert drawn per episode, ``U(low, high)`` each."""
 
 
