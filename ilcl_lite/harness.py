@@ -374,11 +374,19 @@ def score_transfer(train_fresh: Callable[[dict, int], Any], task: str | TaskSpec
     return {"per_env": per_env, "mean": mean_metrics(list(per_env.values()))}
 
 
+TRANSFER_ENSEMBLE = 10
+"""Most (run, test environment) pairs :func:`score_transfers` trains as one ensemble: a killed
+transfer loses at most one ensemble's training (an ensemble is scored and kept before the next
+starts), at a small cost in speed (a batched update over 10 members costs little more per
+member than over 30)."""
+
+
 def score_transfers(train_members: Callable[[list[tuple[int, dict, int]]], list],
                     task: str | TaskSpec, runs, split: str = "test",
-                    variants: int | list[int] | None = None, n: int = 100) -> list[dict]:
-    """:func:`score_transfer` of several runs with every (run, test environment) pair trained
-    in one call, as the members of one ensemble.
+                    variants: int | list[int] | None = None, n: int = 100,
+                    ensemble: int = TRANSFER_ENSEMBLE) -> list[dict]:
+    """:func:`score_transfer` of several runs with the (run, test environment) pairs trained
+    as the members of ensembles of at most ``ensemble`` pairs, one call each.
 
     ``runs``: ``(seed, out_dir or None)`` per run; ``train_members(members) -> policies``, one
     per member ``(run index, env_kwargs, seed)``.  The pairs a run folder already holds a record
@@ -387,6 +395,8 @@ def score_transfers(train_members: Callable[[list[tuple[int, dict, int]]], list]
     ensemble's training time over its members plus its own scoring, ``ensemble`` the number of
     members.  Returns one ``{"per_env", "mean"}`` per run.
     """
+    if int(ensemble) < 1:
+        raise ValueError(f"score_transfers: ensemble must be >= 1 pair, got {ensemble}")
     spec = get_task(task)
     chosen = _chosen_variants(spec, variants)
     runs = [(int(seed), out) for seed, out in runs]
@@ -399,21 +409,22 @@ def score_transfers(train_members: Callable[[list[tuple[int, dict, int]]], list]
                 todo.append((i, v))
             else:
                 per_env[i][v] = record[0]
-    if todo:
+    for start in range(0, len(todo), int(ensemble)):
+        members = todo[start:start + int(ensemble)]
         t0 = time.perf_counter()
         policies = list(train_members([(i, {"split": split, "variant": v},
-                                        transfer_seed(runs[i][0], v)) for i, v in todo]))
-        if len(policies) != len(todo):
+                                        transfer_seed(runs[i][0], v)) for i, v in members]))
+        if len(policies) != len(members):
             raise ValueError(f"train_members returned {len(policies)} policies for "
-                             f"{len(todo)} members")
-        share = (time.perf_counter() - t0) / len(todo)
-        for (i, v), policy in zip(todo, policies):
+                             f"{len(members)} members")
+        share = (time.perf_counter() - t0) / len(members)
+        for (i, v), policy in zip(members, policies):
             t1 = time.perf_counter()
             per_env[i][v] = score(policy, spec, split=split, variant=v, n=n)
             seed, out = runs[i]
             if out is not None:
                 _keep_record(out, split, v, policy, per_env[i][v], seed,
-                             share + time.perf_counter() - t1, ensemble=len(todo))
+                             share + time.perf_counter() - t1, ensemble=len(members))
     return [{"per_env": {v: per[v] for v in chosen},
              "mean": mean_metrics([per[v] for v in chosen])} for per in per_env]
 

@@ -272,8 +272,8 @@ class ILCLResult(MethodResult):
     def transfer(self, split: str = "test", variants=None, n: int | None = None,
                  progress: bool = True, out_dir=None) -> dict:
         """Fresh Logic-CRL policies under the selected constraint in the test environments
-        (default: the config's ``transfer_variants`` and ``n_transfer_eval``), trained as one
-        ensemble (a member per environment) and scored there (``out_dir``: keep/resume per
+        (default: the config's ``transfer_variants`` and ``n_transfer_eval``), trained as
+        ensembles (a member per environment) and scored there (``out_dir``: keep/resume per
         environment, ``harness.score_transfers``)."""
         return transfer([self], split=split, variants=variants, n=n, progress=progress,
                         out_dir=[out_dir])[0]
@@ -868,9 +868,10 @@ def transfer(result, task: str | TaskSpec | None = None, split: str = "test",
     ``task`` (default: the task it was learned on), scored against GT there.
 
     ``result``: an ``ILCLResult`` or a list of them (the seeds of a lockstep ``learn``, one
-    task and one ``transfer_crl``); every (seed, test environment) pair is a member of one
-    Logic-CRL ensemble (its seed's selected formula, that environment, seed ``seed + 1000 (v +
-    1)``).  ``out_dir``: a folder (a list of folders, one per result) to keep and resume the
+    task and one ``transfer_crl``); every (seed, test environment) pair is a member of a
+    Logic-CRL ensemble of at most ``harness.TRANSFER_ENSEMBLE`` pairs (its seed's selected
+    formula, that environment, seed ``seed + 1000 (v + 1)``), each ensemble kept before the
+    next trains.  ``out_dir``: a folder (a list of folders, one per result) to keep and resume the
     pairs in; ``variants`` / ``n``: default the config's ``transfer_variants`` and
     ``n_transfer_eval``.  Returns (and stores as ``result.transfer_result``) ``{"per_env":
     {variant: Metrics}, "mean": Metrics}``, a list of them for a list of results.

@@ -143,6 +143,32 @@ def test_transfers_of_several_runs_train_every_pair_in_one_call_and_resume(tmp_p
     assert single == first[1]                       # the records of one path serve the other
 
 
+def test_transfers_train_in_ensembles_of_at_most_the_given_size_each_kept_before_the_next(
+        tmp_path):
+    policy, calls, kill_at = ScriptedPolicy(), [], [2]      # killed in the second ensemble
+
+    def train_members(members):
+        calls.append([(i, kw["variant"]) for i, kw, _ in members])
+        if len(calls) == kill_at[0]:
+            raise KeyboardInterrupt
+        return [policy] * len(members)
+
+    runs = [(7, tmp_path / "7"), (8, tmp_path / "8")]
+    with pytest.raises(KeyboardInterrupt):
+        score_transfers(train_members, TASK, runs, variants=[0, 1, 3], n=5, ensemble=4)
+    assert calls == [[(0, 0), (0, 1), (0, 3), (1, 0)], [(1, 1), (1, 3)]]
+    kept = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.glob("*/transfer/*.json"))
+    assert kept == ["7/transfer/test_0.json", "7/transfer/test_1.json", "7/transfer/test_3.json",
+                    "8/transfer/test_0.json"]               # the first ensemble survived
+    assert json.loads((tmp_path / "8" / "transfer" / "test_0.json").read_text())["ensemble"] == 4
+    calls.clear()
+    kill_at[0] = 0                                          # resumed, not killed
+    score_transfers(train_members, TASK, runs, variants=[0, 1, 3], n=5, ensemble=4)
+    assert calls == [[(1, 1), (1, 3)]]                      # only the lost pairs again
+    with pytest.raises(ValueError, match="ensemble must be >= 1 pair, got 0"):
+        score_transfers(train_members, TASK, runs, variants=[0], n=5, ensemble=0)
+
+
 def test_the_paper_budget_scores_1000_episodes_per_policy_for_every_method():
     """Section V-B: 10^3 trajectories from every policy, train and each test environment; the
     quick presets keep their small counts (CI)."""
