@@ -395,7 +395,8 @@ def score_transfers(train_members: Callable[[list[tuple[int, dict, int]]], list]
     ensemble's training time over its members plus its own scoring, ``ensemble`` the number of
     members.  Returns one ``{"per_env", "mean"}`` per run.
     """
-    if int(ensemble) < 1:
+    size = int(ensemble)
+    if size < 1:
         raise ValueError(f"score_transfers: ensemble must be >= 1 pair, got {ensemble}")
     spec = get_task(task)
     chosen = _chosen_variants(spec, variants)
@@ -409,8 +410,8 @@ def score_transfers(train_members: Callable[[list[tuple[int, dict, int]]], list]
                 todo.append((i, v))
             else:
                 per_env[i][v] = record[0]
-    for start in range(0, len(todo), int(ensemble)):
-        members = todo[start:start + int(ensemble)]
+    for start in range(0, len(todo), size):
+        members = todo[start:start + size]
         t0 = time.perf_counter()
         policies = list(train_members([(i, {"split": split, "variant": v},
                                         transfer_seed(runs[i][0], v)) for i, v in members]))

@@ -346,7 +346,7 @@ class WipingExpert:
     def __init__(self, skip_to_contact: bool = False,
                  rng: np.random.Generator | int | None = None,
                  ranges: dict[str, tuple[float, float]] | None = None, **settings):
-        ranges = dict(DEMO_WIPING_RANGES if ranges is None else ranges)
+        ranges = DEMO_WIPING_RANGES if ranges is None else ranges
         unknown = sorted((set(settings) | set(ranges)) - set(self.SETTINGS))
         if unknown:
             raise ValueError(f"unknown WipingExpert settings {unknown}; known: {self.SETTINGS}")
