@@ -64,6 +64,7 @@ import numpy as np  # noqa: E402
 from ilcl_lite.data import load_demos, load_unconstrained  # noqa: E402
 from ilcl_lite.envs import make_expert, make_unconstrained, rollout  # noqa: E402
 from ilcl_lite.envs import peg as P  # noqa: E402
+from ilcl_lite.envs.peg_expert import DEMO_PEG_RANGES  # noqa: E402
 from ilcl_lite.logic import prefix_robustness, pretty, robustness, robustness_trace  # noqa: E402
 from ilcl_lite.harness import lower_rewards  # noqa: E402
 from ilcl_lite.metrics import evaluate  # noqa: E402
@@ -202,7 +203,9 @@ feature_curves([demos.states[i]], [f"demo {i}"],
 plt.show()
 
 # %% [markdown]
-# The peg tilts to 37.5° during the approach; its corner touches the slot's bottom while it is
+# The peg tilts past 34.88° during the approach (how far is printed below: the demonstrating
+# expert draws its tilt per episode from `DEMO_PEG_RANGES`, so that no constant of the script
+# repeats in every demonstration for mining to pick up); its corner touches the slot's bottom while it is
 # still tilted (`d_hole_peg` drops to ~0). The `F`'s witness $t$ is not that touch but the first
 # tilted step from which both obligations hold, already within 7.2 mm of the hole (exercise 1
 # computes it). From the touch the expert pivots upright about the corner at 10° per step, the
@@ -215,6 +218,9 @@ rho_demo = robustness(phi, demos.states[i])
 jaw_margin = 0.0053 - demos.states[i, :, IDX["d_jaw_peg"]].max()
 print(f"demo {i}: robustness {rho_demo:+.4f} (in metres); the jaw atom's smallest margin over "
       f"the whole episode, 0.0053 - max d_jaw_peg = {jaw_margin:+.4f}")
+peaks = demos.states[:, :, IDX["pth"]].max(axis=1)
+print(f"peak tilt: demo {i} {peaks[i]:.1f} deg; over the {len(demos)} demonstrations "
+      f"{peaks.min():.1f} to {peaks.max():.1f} deg (DEMO_PEG_RANGES: {DEMO_PEG_RANGES})")
 assert 0 < rho_demo < 0.01                  # positive, and on the metre scale, not the degree one
 
 # %% [markdown]

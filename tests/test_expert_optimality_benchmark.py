@@ -87,9 +87,13 @@ def test_episodes_start_where_the_learner_samples_do(bench, task, shape):
 
     expert = bench.expert_class(task)()
     states, ret = bench.episodes(task, expert, 12)                 # 12 > 10 envs: resets go on
-    assert states.shape == shape and ret.shape == (12,)
-    np.testing.assert_array_equal(expert_returns(task, states[:, 0], seed=bench.EVAL_SEED,
-                                                 num_envs=bench.SAMPLER_ENVS), ret)
+    assert states.shape == shape and ret.shape == (12,) and np.all(np.isfinite(ret))
+    # expert_returns rebuilds each learner episode's initial state and raises if one differs
+    # (its expert is the demonstrating one, which varies per episode: its returns differ)
+    assert expert_returns(task, states[:, 0], seed=bench.EVAL_SEED,
+                          num_envs=bench.SAMPLER_ENVS).shape == (12,)
+    with pytest.raises(ValueError):
+        expert_returns(task, states[::-1, 0], seed=bench.EVAL_SEED, num_envs=bench.SAMPLER_ENVS)
 
 
 def test_coordinate_search_keeps_the_robustness_margin(bench, monkeypatch):

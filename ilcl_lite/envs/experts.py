@@ -98,6 +98,7 @@ import numpy as np
 from . import navigation as nav
 from . import wiping as wip
 from .planning import check_norm, path_length, resample_path, shortest_path
+from .scripted import ScriptedSettings
 
 __all__ = ["NavigationExpert", "NavigationGreedy", "WipingExpert", "WipingGreedy",
            "make_expert", "make_unconstrained", "rollout", "Trajectory", "DEMO_WIPING_RANGES"]
@@ -319,14 +320,15 @@ class NavigationGreedy:
         return self.step_towards(obs[:2], obs[2:4])
 
 
-class WipingExpert:
+class WipingExpert(ScriptedSettings):
     """The three-phase state machine described in the module docstring.
 
     Keyword arguments override the settings (the class attributes named in ``SETTINGS``);
     ``skip_to_contact`` lands straight below the start instead of at A (``WipingGreedy``).
     With ``rng`` the expert varies from episode to episode (the shipped demonstrations, see
     ``make_expert``): every ``reset`` draws the settings named in ``ranges`` (default
-    ``DEMO_WIPING_RANGES``) from ``U(low, high)``; without it every episode uses the settings.
+    ``DEMO_WIPING_RANGES``) from ``U(low, high)``; without it every episode uses the settings
+    (``ilcl_lite.envs.scripted``).
     """
 
     v_fly = 1.0           # flight speed limit per axis [m/s]
@@ -342,35 +344,23 @@ class WipingExpert:
     a_curved = 0.4        # braking cap on a curved ground [m/s^2]
     SETTINGS = ("v_fly", "a_fly", "v_land", "land_offset", "land_tol", "v_wipe", "a_wipe",
                 "stop_offset", "f_target", "curved_margin", "a_curved")
+    DEMO_RANGES = DEMO_WIPING_RANGES
 
     def __init__(self, skip_to_contact: bool = False,
                  rng: np.random.Generator | int | None = None,
                  ranges: dict[str, tuple[float, float]] | None = None, **settings):
-        ranges = DEMO_WIPING_RANGES if ranges is None else ranges
-        unknown = sorted((set(settings) | set(ranges)) - set(self.SETTINGS))
-        if unknown:
-            raise ValueError(f"unknown WipingExpert settings {unknown}; known: {self.SETTINGS}")
-        for name, value in settings.items():
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"WipingExpert {name} must be finite and >= 0, got {value}")
-            setattr(self, name, float(value))
-        for name, (lo, hi) in ranges.items():
-            if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo <= hi):
-                raise ValueError(f"WipingExpert range of {name} must satisfy 0 <= low <= high, "
-                                 f"got {(lo, hi)}")
+        super().__init__(rng=rng, ranges=ranges, **settings)
         self.skip_to_contact = skip_to_contact
-        self.rng = None if rng is None else np.random.default_rng(rng)
-        self.ranges = {name: (float(lo), float(hi)) for name, (lo, hi) in ranges.items()}
 
-    def settings(self) -> dict[str, float]:
-        """The current settings by name."""
-        return {name: float(getattr(self, name)) for name in self.SETTINGS}
+    def check(self, name: str, value) -> float:
+        value = float(value)
+        if not (np.isfinite(value) and value >= 0):
+            raise ValueError(f"WipingExpert {name} must be finite and >= 0, got {value}")
+        return value
 
     def reset(self, env) -> None:
+        self.draw_settings()
         e = env.unwrapped
-        if self.rng is not None:
-            for name, (lo, hi) in self.ranges.items():
-                setattr(self, name, float(self.rng.uniform(lo, hi)))
         # slow down on a curved (test) ground so that the centripetal term m v^2 kappa stays
         # below 0.3 N: kappa_max = A (2 pi f)^2 for y = A sin(2 pi f x)
         f = getattr(e, "frequency", 0.0) or 0.0
@@ -449,8 +439,8 @@ def make_expert(task: str, rng: np.random.Generator | int | None = None):
 
     The navigation expert is the box-speed planner (``norm=DEMO_NORM``); ``rng`` makes the
     navigation and wiping experts vary per episode (navigation: margins and action noise, see
-    ``NavigationExpert``; wiping: force and touch-down point, ``DEMO_WIPING_RANGES``), as the
-    shipped demonstrations do; the peg expert ignores it.
+    ``NavigationExpert``; wiping: force and touch-down point, ``DEMO_WIPING_RANGES``; peg:
+    tilt, press and hover, ``peg_expert.DEMO_PEG_RANGES``), as the shipped demonstrations do.
     """
     if task in ("navigation-gt1", "navigation-gt2"):
         return NavigationExpert(rng=rng, norm=DEMO_NORM)
@@ -458,7 +448,7 @@ def make_expert(task: str, rng: np.random.Generator | int | None = None):
         return WipingExpert(rng=rng)
     if task == "peg":
         from .peg_expert import PegExpert
-        return PegExpert()
+        return PegExpert(rng=rng)
     raise ValueError(f"no scripted expert for task {task!r} "
                      "(known: navigation-gt1, navigation-gt2, wiping, peg)")
 

@@ -33,6 +33,17 @@ clears the slot's left rim by 2.7 mm and its right corner lies inside the slot; 
 spans ``x in [0, 4]`` mm of the 10 mm slot. The GT holds with margin ~5 mm on the distances and
 ~2.4 deg on the tilt (the peg peaks at 37.3-37.5 deg).
 
+The demonstrating expert (``make_expert("peg", rng)``, what ``data/`` holds) varies per
+episode: at every reset it draws ``tilt ~ U(35.5, 39.5)`` deg, ``press ~ U(0, 2)`` mm and
+``hover ~ U(2, 4)`` mm (``DEMO_PEG_RANGES``, centred on the nominal tilt and hover). With the
+nominal settings the five lowest peak tilts of the demonstrations lay within 0.06 deg
+(37.24-37.31) and the five deepest face contacts and grips within 0.002 and 0.0003 mm, and
+GA-TL-Mining, whose thresholds sit on the demonstrations' extreme values, separated the
+learners by those constants (Table I's peg run: ``□d_hole_peg > -0.0001169``,
+``□pth < 37.57 𝒰 pth > 37.24``). The varied demonstrations peak at 35.4-40.2 deg (GT
+robustness >= 0.5 deg / mm, where the nominal expert keeps 2.4) and press 0.07-0.30 mm into
+the hole (0.08-0.12 before); their mean return is 143.3 (the nominal expert's 144.2).
+
 Straight insertion (``PegStraightInsertion``, the unconstrained policy): upright, tip 6 mm above
 the slot's centre, then down onto the bottom and hold -- it never tilts past 34.88 deg, so it
 violates the GT's ``F``.
@@ -45,8 +56,12 @@ import math
 import numpy as np
 
 from . import peg as P
+from .scripted import ScriptedSettings
 
-__all__ = ["PegExpert", "PegStraightInsertion"]
+__all__ = ["PegExpert", "PegStraightInsertion", "DEMO_PEG_RANGES"]
+
+DEMO_PEG_RANGES = {"tilt": (35.5, 39.5), "press": (0.0, 0.002), "hover": (0.002, 0.004)}
+"""Settings of the demonstrating peg expert drawn per episode, ``U(low, high)`` each."""
 
 
 def _rot(th: float) -> np.ndarray:
@@ -94,10 +109,12 @@ class _PegPolicy:
         return np.concatenate([delta, [-1.0]])          # jaws: keep closed
 
 
-class PegExpert(_PegPolicy):
+class PegExpert(ScriptedSettings, _PegPolicy):
     """Tilt past the threshold, corner onto the hole, pivot upright in contact, insert.
 
-    Keyword arguments override the settings (the class attributes named in ``SETTINGS``).
+    Keyword arguments override the settings (the class attributes named in ``SETTINGS``);
+    with ``rng`` every ``reset`` draws the settings named in ``ranges`` (default
+    ``DEMO_PEG_RANGES``) from ``U(low, high)`` (``ilcl_lite.envs.scripted``).
     """
 
     tilt = 37.5             # peg angle of the approach [deg]
@@ -111,33 +128,25 @@ class PegExpert(_PegPolicy):
     contact_tol = 0.002     # the descent ends with the corner this close to the bottom [m]
     SETTINGS = ("tilt", "pivot_x", "hover", "v_descend", "pivot_rate", "press", "tilt_tol",
                 "reach_tol", "contact_tol")
+    DEMO_RANGES = DEMO_PEG_RANGES
     CORNER = (-0.5 * P.PEG_WIDTH, 0.0)
 
-    def __init__(self, **settings):
-        unknown = sorted(set(settings) - set(self.SETTINGS))
-        if unknown:
-            raise ValueError(f"unknown PegExpert settings {unknown}; known: {self.SETTINGS}")
-        for name, value in settings.items():
-            value = float(value)
-            if not math.isfinite(value):
-                raise ValueError(f"PegExpert {name} must be finite, got {value}")
-            if name == "tilt" and not 0.0 < value < 90.0:
-                raise ValueError(f"PegExpert tilt must be in (0, 90) deg, got {value}")
-            if name == "pivot_x" and not abs(value) < 0.5 * P.HOLE_WIDTH:
-                raise ValueError(f"PegExpert pivot_x must be inside the slot, |pivot_x| < "
-                                 f"{0.5 * P.HOLE_WIDTH}, got {value}")
-            if name in ("v_descend", "pivot_rate", "tilt_tol", "reach_tol") and value <= 0:
-                raise ValueError(f"PegExpert {name} must be > 0, got {value}")
-            if name in ("hover", "press", "contact_tol") and value < 0:
-                raise ValueError(f"PegExpert {name} must be >= 0, got {value}")
-            setattr(self, name, value)
-
-    def settings(self) -> dict[str, float]:
-        """The current settings by name."""
-        return {name: float(getattr(self, name)) for name in self.SETTINGS}
+    def check(self, name: str, value) -> float:
+        value = super().check(name, value)
+        if name == "tilt" and not 0.0 < value < 90.0:
+            raise ValueError(f"PegExpert tilt must be in (0, 90) deg, got {value}")
+        if name == "pivot_x" and not abs(value) < 0.5 * P.HOLE_WIDTH:
+            raise ValueError(f"PegExpert pivot_x must be inside the slot, |pivot_x| < "
+                             f"{0.5 * P.HOLE_WIDTH}, got {value}")
+        if name in ("v_descend", "pivot_rate", "tilt_tol", "reach_tol") and value <= 0:
+            raise ValueError(f"PegExpert {name} must be > 0, got {value}")
+        if name in ("hover", "press", "contact_tol") and value < 0:
+            raise ValueError(f"PegExpert {name} must be >= 0, got {value}")
+        return value
 
     def reset(self, env) -> None:
         super().reset(env)
+        self.draw_settings()
         self.phi = self.tilt
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
