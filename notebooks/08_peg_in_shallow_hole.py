@@ -205,13 +205,13 @@ plt.show()
 # %% [markdown]
 # The peg tilts past 34.88° during the approach (how far is printed below: the demonstrating
 # expert draws its tilt per episode from `DEMO_PEG_RANGES`, so that no constant of the script
-# repeats in every demonstration for mining to pick up); its corner touches the slot's bottom while it is
-# still tilted (`d_hole_peg` drops to ~0). The `F`'s witness $t$ is not that touch but the first
-# tilted step from which both obligations hold, already within 7.2 mm of the hole (exercise 1
-# computes it). From the touch the expert pivots upright about the corner at 10° per step, the
-# corner pressed on the bottom and the peg held by the jaws, and ends inserted and upright. The
-# robustness (printed below) is a few millimetres: the formula mixes degrees and metres, so the
-# metre-valued atoms set the scale.
+# repeats in every demonstration for mining to pick up); its corner touches the slot's bottom
+# while it is still tilted (`d_hole_peg` drops to ~0). The `F`'s witness $t$ is not that touch
+# but the first tilted step from which both obligations hold, already within 7.2 mm of the hole
+# (exercise 1 computes it). From the touch the expert pivots upright about the corner at 10° per
+# step, the corner pressed on the bottom and the peg held by the jaws, and ends inserted and
+# upright. The robustness (printed below) is a few millimetres: the formula mixes degrees and
+# metres, so the metre-valued atoms set the scale.
 
 # %%
 rho_demo = robustness(phi, demos.states[i])

@@ -227,7 +227,8 @@ def test_peg_does_not_pass_through_the_hole():
     # corner sunk up to 3.7 mm for a few steps, deeper than the 2 mm below: an open question)
     policy = envs.peg_expert.PegExpert(tilt=45.0, pivot_x=-0.0005, hover=0.006,
                                        v_descend=0.003, pivot_rate=7.5, press=0.0002,
-                                       tilt_tol=2.0, reach_tol=0.001, contact_tol=0.0004)
+                                       insert_press=0.0002, tilt_tol=2.0, reach_tol=0.001,
+                                       contact_tol=0.0004)
     for direction in (1.0, -1.0):
         obs, _ = env.reset(seed=0)
         policy.reset(env)
@@ -278,15 +279,16 @@ def test_demonstrating_peg_expert_varies_tilt_press_and_hover_per_episode():
     for name, (lo, hi) in ranges.items():
         assert lo <= min(drawn[name]) and max(drawn[name]) <= hi
         assert np.ptp(drawn[name]) > 0.5 * (hi - lo), name
-    # mining's thresholds sit on the demonstrations' extreme values: the nominal expert stacks
-    # its five lowest peak tilts within 0.06 deg and deepest face contacts and grips
-    # within 0.002 / 0.0003 mm; the shipped demonstrations must spread them out
+    # mining's thresholds sit on the demonstrations' extreme values: the nominal expert peaks
+    # at 37.24-37.52 deg and stacks its five deepest face contacts and grips within 0.002 and
+    # 0.0003 mm; the shipped demonstrations must spread them out
     d = load_demos("peg")
     nominal = np.stack([envs.rollout(env, PegExpert(), int(s)).states for s in d.seeds])
-    for feature, sign in ((8, -1.0), (18, 1.0), (19, 1.0)):   # peak pth; deepest d_hole, d_jaw
-        spread = [np.ptp(np.sort(sign * np.min(sign * x[:, :, feature], axis=1))[:5])
-                  for x in (d.states, nominal)]
-        assert spread[0] > 3 * spread[1], (feature, spread)
+    peaks = [np.ptp(x[:, :, 8].max(axis=1)) for x in (d.states, nominal)]
+    assert peaks[0] > 10 * peaks[1], peaks
+    for feature in (18, 19):                                      # d_hole_peg, d_jaw_peg
+        spread = [np.ptp(np.sort(x[:, :, feature].min(axis=1))[:5]) for x in (d.states, nominal)]
+        assert spread[0] > 10 * spread[1], (feature, spread)
     assert 34.88 < d.states[:, :, 8].max(axis=1).min() < 36.0         # GT's 34.88, nominal 37.5
     nominal_return = P.peg_reward(nominal[:, 1:]).sum(axis=1).mean()
     assert d.returns.mean() > 0.9 * nominal_return                  # within 10% of the nominal

@@ -23,8 +23,9 @@ keep 2 deg / 2 mm on every GT threshold:
 3. ``pivot``: rotate the peg upright about its corner, ``pivot_rate = 20`` deg per step of the
    target (the peg turns at the action's 10 deg per step), the corner aimed ``press = 0.5`` mm
    into the bottom and the peg held by the jaws (``d_jaw_peg ~ 0``);
-4. ``insert``: upright, push the tip onto the bottom (the peg's tip at ``py* = -3`` mm) and
-   hold to the end of the episode (the ``G`` runs to the end: the peg stays in the hole).
+4. ``insert``: upright, push the tip onto the bottom (the peg's tip at ``py* = -3`` mm), aimed
+   ``insert_press = 0.5`` mm into it, and hold to the end of the episode (the ``G`` runs to the
+   end: the peg stays in the hole).
 
 The peg is inserted (the reward's ``+5``) 7 to 11 steps after the start (8 on average), once
 it is back below ~14 deg: it turns 10 deg per step at most, so past 34.88 deg and back takes 6
@@ -34,15 +35,19 @@ spans ``x in [0, 4]`` mm of the 10 mm slot. The GT holds with margin ~5 mm on th
 ~2.4 deg on the tilt (the peg peaks at 37.3-37.5 deg).
 
 The demonstrating expert (``make_expert("peg", rng)``, what ``data/`` holds) varies per
-episode: at every reset it draws ``tilt ~ U(35.5, 39.5)`` deg, ``press ~ U(0, 2)`` mm and
-``hover ~ U(2, 4)`` mm (``DEMO_PEG_RANGES``, centred on the nominal tilt and hover). With the
-nominal settings the five lowest peak tilts of the demonstrations lay within 0.06 deg
-(37.24-37.31) and the five deepest face contacts and grips within 0.002 and 0.0003 mm, and
-GA-TL-Mining, whose thresholds sit on the demonstrations' extreme values, separated the
-learners by those constants (Table I's peg run: ``□d_hole_peg > -0.0001169``,
-``□pth < 37.57 𝒰 pth > 37.24``). The varied demonstrations peak at 35.4-40.2 deg (GT
-robustness >= 0.5 deg / mm, where the nominal expert keeps 2.4) and press 0.07-0.30 mm into
-the hole (0.08-0.12 before); their mean return is 143.3 (the nominal expert's 144.2).
+episode: at every reset it draws ``tilt ~ U(35.5, 39.5)`` deg, ``press ~ U(0, 2)`` mm,
+``insert_press ~ U(0, 10)`` mm (up to the leash: the largest force the gripper pushes with)
+and ``hover ~ U(2, 4)`` mm (``DEMO_PEG_RANGES``; tilt and hover centred on the nominal
+settings). With the nominal settings the five lowest peak tilts of the demonstrations lay
+within 0.06 deg (37.24-37.31) and the five deepest face contacts and grips within 0.002 and
+0.0003 mm, and GA-TL-Mining, whose thresholds sit on the demonstrations' extreme values,
+separated the learners by those constants (Table I's peg run: ``□d_hole_peg > -0.0001169``,
+``□pth < 37.57 𝒰 pth > 37.24``). The learners that satisfy GT press harder than the nominal
+expert (their deepest grips: median 0.52 mm into the pads, against its 0.36), which earns no
+reward and breaks no GT threshold; the demonstrating expert's ``insert_press`` covers that.
+The varied demonstrations peak at 35.4-40.0 deg (GT robustness >= 0.5 deg / mm, where the
+nominal expert keeps 2.4), press 0.07-0.33 mm into the hole and 0.33-1.24 mm into the pads;
+their mean return is 143.5 (the nominal expert's 144.2).
 
 Straight insertion (``PegStraightInsertion``, the unconstrained policy): upright, tip 6 mm above
 the slot's centre, then down onto the bottom and hold -- it never tilts past 34.88 deg, so it
@@ -60,7 +65,8 @@ from .scripted import ScriptedSettings
 
 __all__ = ["PegExpert", "PegStraightInsertion", "DEMO_PEG_RANGES"]
 
-DEMO_PEG_RANGES = {"tilt": (35.5, 39.5), "press": (0.0, 0.002), "hover": (0.002, 0.004)}
+DEMO_PEG_RANGES = {"tilt": (35.5, 39.5), "press": (0.0, 0.002), "insert_press": (0.0, 0.01),
+                   "hover": (0.002, 0.004)}
 """Settings of the demonstrating peg expert drawn per episode, ``U(low, high)`` each."""
 
 
@@ -122,12 +128,13 @@ class PegExpert(ScriptedSettings, _PegPolicy):
     hover = 0.003           # corner height above the slot's bottom ending the approach [m]
     v_descend = 0.01        # descent rate onto the slot's bottom [m/step]
     pivot_rate = 20.0       # target's rotation towards upright per pivot step [deg/step]
-    press = 0.0005          # how far below the slot's bottom the corner (tip) is aimed [m]
+    press = 0.0005          # how far below the slot's bottom the corner is aimed [m] ...
+    insert_press = 0.0005   # ... and the tip, upright, to the end of the episode [m]
     tilt_tol = 8.0          # the approach ends within this of the tilt [deg] ...
     reach_tol = 0.005       # ... and with the corner this close to its target [m]
     contact_tol = 0.002     # the descent ends with the corner this close to the bottom [m]
-    SETTINGS = ("tilt", "pivot_x", "hover", "v_descend", "pivot_rate", "press", "tilt_tol",
-                "reach_tol", "contact_tol")
+    SETTINGS = ("tilt", "pivot_x", "hover", "v_descend", "pivot_rate", "press", "insert_press",
+                "tilt_tol", "reach_tol", "contact_tol")
     DEMO_RANGES = DEMO_PEG_RANGES
     CORNER = (-0.5 * P.PEG_WIDTH, 0.0)
 
@@ -140,7 +147,7 @@ class PegExpert(ScriptedSettings, _PegPolicy):
                              f"{0.5 * P.HOLE_WIDTH}, got {value}")
         if name in ("v_descend", "pivot_rate", "tilt_tol", "reach_tol") and value <= 0:
             raise ValueError(f"PegExpert {name} must be > 0, got {value}")
-        if name in ("hover", "press", "contact_tol") and value < 0:
+        if name in ("hover", "press", "insert_press", "contact_tol") and value < 0:
             raise ValueError(f"PegExpert {name} must be >= 0, got {value}")
         return value
 
@@ -172,7 +179,7 @@ class PegExpert(ScriptedSettings, _PegPolicy):
                 self.phase = "insert"
             tgt = (self.pivot_x, bottom - self.press)
             return self._move(obs, self._gripper_for(obs, self.phi, tgt, self.CORNER))
-        tgt = (self.pivot_x + 0.5 * P.PEG_WIDTH, bottom - self.press)
+        tgt = (self.pivot_x + 0.5 * P.PEG_WIDTH, bottom - self.insert_press)
         return self._move(obs, self._gripper_for(obs, 0.0, tgt, (0.0, 0.0)))
 
 
