@@ -152,6 +152,20 @@ def test_wiping_test_split_differs():
     assert freqs == set(wip.TEST_FREQUENCIES)
 
 
+def test_wiping_ground_distance_is_signed_and_defined_out_of_the_workspace():
+    """A transfer's policy once pushed the roller through the curved ground and more than
+    2 m away, where the bounded ground query found nothing (AttributeError on None)."""
+    u = make("wiping", "test", variant=0).unwrapped
+    u.reset(seed=0)
+    x = 0.7
+    h = float(u.ground_height(x))
+    for y, gap in ((h + 0.3, 0.3), (h - 0.3, -0.3), (h - 5.0, -5.0)):
+        assert u._ground_distance(x, y) + wip.ROLLER_RADIUS == pytest.approx(gap, abs=0.02)
+    u._body.position = (x, h - 5.0)                    # tunnelled far below the ground
+    obs, *_ = u.step(np.zeros(2))
+    assert np.isfinite(obs).all() and obs[7] < -4.0
+
+
 def test_navigation_action_is_displacement():
     env = make("navigation-gt1")
     obs, _ = env.reset(seed=3)

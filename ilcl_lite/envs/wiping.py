@@ -240,10 +240,14 @@ class WipingEnv(gym.Env):
         self.frequency = frequency
 
     def _ground_distance(self, x: float, y: float) -> float:
+        """Signed gap between the roller and the ground (< 0: penetrating), wherever the
+        roller is: a roller that tunnelled out of the workspace (a hard push can carry it
+        through a wall or the ground) reads its true distance, negative below the surface."""
         if self.frequency == 0:
             return y - ROLLER_RADIUS
-        q = self._space.point_query_nearest((x, y), 2 * Y_MAX, _GROUND_QUERY)
-        return q.distance - ROLLER_RADIUS
+        q = self._space.point_query_nearest((x, y), math.inf, _GROUND_QUERY)
+        below = y < self.ground_height(min(max(x, 0.0), X_MAX))
+        return (-q.distance if below else q.distance) - ROLLER_RADIUS
 
     def _new_roller(self, position) -> None:
         """A fresh roller body at rest: chipmunk keeps per-body solver state (bias velocities,
