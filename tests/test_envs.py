@@ -313,34 +313,17 @@ def test_demonstrating_navigation_expert_varies_per_episode(task):
         NavigationExpert(action_noise=-1.0)
 
 
-def test_demonstrating_wiping_expert_varies_force_and_touch_down_per_episode():
-    """With an rng the wiping expert draws f_target and land_offset per episode, reproducibly;
-    the shipped demonstrations end at no common force (no 0.001-wide band holds them all)."""
+def test_demonstrating_wiping_expert_ends_at_no_common_force():
+    """The shipped demonstrations end at no common force (no 0.001-wide band holds them all);
+    the nominal expert (no rng) ends at its f_target. The draws: test_scripted_settings."""
     from ilcl_lite.data import load_demos
-    from ilcl_lite.envs.experts import DEMO_WIPING_RANGES, WipingExpert
+    from ilcl_lite.envs.experts import WipingExpert
 
     env = make("wiping", "train")
-    runs = [[envs.rollout(env, envs.make_expert("wiping", rng=3), s) for s in (5, 6)]
-            for _ in range(2)]
-    for a, b in zip(*runs):                                  # same rng, same demonstrations
-        np.testing.assert_array_equal(a.actions, b.actions)
     plain = envs.rollout(env, envs.make_expert("wiping"), 5)
     assert plain.states[-1, 8] == pytest.approx(WipingExpert.f_target, abs=1e-3)
-    expert, drawn = WipingExpert(rng=0), {name: [] for name in DEMO_WIPING_RANGES}
-    for s in range(20):
-        env.reset(seed=s)
-        expert.reset(env)
-        for name in drawn:
-            drawn[name].append(expert.settings()[name])
-    for name, (lo, hi) in DEMO_WIPING_RANGES.items():
-        assert lo <= min(drawn[name]) and max(drawn[name]) <= hi
-        assert np.ptp(drawn[name]) > 0.5 * (hi - lo), name
     final = load_demos("wiping").states[:, -1, 8]
     assert np.ptp(final) > 0.1 and np.mean(np.abs(final - np.median(final)) < 5e-4) < 0.1
-    with pytest.raises(ValueError, match="range of f_target"):
-        WipingExpert(ranges={"f_target": (1.8, 1.7)})
-    with pytest.raises(ValueError, match=r"unknown WipingExpert settings \['grip'\]"):
-        WipingExpert(ranges={"grip": (0.0, 1.0)})
 
 
 def test_gt2_tour_touches_each_reach_circle_in_no_more_steps_than_heading_for_the_centres():

@@ -260,25 +260,12 @@ def test_expert_settings_are_checked_and_act():
     assert 37 < peak[0] < 40 and 49 < peak[1] < 52           # the approach's tilt is the peak
 
 
-def test_demonstrating_peg_expert_varies_tilt_press_and_hover_per_episode():
+def test_demonstrating_peg_expert_spreads_the_extremes_mining_reads():
     """The shipped demonstrations must not repeat one tilt, grip and face contact to the last
-    digit (mining would separate the learners by those constants): the demonstrating expert
-    draws its tilt, press and hover per episode, deterministically from its rng."""
-    PegExpert, ranges = envs.peg_expert.PegExpert, envs.peg_expert.DEMO_PEG_RANGES
+    digit (mining would separate the learners by those constants). The per-episode draws of
+    the demonstrating expert: test_scripted_settings."""
+    PegExpert = envs.peg_expert.PegExpert
     env = make()
-    runs = [[envs.rollout(env, envs.make_expert("peg", rng=3), s) for s in (5, 6)]
-            for _ in range(2)]
-    for a, b in zip(*runs):                                  # same rng, same demonstrations
-        np.testing.assert_array_equal(a.actions, b.actions)
-    expert, drawn = PegExpert(rng=0), {name: [] for name in ranges}
-    for s in range(20):
-        env.reset(seed=s)
-        expert.reset(env)
-        for name in drawn:
-            drawn[name].append(expert.settings()[name])
-    for name, (lo, hi) in ranges.items():
-        assert lo <= min(drawn[name]) and max(drawn[name]) <= hi
-        assert np.ptp(drawn[name]) > 0.5 * (hi - lo), name
     # mining's thresholds sit on the demonstrations' extreme values: the nominal expert peaks
     # at 37.24-37.52 deg and stacks its five deepest face contacts and grips within 0.002 and
     # 0.0003 mm; the shipped demonstrations must spread them out
@@ -292,12 +279,8 @@ def test_demonstrating_peg_expert_varies_tilt_press_and_hover_per_episode():
     assert 34.88 < d.states[:, :, 8].max(axis=1).min() < 36.0         # GT's 34.88, nominal 37.5
     nominal_return = P.peg_reward(nominal[:, 1:]).sum(axis=1).mean()
     assert d.returns.mean() > 0.9 * nominal_return                  # within 10% of the nominal
-    with pytest.raises(ValueError, match="range of tilt must satisfy low <= high"):
-        PegExpert(ranges={"tilt": (40.0, 39.0)})
-    with pytest.raises(ValueError, match="PegExpert press must be >= 0"):
-        PegExpert(ranges={"press": (-0.001, 0.001)})
-    with pytest.raises(ValueError, match=r"unknown PegExpert settings \['grip'\]"):
-        PegExpert(ranges={"grip": (0.0, 1.0)})
+    with pytest.raises(ValueError, match="PegExpert insert_press must be >= 0"):
+        PegExpert(ranges={"insert_press": (-0.001, 0.001)})
 
 
 @pytest.mark.parametrize("split,variant",
