@@ -37,6 +37,7 @@ import json
 import math
 import sys
 import time
+import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from datetime import datetime, timezone
 from multiprocessing import get_context
@@ -304,20 +305,38 @@ def main(argv=None) -> None:
     def folders(task: str) -> list[Path]:
         return [cell_folder(runs, task, "ilcl", s) for s in args.seeds]
 
+    failed: list[str] = []
+
+    def finished(task: str, records) -> None:
+        """Write a task's records, or report its failure at once and go on with the others
+        (with --jobs 2 an exception would otherwise wait for the other task and lose it)."""
+        try:
+            records = records()
+        except Exception as e:
+            failed.append(task)
+            print(f"{task}: FAILED, its run folders keep what finished (rerun to resume): "
+                  f"{type(e).__name__}: {e}", file=sys.stderr, flush=True)
+            traceback.print_exception(e)
+            return
+        for record in records:
+            done(task, record)
+
     if args.jobs == 1:
         for task in tasks:
-            for record in task_records(task, args.seeds, folders=folders(task), **kw):
-                done(task, record)
+            finished(task, lambda: task_records(task, args.seeds, folders=folders(task), **kw))
     else:
         with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn")) as pool:
             futures = {pool.submit(task_records, task, args.seeds, folders=folders(task), **kw):
                        task for task in tasks}
             for f in as_completed(futures):
-                for record in f.result():
-                    done(futures[f], record)
+                finished(futures[f], f.result)
     for task in tasks:
-        for a in data["tasks"][task]["acceptance"]:
-            print(f"{task}: {a['target']}: {'met' if a['met'] else 'NOT met'}")
+        if task not in failed:
+            for a in data["tasks"][task]["acceptance"]:
+                print(f"{task}: {a['target']}: {'met' if a['met'] else 'NOT met'}")
+    if failed:
+        raise SystemExit(f"error: {', '.join(failed)} failed (see above); the other tasks' "
+                         f"results are in {md_path} and {json_path}")
     print(f"wrote {md_path} and {json_path}")
 
 

@@ -134,3 +134,26 @@ def test_run_folders_are_the_study_cells_and_must_be_seed_siblings(load_benchmar
         with pytest.raises(ValueError, match="siblings named by the seeds"):
             ilcl.task_records(GT1.name, [0, 1], "quick", folders=bad)
     assert not (tmp_path / GT1.name).exists()              # refused before anything is written
+
+
+def test_a_failing_task_is_reported_and_the_others_still_written(table1, tmp_path, monkeypatch,
+                                                                capsys):
+    """A transfer crashed in one task of a --jobs 2 run: the other task's finished records
+    must still be written, the failure named at once, and the command exit non-zero."""
+    monkeypatch.setattr(table1, "RESULTS", tmp_path)
+    good = "G pR_dist > 0.2 & (pB_dist > 0.25 U pG_dist < 0.08)"
+
+    def task_records(task, seeds, folders, **kw):
+        if task == "wiping":
+            raise AttributeError("'NoneType' object has no attribute 'distance'")
+        return [record(s, 4.0, 0.9, good) for s in seeds]
+
+    monkeypatch.setattr(table1, "task_records", task_records)
+    with pytest.raises(SystemExit) as e:
+        table1.main(["--tasks", "wiping", "navigation-gt1", "--seeds", "0", "1",
+                     "--runs", str(tmp_path / "runs")])
+    assert "error: wiping failed" in str(e.value.code)
+    err = capsys.readouterr().err
+    assert "wiping: FAILED" in err and "no attribute 'distance'" in err
+    saved = json.loads((tmp_path / "table1.json").read_text())["tasks"]
+    assert set(saved) == {GT1.name} and len(saved[GT1.name]["seeds"]) == 2
