@@ -440,7 +440,7 @@ def make_expert(task: str, rng: np.random.Generator | int | None = None):
     The navigation expert is the box-speed planner (``norm=DEMO_NORM``); ``rng`` makes the
     navigation and wiping experts vary per episode (navigation: margins and action noise, see
     ``NavigationExpert``; wiping: force and touch-down point, ``DEMO_WIPING_RANGES``; peg:
-    tilt, press and hover, ``peg_expert.DEMO_PEG_RANGES``), as the shipped demonstrations do.
+    tilt, presses and hover, ``peg_expert.DEMO_PEG_RANGES``), as the shipped demonstrations do.
     """
     if task in ("navigation-gt1", "navigation-gt2"):
         return NavigationExpert(rng=rng, norm=DEMO_NORM)
