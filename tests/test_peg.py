@@ -271,12 +271,12 @@ def test_demonstrating_peg_expert_spreads_the_extremes_mining_reads():
     # 0.0003 mm; the shipped demonstrations must spread them out
     d = load_demos("peg")
     nominal = np.stack([envs.rollout(env, PegExpert(), int(s)).states for s in d.seeds])
-    peaks = [np.ptp(x[:, :, 8].max(axis=1)) for x in (d.states, nominal)]
-    assert peaks[0] > 10 * peaks[1], peaks
+    peaks = [x[:, :, 8].max(axis=1) for x in (d.states, nominal)]
+    assert np.ptp(peaks[0]) > 10 * np.ptp(peaks[1]), [np.ptp(p) for p in peaks]
     for feature in (18, 19):                                      # d_hole_peg, d_jaw_peg
         spread = [np.ptp(np.sort(x[:, :, feature].min(axis=1))[:5]) for x in (d.states, nominal)]
         assert spread[0] > 10 * spread[1], (feature, spread)
-    assert 34.88 < d.states[:, :, 8].max(axis=1).min() < 36.0         # GT's 34.88, nominal 37.5
+    assert 34.88 < peaks[0].min() < 36.0                             # GT's 34.88, nominal 37.5
     nominal_return = P.peg_reward(nominal[:, 1:]).sum(axis=1).mean()
     assert d.returns.mean() > 0.9 * nominal_return                  # within 10% of the nominal
     with pytest.raises(ValueError, match="PegExpert insert_press must be >= 0"):

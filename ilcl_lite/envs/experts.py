@@ -353,8 +353,8 @@ class WipingExpert(ScriptedSettings):
         self.skip_to_contact = skip_to_contact
 
     def check(self, name: str, value) -> float:
-        value = float(value)
-        if not (np.isfinite(value) and value >= 0):
+        value = super().check(name, value)
+        if value < 0:
             raise ValueError(f"WipingExpert {name} must be finite and >= 0, got {value}")
         return value
 

@@ -30,13 +30,14 @@ class ScriptedSettings:
             raise ValueError(f"unknown {name} settings {unknown}; known: {self.SETTINGS}")
         for key, value in settings.items():
             setattr(self, key, self.check(key, value))
+        self.ranges: dict[str, tuple[float, float]] = {}
         for key, (lo, hi) in ranges.items():
             lo, hi = self.check(key, lo), self.check(key, hi)
             if not lo <= hi:
                 raise ValueError(f"{name} range of {key} must satisfy low <= high, "
                                  f"got {(lo, hi)}")
+            self.ranges[key] = (lo, hi)
         self.rng = None if rng is None else np.random.default_rng(rng)
-        self.ranges = {key: (float(lo), float(hi)) for key, (lo, hi) in ranges.items()}
 
     def check(self, name: str, value) -> float:
         """``value`` as a float if it is a valid ``name`` setting, else a ValueError."""
