@@ -125,9 +125,9 @@ from .rl import CRLConfig, PerMember, Policy, train
 from .task_specs import TaskSpec, get_task, is_paper_task
 
 __all__ = ["ILCLConfig", "ILCLResult", "Round", "Choice", "learn", "learn_delay", "transfer",
-           "expert_action_error", "expert_returns", "learner_mask", "oracle_selection",
-           "ORACLE_LABEL", "load_result", "mine_round", "mining_set", "round_seed",
-           "transfer_trainer"]
+           "actions_on_demos", "expert_action_error", "expert_returns", "learner_mask",
+           "oracle_selection", "ORACLE_LABEL", "load_result", "mine_round", "mining_set",
+           "round_seed", "transfer_trainer"]
 log = logging.getLogger(__name__)
 
 
@@ -280,13 +280,15 @@ class ILCLResult(MethodResult):
 
 
 # ---------------------------------------------------------------------------------------
-def expert_action_error(policy: Policy, demos, samples: int = 10, seed: int = 0) -> float:
-    """Eq. (13): ``E_{(s_E, a_E) ~ Xi_E, a ~ pi(.|s_E)} ||a_E - a||_2`` of a Logic-CRL policy.
+def actions_on_demos(policy: Policy, demos, samples: int = 10, seed: int = 0):
+    """A Logic-CRL policy's actions in the expert's states: ``(sampled, mean)``, sampled
+    ``a ~ pi(.|s_E)`` (samples, N, T, m) and the actions of the mean (N, T, m), both scaled to
+    the env's action range.
 
     The observation of expert step t is ``[s_t, onehot(q_t), t/T]`` with ``q_t`` the DFA state of
     the policy's own formula after ``s_0..s_t``.  demos: states (N, T+1, k), actions (N, T, m).
     """
-    states, actions = np.asarray(demos.states), np.asarray(demos.actions)
+    states = np.asarray(demos.states)
     n, t1, k = states.shape
     T = t1 - 1
     q = policy.dfa.run(states)[:, 1:]                                  # (N, T+1)
@@ -295,12 +297,19 @@ def expert_action_error(policy: Policy, demos, samples: int = 10, seed: int = 0)
     gen = torch.Generator().manual_seed(seed)
     with torch.no_grad():
         mean, log_std = policy.actor(obs)
-        errs = []
-        for _ in range(samples):
-            x = mean + log_std.exp() * torch.randn(mean.shape, generator=gen)
-            a = policy.actor.to_env(torch.tanh(x)).numpy()
-            errs.append(np.linalg.norm(a - actions.reshape(-1, actions.shape[-1]), axis=1))
-    return float(np.mean(errs))
+        sampled = [policy.actor.to_env(torch.tanh(
+            mean + log_std.exp() * torch.randn(mean.shape, generator=gen))).numpy()
+            for _ in range(samples)]
+        at_mean = policy.actor.to_env(torch.tanh(mean)).numpy()
+    m = at_mean.shape[-1]
+    return np.stack(sampled).reshape(samples, n, T, m), at_mean.reshape(n, T, m)
+
+
+def expert_action_error(policy: Policy, demos, samples: int = 10, seed: int = 0) -> float:
+    """Eq. (13): ``E_{(s_E, a_E) ~ Xi_E, a ~ pi(.|s_E)} ||a_E - a||_2`` of a Logic-CRL policy,
+    over ``samples`` draws per expert step (:func:`actions_on_demos`)."""
+    sampled, _ = actions_on_demos(policy, demos, samples, seed)
+    return float(np.linalg.norm(sampled - np.asarray(demos.actions)[None], axis=-1).mean())
 
 
 def expert_returns(task: str | TaskSpec, initial_states, seed: int,

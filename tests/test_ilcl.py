@@ -20,8 +20,8 @@ from ilcl_lite.cli import default_out
 from ilcl_lite.data import load_demos
 from ilcl_lite import ilcl
 from ilcl_lite.configs import make_config
-from ilcl_lite.ilcl import (DELAY_PRESETS, PRESETS, ILCLConfig, expert_action_error, learn,
-                            load_result, round_seed)
+from ilcl_lite.ilcl import (DELAY_PRESETS, PRESETS, ILCLConfig, actions_on_demos,
+                            expert_action_error, learn, load_result, round_seed)
 from ilcl_lite.logic import TRUE, parse, robustness
 from ilcl_lite.task_specs import get_task
 
@@ -82,6 +82,9 @@ def test_expert_action_error_measures_the_distance_to_the_expert_actions(quick_i
         actions = mean_actions
 
     assert expert_action_error(policy, Demo, samples=3) < 0.005
+    sampled, at_mean = actions_on_demos(policy, Demo, samples=3)
+    assert sampled.shape == (3, *mean_actions.shape)
+    np.testing.assert_allclose(at_mean, mean_actions, atol=1e-6)
     Demo.actions = mean_actions + np.array([0.03, 0.04])
     assert expert_action_error(policy, Demo, samples=3) == pytest.approx(0.05, abs=0.005)
 
