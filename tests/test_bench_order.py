@@ -70,7 +70,8 @@ def test_the_order_runs_every_script_after_the_writers_of_its_needs():
 def test_the_old_alphabetical_bench_is_caught():
     """What `make bench` ran before: every script by file name, diagnostics included."""
     by_name = sorted(LASTING + DIAGNOSTICS, key=lambda s: Path(s).name)
-    early = ["benchmarks/diagnostics/ilcl_diagnosis.py",      # all read runs table1.py writes
+    early = ["benchmarks/diagnostics/action_error.py",        # all read runs table1.py writes
+             "benchmarks/diagnostics/ilcl_diagnosis.py",
              "benchmarks/diagnostics/remine.py",
              "benchmarks/diagnostics/size_tradeoff.py"]
     assert order_problems(by_name) == [f"{script} reads {need} before a script writes it"
@@ -135,7 +136,7 @@ def test_the_tests_of_the_diagnostics_leave_the_default_run():
     files = sorted(p.relative_to(REPO).as_posix() for p in (REPO / "tests").glob("test_*.py")
                    if p.name != Path(__file__).name
                    and 'load_benchmark("diagnostics/' in p.read_text())
-    assert len(files) == 6                                   # one per tested diagnostic
+    assert len(files) == 7                                   # one per tested diagnostic
     assert _collected(*files) == []
     marked = _collected("-m", "diagnostics", *files)
     assert {t.split("::")[0] for t in marked} == set(files)
