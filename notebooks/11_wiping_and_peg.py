@@ -23,10 +23,10 @@
 # - **Prerequisites:** units 3 (the wiping task), 6 (the rounds) and 8 (the peg task, its
 #   formula read on a finite trace: [08_peg_in_shallow_hole.py](08_peg_in_shallow_hole.py)).
 # - **Paper:** sections V-A 2 (wiping) and V-A 3 (peg-in-shallow-hole), Table I, VI-A.
-# - **Run time (2 shared cores, see COURSE.md):** quick 70 s (its test, load ~7; a one-round game
-#   of 1000-step trainings per task); full not measured: ILCL's quick preset on each task (2
-#   rounds of 12k-step trainings; unit 10's took 796 s on its rail task) plus the cached paper
-#   runs, which only load.
+# - **Run time (2 shared cores, see COURSE.md):** quick 94 s (papermill at load 3: a one-round
+#   game of 1000-step trainings per task, and the cached peg run loaded and sampled); full not
+#   measured: ILCL's quick preset on each task (2 rounds of 12k-step trainings; unit 10's took
+#   796 s on its rail task) plus the cached paper runs, which only load.
 
 # %% [markdown]
 # Unit 8 read the peg formula by hand; unit 3 showed the wiping task. Here ILCL has to find
@@ -53,7 +53,7 @@ import numpy as np
 from ilcl_lite.cli import default_out
 from ilcl_lite.course import cached_run
 from ilcl_lite.data import load_demos, load_unconstrained
-from ilcl_lite.ilcl import learn
+from ilcl_lite.ilcl import learn, oracle_selection
 from ilcl_lite.logic import pretty, robustness
 from ilcl_lite.task_specs import get_task
 
@@ -172,6 +172,36 @@ for t in tasks:
             m = r.transfer_result["mean"]
             print(f"  test split ({len(r.transfer_result['per_env'])} of {info['test_envs']} "
                   f"novel environments): VR {m.vr:.1f}%  REW {m.rew:.3f}  TR {m.tr:.4f}")
+
+# %% [markdown]
+# ### Which round Eq. (13) picked, and which it passed over
+# Eq. (13) returns the round whose policy's actions are closest to the expert's in the expert's
+# states; Table I's protocol (the "oracle", it reads GT) returns the round with the lowest GT
+# VR. Where the two differ, the cached run shows what the user-facing rule misses. The
+# per-round, per-phase breakdown of the action errors is in
+# `benchmarks/diagnostics/results/action_error_<task>.md` (where one was measured) and the
+# explanation in the closing note of `benchmarks/results/table1.md`.
+
+# %%
+for t in tasks:
+    r = paper[t]
+    if r is None:
+        continue
+    best = oracle_selection(r)
+    print(f"{t} (cached): k    VR     REW   action error  phi_k")
+    for h in r.history:
+        mark = "".join(m for m, k in (("  <- Eq. (13)", r.selected), ("  <- lowest VR", best.round))
+                       if h["round"] == k)
+        print(f"  {h['round']:2d} {h['VR']:5.1f}% {h['REW']:6.3f} {h['action_error']:9.4f}     "
+              f"{h['formula_unicode']}{mark}")
+    chosen = r.history[r.selected]
+    if best.round == r.selected:
+        print(f"  Eq. (13) picked the lowest-VR round {best.round} itself\n")
+    else:
+        print(f"  Eq. (13) picked round {r.selected} (VR {chosen['VR']:.1f}%), not round "
+              f"{best.round} (VR {best.metrics.vr:.1f}%): the action error of round "
+              f"{best.round}'s policy is {r.history[best.round]['action_error']:.4f} against "
+              f"{chosen['action_error']:.4f}\n")
 
 # %% [markdown]
 # ## 5. What the policies do with the features GT is about

@@ -343,3 +343,26 @@ def test_output_lines_counts_every_progress_refresh():
     cell.outputs = [nbformat.v4.new_output("stream", name="stderr", text="a\rb\rc\n"),
                     nbformat.v4.new_output("execute_result", data={"text/plain": "1\n2"})]
     assert output_lines(_nb(md("# t\nmore"), cell)) == 5
+
+
+SHIPPED = sorted(p.parent.name for p in (ROOT / "ilcl_lite" / "data" / "cached").glob("*/run.json"))
+
+
+@pytest.mark.parametrize("task", SHIPPED)
+def test_every_shipped_cached_run_is_whole_and_on_the_shipped_demonstrations(task):
+    """What the wheel ships under ``data/cached/<task>/`` is the manifest's files at their sizes,
+    and it loads as a finished run of today's demonstrations with every test environment."""
+    import json
+
+    from ilcl_lite import course
+
+    folder = course.CACHED_ROOT / task
+    info = json.loads((folder / "pack.json").read_text())
+    on_disk = {p.relative_to(folder).as_posix(): p.stat().st_size for p in folder.rglob("*")
+               if p.is_file() and p.name != "pack.json"}
+    assert on_disk == info["files"]
+    run = course.cached_run(task)
+    assert run.extra["cached"]["stale"] is False
+    assert run.constraint == info["formula"] and run.selected == info["selected"]
+    assert len(run.transfer_result["per_env"]) == info["transfer_envs"] == info["test_envs"]
+    assert len(run.history) == info["rounds"] + 1
