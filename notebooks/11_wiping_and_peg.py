@@ -233,6 +233,8 @@ print("grey: demonstrations; orange: live policy; blue: cached paper-budget poli
 #   set say where it is looser (misses part of GT) or stricter than the rule.
 # - A live run at a class-room budget shows the machinery; the cached paper-budget runs show
 #   what the paper's budget recovers, and `benchmarks/table1.py` how those runs were made.
+# - Eq. (13), the rule a user gets, can pass over the round closest to GT: it weighs every step
+#   of the horizon alike, including the steps GT says nothing about (section 4).
 #
 # ## Exercises
 
@@ -268,3 +270,42 @@ for t in tasks:
               f"unconstrained rollouts (GT: {gt_rejects})")
 print("rejecting more is not better by itself: a formula can reject what GT allows "
       "(section 3's 'forbids ... that GT allows')")
+
+# %% [markdown] tags=["exercise"]
+# **Exercise 3 (what Eq. (13) weighs).** On peg (the cached run if one is shipped, else the live
+# one), take the mean actions of the Eq. (13) round's policy and of the lowest-VR round's policy
+# in the expert's states (`ilcl_lite.ilcl.actions_on_demos`) and split their error against the
+# expert's actions over the four quarters of the horizon. In which quarter does the lowest-VR
+# round lose most? What do the demonstrations do there (the spread of their actions per
+# quarter)? Does GT say anything about that part of the episode?
+
+# %% tags=["solution"]
+from ilcl_lite.ilcl import actions_on_demos
+
+r = paper["peg"] if paper.get("peg") is not None else live["peg"]
+best = oracle_selection(r)
+expert = np.asarray(demos["peg"].actions)                              # (N, T, m)
+quarters = np.array_split(np.arange(expert.shape[1]), 4)
+
+
+def error_per_quarter(k: int) -> np.ndarray:
+    """Mean-action error of round k's policy per quarter of the horizon, shape (4,)."""
+    _, at_mean = actions_on_demos(r.rounds[k].policy, demos["peg"])    # (N, T, m)
+    err = np.linalg.norm(at_mean - expert, axis=-1)                   # (N, T)
+    per_q = np.array([err[:, q].mean() for q in quarters])
+    weights = np.array([len(q) for q in quarters]) / err.shape[1]
+    assert np.isclose(per_q @ weights, err.mean())                    # the quarters add up
+    return per_q
+
+
+picked, lowest = error_per_quarter(r.selected), error_per_quarter(best.round)
+spread = [float(expert[:, q].std(0).mean()) for q in quarters]
+assert r.history[r.selected]["action_error"] <= r.history[best.round]["action_error"]
+print(f"Eq. (13) round {r.selected}: error per quarter {np.round(picked, 3)}")
+print(f"lowest-VR round {best.round}: error per quarter {np.round(lowest, 3)}")
+print(f"the demonstrations' spread per quarter: {np.round(spread, 3)}")
+worst = int(np.argmax(lowest - picked))
+print(f"the lowest-VR round loses most in quarter {worst + 1} "
+      f"({lowest[worst] - picked[worst]:+.3f}), where the demonstrations spread by "
+      f"{spread[worst]:.3f}")
+
