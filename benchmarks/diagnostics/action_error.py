@@ -56,11 +56,11 @@ def decompose(sampled: np.ndarray, at_mean: np.ndarray, expert: np.ndarray) -> d
                          f"expert {expert.shape}")
     error = float(np.linalg.norm(sampled - expert[None], axis=-1).mean())
     per_step = np.linalg.norm(at_mean - expert, axis=-1)                  # (N, T)
-    bounds = np.linspace(0, per_step.shape[1], PHASES + 1).round().astype(int)
+    quarters = np.array_split(np.arange(per_step.shape[1]), PHASES)      # as unit 11 splits
     return {"error": error, "mean_error": float(per_step.mean()),
             "spread": error - float(per_step.mean()),
             "per_dim": np.abs(at_mean - expert).mean((0, 1)),
-            "phases": np.array([per_step[:, a:b].mean() for a, b in zip(bounds, bounds[1:])])}
+            "phases": np.array([per_step[:, q].mean() for q in quarters])}
 
 
 def time_mean_floor(expert: np.ndarray) -> dict:
