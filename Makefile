@@ -70,7 +70,7 @@ lint: $(STAMP)
 # share the quick ILCL run folder onto one worker (--dist loadgroup).
 TEST_WORKERS ?= 2
 test: $(STAMP)
-	@MPLBACKEND=Agg $(VPY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup tests || { rc=$$?; \
+	@MPLBACKEND=Agg $(VPY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --durations=20 tests || { rc=$$?; \
 	    if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; fi; exit $$rc; }
 
 # The tests marked `diagnostics` (of benchmarks/diagnostics/), which `make test` deselects.

@@ -15,6 +15,8 @@ and -- with ``--before REV`` -- the same code path as of commit ``REV`` (its ``r
 ``rl/option_ppo.py``, ``rl/options.py``, ``baselines/option_gail.py``, ``hier_airl.py``,
 ``common.py`` over a copy of this checkout's package, so envs and data are the same), run in a
 child process interleaved with ours; the ratio after/before (target: >= 1000 env steps/s).
+For Option-GAIL also a floor: the env-step rate at which its discriminator's matrix products
+alone (paper settings; ``discriminator_floor``) would take all of one core.
 Each rate also per CPU-second of the training process (``time.process_time``), which a loaded
 machine disturbs less.  The machine is shared: compare ratios, not absolute numbers.  Writes
 ``benchmarks/results/ppo_core.md`` (the printed lines, the command, commit, wall time and the
@@ -110,6 +112,46 @@ def option_rate(method: str, steps: int) -> tuple[float, float]:
     return float(last["step"] / last["time"]), float(last["step"] / cpu[0])
 
 
+def discriminator_floor(repeats: int) -> tuple[float, float]:
+    """``(env steps/s, GFLOP/s)``: the rate at which Option-GAIL's discriminator update at the
+    paper settings, its matrix products alone, takes all of one core (a floor on the time per
+    env step: rollouts, PPO and every other op of the update cost extra).
+
+    Every policy transition is in ``disc_epochs`` passes of minibatches of ``disc_minibatch``
+    transitions plus as many expert ones, each ``disc_inner_steps`` Adam steps of a forward and
+    a backward pass (the products of ``OptionDiscriminator._backprop``: every layer's forward
+    and weight gradient, the input gradient of the hidden layers; the last layer's input
+    gradient is a row gather).  Those ``torch.mm`` calls are timed here on random matrices of
+    the same shapes, best of ``repeats``."""
+    from ilcl_lite.baselines.common import constraint_features, expert_data, reward_features
+    from ilcl_lite.baselines.option_gail import OptionGAILConfig
+    from ilcl_lite.task_specs import get_task
+
+    cfg, spec = OptionGAILConfig(), get_task(TASK)
+    f = len(set(constraint_features(spec)) | set(reward_features(spec)))
+    widths = [f + expert_data(spec)[1].shape[2], *cfg.disc_hidden,
+              cfg.n_options * (cfg.n_options + 1)]
+    rows = 2 * cfg.disc_minibatch
+    pairs = []                                      # (left, right) of every product of a step
+    for i, (w_in, w_out) in enumerate(zip(widths, widths[1:])):
+        pairs += [((rows, w_in), (w_in, w_out)), ((w_out, rows), (rows, w_in))]
+        if 0 < i < len(widths) - 2:                 # the input gradient of a hidden layer
+            pairs.append(((rows, w_out), (w_out, w_in)))
+    mats = [(torch.randn(*a), torch.randn(*b)) for a, b in pairs]
+    flops = sum(2 * a.shape[0] * a.shape[1] * b.shape[1] for a, b in mats)
+    best = float("inf")
+    for _ in range(repeats):
+        for a, b in mats:                           # warm-up
+            torch.mm(a, b)
+        t0, n = time.perf_counter(), 200
+        for _ in range(n):
+            for a, b in mats:
+                torch.mm(a, b)
+        best = min(best, (time.perf_counter() - t0) / n)
+    steps_per_env_step = cfg.disc_epochs * cfg.disc_inner_steps / cfg.disc_minibatch
+    return 1.0 / (best * steps_per_env_step), flops / best / 1e9
+
+
 def before_tree(rev: str) -> Path:
     """A copy of this checkout's package with the option code path as of ``rev``."""
     root = Path(tempfile.mkdtemp(prefix="ppo_core_before_"))
@@ -174,6 +216,11 @@ def part2(args, out) -> None:
                 line += (f"   before {old[0]:7.1f} ({old[1]:6.1f} per CPU-s)   now/before = "
                          f"{best[0] / old[0]:.2f}x ({best[1] / old[1]:.2f}x per CPU-s)")
             out(line + "   (target >= 1000)")
+            if method == "option-gail":
+                floor, gflops = discriminator_floor(args.repeats)
+                out(f"  option-gail floor: the discriminator's matrix products alone cap "
+                    f"training at {floor:7.1f} env steps/s on one core now ({gflops:.1f} "
+                    f"GFLOP/s); ours reaches {best[0] / floor:.2f} of it")
     finally:
         if root is not None:
             shutil.rmtree(root, ignore_errors=True)

@@ -14,6 +14,10 @@ each rate is the best of ``--repeats``):
 - **before**: the same for the implementation at commit ``--before`` (the last single-seed one),
   loaded from git into this process; the issue's target is ours >= 3x before at some E >= 3.
 
+**floor**: ours with every op of the update but its matrix products free -- the update's time
+(on a random batch, ``--updates`` of them) times the non-matmul share of its CPU time
+(``torch.profiler``) taken off ours -- how far removing overhead alone could go.
+
 ``ours x utd / reference`` compares training with the bare update: ours pays env stepping,
 replay sampling and bookkeeping on top of its updates, yet its update (backward passes written
 by hand, ``ilcl_lite/rl/sac_update.py``; flat Adam buffers) is faster than the plain autograd one,
@@ -135,6 +139,37 @@ def env_rate(train_fn, E: int, steps: int, spec, phi, demos) -> float:
     return E * (h["step"][-1] - h["step"][i0]) / (h["time"][-1] - h["time"][i0])
 
 
+def update_profile(E: int, obs_dim: int, act_dim: int, cfg: CRLConfig,
+                   updates: int) -> tuple[float, float]:
+    """``(seconds per update, matrix products' share of it)`` of ``SACLag.update`` over E
+    members on a random batch (the share: ``bmm`` / ``baddbmm`` / ``mm`` / ``addmm`` self CPU
+    time over all ops' under ``torch.profiler``)."""
+    from torch.profiler import ProfilerActivity, profile
+
+    from ilcl_lite.rl.sac_lagrangian import SACLag
+
+    agent = SACLag(cfg, obs_dim, act_dim, list(range(E)))
+    gen = torch.Generator().manual_seed(0)
+    obs, act, rew, cost, nobs, done = agent.batch
+    for t in (obs, nobs, rew, cost):
+        t.copy_(torch.rand(t.shape, generator=gen))
+    act.copy_(torch.rand(act.shape, generator=gen) * 2 - 1)
+    done.copy_((torch.rand(done.shape, generator=gen) < 0.04).float())
+    for _ in range(10):
+        agent.update(agent.batch)
+    t0 = time.perf_counter()
+    for _ in range(updates):
+        agent.update(agent.batch)
+    seconds = (time.perf_counter() - t0) / updates
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for _ in range(20):
+            agent.update(agent.batch)
+    ops = prof.key_averages()
+    matmul = sum(o.self_cpu_time_total for o in ops
+                 if o.key in ("aten::bmm", "aten::baddbmm", "aten::mm", "aten::addmm"))
+    return seconds, matmul / sum(o.self_cpu_time_total for o in ops)
+
+
 def load_before(rev: str, tmp: Path):
     """``train`` of ``ilcl_lite/rl/sac_lagrangian.py`` at git revision ``rev`` (or None)."""
     try:
@@ -174,6 +209,7 @@ def main():
     ref = {E: [] for E in args.members}
     ours = {E: [] for E in args.members}
     before = []
+    prof = {E: [] for E in args.members}
     with tempfile.TemporaryDirectory() as tmp:
         before_train = load_before(args.before, Path(tmp))
         for _ in range(args.repeats):          # interleaved, so load changes hit every rate
@@ -182,6 +218,7 @@ def main():
             for E in args.members:
                 ref[E].append(reference(E, obs_dim, m, cfg, args.updates))
                 ours[E].append(env_rate(train, E, args.steps, spec, phi, demos))
+                prof[E].append(update_profile(E, obs_dim, m, cfg, args.updates))
     lines = [f"Logic-CRL on {TASK} under GT, CRLConfig() defaults (hidden {cfg.hidden}, batch "
              f"{cfg.batch_size}, {cfg.num_envs} envs, UTD {cfg.utd}), torch threads "
              f"{cfg.torch_threads}; {args.steps} timed env steps per member, best of "
@@ -196,6 +233,15 @@ def main():
     for E in args.members:
         r, o = max(ref[E]), max(ours[E])
         lines.append(f"{E:3d} {r:27.0f} {o:24.0f} {o / b:11.2f}x {o * cfg.utd / r:21.2f}")
+    lines += ["floor: ours if every op of the update but its matrix products were free (env "
+              "stepping, replay and the rest kept)",
+              f"{'E':>3} {'update ms':>10} {'matmul share':>13} {'floor member-env-steps/s':>25} "
+              f"{'floor/before':>13}"]
+    for E in args.members:
+        sec, share = min(prof[E])                          # the fastest update's profile
+        rest = 1.0 / max(ours[E]) - cfg.utd * sec * (1.0 - share) / E
+        lines.append(f"{E:3d} {sec * 1e3:10.2f} {share:13.2f} {1.0 / rest:25.0f} "
+                     f"{1.0 / rest / b:12.2f}x")
     wall = time.perf_counter() - t_start
     lines.append(f"wall time {wall:.0f} s")
     print("\n".join(lines))
