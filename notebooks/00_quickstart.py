@@ -27,7 +27,7 @@
 #   `runs/quick/`, +225 s the first time (it computes that run); full with `cached=True` 174 s
 #   at load 3 (the shipped paper-budget run loads in seconds, then one 60k-step policy trains
 #   under GT); full with `cached=False` hours: the paper-budget run of 3 seeds in lockstep took
-#   1.72 h of one core, rounds and transfers (`benchmarks/results/table1.md`).
+#   1.8-2.0 h of one core per seed, rounds and transfers (`benchmarks/results/table1.md`).
 
 # %% [markdown]
 # ILCL (Inverse Logic-Constraint Learning, RA-L 2025) watches an expert that obeys an *unknown*

@@ -25,8 +25,8 @@
 # - **Paper:** section IV-A (Eqs. 3-5), the end of IV-C (Eq. 13), section VI-A.
 # - **Run time (2 shared cores, see COURSE.md):** quick 35 s with the quick run in `runs/quick/`
 #   (+225 s the first time); full with `cached=True` 96 s at load 3-4 (the shipped paper-budget
-#   run loads); full with `cached=False` hours (3 seeds in lockstep: 1.72 h of one core, rounds
-#   and transfers, `benchmarks/results/table1.md`).
+#   run loads); full with `cached=False` hours (3 seeds in lockstep: 1.8-2.0 h of one core per
+#   seed, rounds and transfers, `benchmarks/results/table1.md`).
 
 # %% [markdown]
 # ILCL replaces the intractable problem (3) by a game of two players (paper IV-A):
