@@ -86,15 +86,16 @@ class RunFolderError(ValueError):
 
 def git_commit(repo: str | Path | None = None) -> str:
     """The short commit of the checkout ``repo`` (None: the one holding this package), with
-    ``+dirty`` for uncommitted changes to tracked files other than ``benchmarks/results/`` (which
-    the benchmarks themselves rewrite as they go), or ``unknown`` outside one (what results and
-    packed runs record)."""
+    ``+dirty`` for uncommitted changes to tracked files other than ``benchmarks/results/`` and
+    ``benchmarks/diagnostics/results/`` (which the benchmarks and diagnostics themselves rewrite
+    as they go), or ``unknown`` outside one (what results and packed runs record)."""
     repo = Path(__file__).resolve().parents[1] if repo is None else Path(repo)
     try:
         head = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short", "HEAD"],
                               capture_output=True, text=True, check=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain",
-                                "--untracked-files=no", "--", ".", ":!benchmarks/results"],
+                                "--untracked-files=no", "--", ".", ":!benchmarks/results",
+                                ":!benchmarks/diagnostics/results"],
                                capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"

@@ -203,8 +203,10 @@ def test_git_commit_is_dirty_for_code_but_not_for_the_benchmarks_results(tmp_pat
         subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
 
     (tmp_path / "benchmarks" / "results").mkdir(parents=True)
+    (tmp_path / "benchmarks" / "diagnostics" / "results").mkdir(parents=True)
     (tmp_path / "code.py").write_text("x = 1\n")
     (tmp_path / "benchmarks" / "results" / "table.md").write_text("| a |\n")
+    (tmp_path / "benchmarks" / "diagnostics" / "results" / "diag.png").write_bytes(b"a")
     git("init", "-q")
     git("add", ".")
     git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "c")
@@ -213,6 +215,8 @@ def test_git_commit_is_dirty_for_code_but_not_for_the_benchmarks_results(tmp_pat
     assert git_commit(tmp_path) == head
     (tmp_path / "benchmarks" / "results" / "table.md").write_text("| b |\n")
     assert git_commit(tmp_path) == head                    # a benchmark rewrote its results
+    (tmp_path / "benchmarks" / "diagnostics" / "results" / "diag.png").write_bytes(b"b")
+    assert git_commit(tmp_path) == head                    # and a diagnostic its figure
     (tmp_path / "code.py").write_text("x = 2\n")
     assert git_commit(tmp_path) == head + "+dirty"
     assert git_commit(tmp_path / "nowhere") == "unknown"
