@@ -24,9 +24,10 @@
 #   formula read on a finite trace: [08_peg_in_shallow_hole.py](08_peg_in_shallow_hole.py)).
 # - **Paper:** sections V-A 2 (wiping) and V-A 3 (peg-in-shallow-hole), Table I, VI-A.
 # - **Run time (2 shared cores, see COURSE.md):** quick 97 s (papermill at load 3: a one-round
-#   game of 1000-step trainings per task, and the cached wiping and peg runs loaded and sampled); full not
-#   measured: ILCL's quick preset on each task (2 rounds of 12k-step trainings; unit 10's took
-#   796 s on its rail task) plus the cached paper runs, which only load.
+#   game of 1000-step trainings per task, and the cached wiping and peg runs loaded and
+#   sampled); full not measured: ILCL's quick preset on each task (2 rounds of 12k-step
+#   trainings; unit 10's took 796 s on its rail task) plus the cached paper runs, which only
+#   load.
 
 # %% [markdown]
 # Unit 8 read the peg formula by hand; unit 3 showed the wiping task. Here ILCL has to find
