@@ -123,13 +123,12 @@ def discriminator_floor(repeats: int) -> tuple[float, float]:
     and weight gradient, the input gradient of the hidden layers; the last layer's input
     gradient is a row gather).  Those ``torch.mm`` calls are timed here on random matrices of
     the same shapes, best of ``repeats``."""
-    from ilcl_lite.baselines.common import constraint_features, expert_data, reward_features
-    from ilcl_lite.baselines.option_gail import OptionGAILConfig
+    from ilcl_lite.baselines.common import expert_data
+    from ilcl_lite.baselines.option_gail import OptionGAILConfig, discriminator_features
     from ilcl_lite.task_specs import get_task
 
     cfg, spec = OptionGAILConfig(), get_task(TASK)
-    f = len(set(constraint_features(spec)) | set(reward_features(spec)))
-    widths = [f + expert_data(spec)[1].shape[2], *cfg.disc_hidden,
+    widths = [len(discriminator_features(spec)) + expert_data(spec)[1].shape[2], *cfg.disc_hidden,
               cfg.n_options * (cfg.n_options + 1)]
     rows = 2 * cfg.disc_minibatch
     pairs = []                                      # (left, right) of every product of a step

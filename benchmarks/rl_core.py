@@ -53,6 +53,16 @@ NEEDS: list[str] = []
 WRITES: list[str] = ["benchmarks/results/rl_core.md"]
 
 
+def seconds_per_call(fn, n: int) -> float:
+    """Wall seconds per call of ``fn()`` over ``n`` calls, after 10 untimed ones."""
+    for _ in range(10):
+        fn()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return (time.perf_counter() - t0) / n
+
+
 def reference(E: int, obs_dim: int, act_dim: int, cfg: CRLConfig, updates: int) -> float:
     """Member-updates/s of the plain batched SAC-Lag update (module docstring)."""
     torch.manual_seed(0)
@@ -120,12 +130,7 @@ def reference(E: int, obs_dim: int, act_dim: int, cfg: CRLConfig, updates: int) 
         with torch.no_grad():
             torch._foreach_lerp_(target, critic, cfg.tau)
 
-    for _ in range(10):
-        update()
-    t0 = time.perf_counter()
-    for _ in range(updates):
-        update()
-    return E * updates / (time.perf_counter() - t0)
+    return E / seconds_per_call(update, updates)
 
 
 def env_rate(train_fn, E: int, steps: int, spec, phi, demos) -> float:
@@ -155,12 +160,7 @@ def update_profile(E: int, obs_dim: int, act_dim: int, cfg: CRLConfig,
         t.copy_(torch.rand(t.shape, generator=gen))
     act.copy_(torch.rand(act.shape, generator=gen) * 2 - 1)
     done.copy_((torch.rand(done.shape, generator=gen) < 0.04).float())
-    for _ in range(10):
-        agent.update(agent.batch)
-    t0 = time.perf_counter()
-    for _ in range(updates):
-        agent.update(agent.batch)
-    seconds = (time.perf_counter() - t0) / updates
+    seconds = seconds_per_call(lambda: agent.update(agent.batch), updates)
     with profile(activities=[ProfilerActivity.CPU]) as prof:
         for _ in range(20):
             agent.update(agent.batch)

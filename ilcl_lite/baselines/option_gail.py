@@ -69,7 +69,7 @@ from .common import (constraint_features, expert_data, finish, make_config, mlp,
 from ..rl.options import INFERENCE, OptionPolicy, infer_options
 
 __all__ = ["OptionGAILConfig", "OptionDiscriminator", "Transitions", "adversarial_learn",
-           "learn", "PRESETS"]
+           "discriminator_features", "learn", "PRESETS"]
 
 log = logging.getLogger(__name__)
 
@@ -178,6 +178,11 @@ class FeatureMap:
     def __call__(self, states: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(((states[..., self.idx] - self.mean) / self.std)
                                 .astype(np.float32))
+
+
+def discriminator_features(spec: TaskSpec) -> list[int]:
+    """The state indices the discriminator reads: GT's atoms' and the reward's, sorted."""
+    return sorted(set(constraint_features(spec)) | set(reward_features(spec)))
 
 
 # -- discriminator -----------------------------------------------------------------------------
@@ -351,7 +356,7 @@ def _adversarial_learn(method: str, spec: TaskSpec, budget, seed, cfg, progress,
     np.random.seed(seed)
     demo_s, demo_a = expert_data(spec)
     T = demo_a.shape[1]
-    idx = sorted(set(constraint_features(spec)) | set(reward_features(spec)))
+    idx = discriminator_features(spec)
     feats = FeatureMap(idx, demo_s)
     disc = make_disc(len(idx), demo_a.shape[2])
     gen = torch.Generator().manual_seed(int(seed))
