@@ -138,9 +138,9 @@ def gt_misses(formula, gt, states, names=None) -> dict:
 
     Returns ``{"unread": the features (names, or indices without ``names``) that ``gt`` reads
     and ``formula`` never does, "accepted": the share of trajectories ``formula`` accepts
-    (robustness > 0), "conjuncts": {conjunct of gt (pretty): the share ``formula`` accepts and
-    that conjunct rejects (robustness <= 0)}}``: a formula missing part of GT shows the
-    behaviour it lets through, conjunct by conjunct."""
+    (robustness > 0), "accepted_mask": which ones, (N,) bool, "conjuncts": {conjunct of gt
+    (pretty): the share ``formula`` accepts and that conjunct rejects (robustness <= 0)}}``: a
+    formula missing part of GT shows the behaviour it lets through, conjunct by conjunct."""
     from .logic import pretty, robustness
 
     states = np.asarray(states, dtype=float)
@@ -151,7 +151,7 @@ def gt_misses(formula, gt, states, names=None) -> dict:
     read = {a.index for a in formula.atoms}
     unread = sorted({a.index for a in gt.atoms} - read)
     return {"unread": [names[i] for i in unread] if names is not None else unread,
-            "accepted": float(np.mean(accepted)),
+            "accepted": float(np.mean(accepted)), "accepted_mask": accepted,
             "conjuncts": {pretty(c, names): float(np.mean(accepted & (robustness(c, states) <= 0)))
                           for c in conjuncts(gt)}}
 

@@ -66,12 +66,13 @@ import numpy as np
 
 from ilcl_lite.course import cached_run, lesson_run, show_recording
 from ilcl_lite.data import load_demos
+from ilcl_lite.envs.navigation import red_after_green
 from ilcl_lite.harness import score
-from ilcl_lite.logic import pretty, robustness
+from ilcl_lite.logic import pretty, robustness, threshold
 from ilcl_lite.metrics import gt_misses
 from ilcl_lite.rl import train
 from ilcl_lite.task_specs import get_task
-from ilcl_lite.viz import draw_dfa, draw_navigation, log_trajectories, threshold
+from ilcl_lite.viz import draw_dfa, draw_navigation, log_trajectories
 
 progress = not quick          # bars (widgets in JupyterLab) for the long runs only
 spec = get_task(task)
@@ -156,8 +157,7 @@ if gt_m.vr > 10:
 # lowest GT VR, which ILCL cannot see, and its Eq. (13) error.
 
 # %%
-g_thr, r_thr = threshold(phi_gt, "pG_dist", "<", names), threshold(phi_gt, "pR_dist", ">", names)
-i_red, i_green = names.index("pR_dist"), names.index("pG_dist")
+r_thr = threshold(phi_gt, "pR_dist", ">", names)
 
 
 def misses(formula, policy, label):
@@ -167,11 +167,8 @@ def misses(formula, policy, label):
     print(f"{label}: GT features its formula never reads: {', '.join(miss['unread']) or 'none'}")
     for c, share in miss["conjuncts"].items():
         print(f"  accepted by it, violating {c}: {share:.0%}")
-    accepted = robustness(formula, check) > 0
-    after_green = np.cumsum(check[:, :, i_green] < g_thr, axis=1) > 0
-    red_late = ((check[:, :, i_red] <= r_thr) & after_green).any(1)
-    print(f"  accepted, and within {r_thr} of red after green: "
-          f"{np.mean(accepted & red_late):.0%}")
+    late = miss["accepted_mask"] & red_after_green(check, phi_gt)
+    print(f"  accepted, and within {r_thr} of red after green: {late.mean():.0%}")
 
 
 misses(result.formula, result.policy, f"the {run.label}")

@@ -59,9 +59,9 @@ from IPython.display import Math, display
 
 from ilcl_lite.envs.navigation import BLUE, GREEN, RED, Regions, navigation_states, polyline
 from ilcl_lite.logic import (parse, pretty, robustness, robustness_trace, satisfied,
-                             subformula_traces, to_latex, to_text)
+                             subformula_traces, threshold, to_latex, to_text)
 from ilcl_lite.task_specs import get_task
-from ilcl_lite.viz import draw_regions, threshold
+from ilcl_lite.viz import draw_regions
 
 if quick:
     sweep_points, grid_points = 81, 31

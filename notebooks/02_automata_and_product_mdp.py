@@ -63,9 +63,9 @@ import numpy as np
 from ilcl_lite.course import show_recording
 from ilcl_lite.envs import ProductEnv
 from ilcl_lite.envs.navigation import BLUE, GREEN, RED, Regions, navigation_states, polyline
-from ilcl_lite.logic import pretty, robustness, satisfied, to_dfa, to_text
+from ilcl_lite.logic import pretty, robustness, satisfied, threshold, to_dfa, to_text
 from ilcl_lite.task_specs import get_task
-from ilcl_lite.viz import draw_dfa, draw_regions, log_trajectories, threshold
+from ilcl_lite.viz import draw_dfa, draw_regions, log_trajectories
 
 if quick:
     n_envs = 2

@@ -58,12 +58,12 @@ import numpy as np
 from ilcl_lite.course import show_recording
 from ilcl_lite.data import load_demos, load_unconstrained
 from ilcl_lite.envs import make_unconstrained, rollout
-from ilcl_lite.logic import prefix_robustness, pretty, robustness, to_text
+from ilcl_lite.logic import prefix_robustness, pretty, robustness, threshold, to_text
 from ilcl_lite.harness import lower_rewards
 from ilcl_lite.metrics import evaluate
 from ilcl_lite.task_specs import get_task
 from ilcl_lite.viz import (draw_navigation, draw_wiping, draw_wiping_signals, log_trajectories,
-                           recording_scene, threshold)
+                           recording_scene)
 
 if quick:
     n_draw, n_test_envs = 3, 2

@@ -64,10 +64,11 @@ import numpy as np
 
 from ilcl_lite.course import lesson_run
 from ilcl_lite.data import load_demos
-from ilcl_lite.logic import pretty, robustness
+from ilcl_lite.envs.navigation import red_after_green
+from ilcl_lite.logic import pretty, robustness, threshold
 from ilcl_lite.metrics import gt_misses
 from ilcl_lite.task_specs import get_task
-from ilcl_lite.viz import draw_navigation, plot_rounds, threshold
+from ilcl_lite.viz import draw_navigation, plot_rounds
 
 spec = get_task(task)
 names = spec.feature_names
@@ -176,12 +177,10 @@ pooled = np.concatenate([ro.states for ro in learner])
 for label, states in ((f"round {sel.k}'s 50 episodes", learner[sel.k].states),
                       (f"all {len(pooled)} episodes", pooled)):
     miss = gt_misses(sel.formula, phi_gt, states, names)
-    after_green = np.cumsum(states[:, :, i_green] < g_thr, axis=1) > 0
-    red_late = ((states[:, :, i_red] <= r_thr) & after_green).any(1)
-    accepted = robustness(sel.formula, states) > 0
+    late = miss["accepted_mask"] & red_after_green(states, phi_gt)
     print(f"{label}: accepted by it but violating " + "; ".join(
         f"{c}: {x:.0%}" for c, x in miss["conjuncts"].items())
-        + f"; red touched after green: {np.mean(accepted & red_late):.0%}")
+        + f"; red touched after green: {late.mean():.0%}")
 print("GT features it never reads:", ", ".join(miss["unread"]) or "none")
 
 vr_k = np.array([h["VR"] for h in result.history])

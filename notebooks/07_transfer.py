@@ -50,12 +50,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ilcl_lite.course import lesson_run
+from ilcl_lite.envs.navigation import red_after_green
 from ilcl_lite.harness import n_test_envs, score
-from ilcl_lite.logic import pretty, robustness
+from ilcl_lite.logic import pretty, robustness, threshold
 from ilcl_lite.metrics import conjuncts, gt_misses
 from ilcl_lite.rl import Policy
 from ilcl_lite.task_specs import get_task
-from ilcl_lite.viz import draw_navigation, threshold
+from ilcl_lite.viz import draw_navigation
 
 spec = get_task(task)
 names = spec.feature_names
@@ -142,18 +143,14 @@ if m.vr > 20:
 # episodes within GT's distance of red after green (GT keeps away from red all the time).
 
 # %%
-g_thr, r_thr = threshold(phi_gt, "pG_dist", "<", names), threshold(phi_gt, "pR_dist", ">", names)
-i_red, i_green = names.index("pR_dist"), names.index("pG_dist")
-accepted = robustness(result.formula, own.states) > 0
-assert np.array_equal(accepted, own.rho > 0)    # the policy's own formula is the learned one
+r_thr = threshold(phi_gt, "pR_dist", ">", names)
 miss = gt_misses(result.formula, phi_gt, own.states, names)
+assert np.array_equal(miss["accepted_mask"], own.rho > 0)   # its own formula is the learned one
 print("GT features the transferred formula never reads:", ", ".join(miss["unread"]) or "none")
 for c, share in miss["conjuncts"].items():
     print(f"test env {v0}, accepted by it but violating {c}: {share:.0%}")
-after_green = np.cumsum(own.states[:, :, i_green] < g_thr, axis=1) > 0
-red_late = ((own.states[:, :, i_red] <= r_thr) & after_green).any(1)
-print(f"test env {v0}, accepted and within {r_thr} of red after green: "
-      f"{np.mean(accepted & red_late):.0%}")
+late = miss["accepted_mask"] & red_after_green(own.states, phi_gt)
+print(f"test env {v0}, accepted and within {r_thr} of red after green: {late.mean():.0%}")
 
 # %% [markdown]
 # What the formula does not forbid, the fresh policy in a larger workspace is free to do, so a

@@ -66,13 +66,14 @@ from ilcl_lite.data import load_demos, load_unconstrained  # noqa: E402
 from ilcl_lite.envs import make_expert, make_unconstrained, rollout  # noqa: E402
 from ilcl_lite.envs import peg as P  # noqa: E402
 from ilcl_lite.envs.peg_expert import DEMO_PEG_RANGES  # noqa: E402
-from ilcl_lite.logic import pretty, robustness, robustness_trace  # noqa: E402
+from ilcl_lite.logic import (atom_thresholds, pretty, robustness, robustness_trace,  # noqa: E402
+                             threshold)
 from ilcl_lite.harness import lower_rewards  # noqa: E402
 from ilcl_lite.metrics import evaluate  # noqa: E402
 from ilcl_lite.task_specs import get_task  # noqa: E402
 from ilcl_lite.course import show_recording  # noqa: E402
-from ilcl_lite.viz import (atom_thresholds, can_render, draw_feature_curves, draw_peg,  # noqa: E402
-                           draw_peg_replay, log_trajectories, peg_recording, threshold)
+from ilcl_lite.viz import (can_render, draw_feature_curves, draw_peg, draw_peg_replay,  # noqa: E402
+                           log_trajectories, peg_recording)
 
 if quick:
     n_frames, n_test_seeds = 4, 2

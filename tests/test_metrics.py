@@ -123,6 +123,7 @@ def test_gt_misses_counts_what_a_formula_lets_through_conjunct_by_conjunct():
     formula = parse("G a > 0", names)             # accepts trajectories 0 and 2
     m = gt_misses(formula, gt, states, names)
     assert m["unread"] == ["b", "c"] and m["accepted"] == 0.5
+    assert m["accepted_mask"].tolist() == [True, False, True, False]
     # trajectory 2 never reaches c: accepted by the formula, rejected by the until only
     assert list(m["conjuncts"].values()) == [0.0, 0.25, 0.0]
     assert gt_misses(gt, gt, states)["unread"] == [] and \

@@ -1,5 +1,5 @@
-"""ilcl_lite.viz.scenes and draw_regions: thresholds read from the formula, the figures' artists,
-the recording keywords, and ValueErrors on bad input."""
+"""ilcl_lite.viz.scenes and draw_regions: the figures' artists at the formula's thresholds, the
+recording keywords, and ValueErrors on bad input."""
 
 from __future__ import annotations
 
@@ -15,12 +15,11 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from ilcl_lite.data import load_demos  # noqa: E402
 from ilcl_lite.envs.navigation import BLUE, GREEN, RED, Regions  # noqa: E402
-from ilcl_lite.logic import parse  # noqa: E402
+from ilcl_lite.logic import atom_thresholds, threshold  # noqa: E402
 from ilcl_lite.task_specs import get_task  # noqa: E402
-from ilcl_lite.viz import (atom_thresholds, can_render, draw_feature_curves, draw_peg,  # noqa: E402
-                           draw_peg_replay, draw_regions, draw_thresholds, draw_wiping,
-                           draw_wiping_signals, gt_rings, peg_recording, recording_scene,
-                           threshold, wiping_layout)
+from ilcl_lite.viz import (can_render, draw_feature_curves, draw_peg, draw_peg_replay,  # noqa: E402
+                           draw_regions, draw_thresholds, draw_wiping, draw_wiping_signals,
+                           gt_rings, peg_recording, recording_scene, wiping_layout)
 
 
 @pytest.fixture(autouse=True)
@@ -33,36 +32,6 @@ def _lines_at(ax):
     """The y values of the horizontal lines (axhline) on ax."""
     return sorted(float(line.get_ydata()[0]) for line in ax.get_lines()
                   if len(set(line.get_ydata())) == 1 and list(line.get_xdata()) == [0, 1])
-
-
-def test_atom_thresholds_and_threshold_are_the_formulas_atoms():
-    for task in ("peg", "wiping", "navigation-gt1", "navigation-gt2"):
-        spec = get_task(task)
-        phi = spec.gt_formula()
-        table = atom_thresholds(phi, spec.feature_names)
-        got = sorted((f, op, t) for f, pairs in table.items() for op, t in pairs)
-        want = sorted({(spec.feature_names[a.index], a.op, a.threshold) for a in phi.atoms})
-        assert got == want
-        for a in phi.atoms:
-            assert threshold(phi, spec.feature_names[a.index], a.op, spec.feature_names) \
-                == a.threshold
-    phi = parse("s0 < 0.5 U (s0 > 0.8 & s1 < 0.3 & F s1 < 0.3)")
-    assert atom_thresholds(phi) == {"s0": [("<", 0.5), (">", 0.8)], "s1": [("<", 0.3)]}
-    assert atom_thresholds(phi, ["x", "y"])["y"] == [("<", 0.3)]   # a repeated atom once
-
-
-def test_threshold_rejects_missing_ambiguous_and_bad_input():
-    phi = parse("s0 < 0.5 & F s0 < 0.7")
-    with pytest.raises(ValueError, match="2 atoms"):
-        threshold(phi, "s0", "<")
-    with pytest.raises(ValueError, match="0 atoms"):
-        threshold(phi, "s0", ">")
-    with pytest.raises(ValueError, match="op must be"):
-        threshold(phi, "s0", "<=")
-    with pytest.raises(ValueError, match="names has 1 entries"):
-        atom_thresholds(parse("s3 < 1"), ["x"])
-    with pytest.raises(TypeError, match="Formula"):
-        atom_thresholds("s0 < 1")
 
 
 def test_draw_thresholds_draws_one_line_per_threshold():

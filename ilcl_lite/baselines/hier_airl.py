@@ -96,14 +96,13 @@ class HierAIRLConfig(OptionGAILConfig):
     """alpha: weight of the directed-information bonus log q in the reward."""
 
 
-PRESETS = {"quick": {"total_steps": 8000, "fresh_steps": 8000,
-                     "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 2,
-                     "disc_minibatch": 200, "disc_every": 2, "posterior_steps": 5, "n_eval": 50,
-                     "n_transfer_eval": 100},
-           "class": {"total_steps": 30_000, "fresh_steps": 30_000,
-                     "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 3,
-                     "disc_minibatch": 200, "disc_every": 2, "posterior_steps": 5,
-                     "n_eval": 100, "n_transfer_eval": 100},
+_QUICK = {"total_steps": 8000, "fresh_steps": 8000,
+          "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 2,
+          "disc_minibatch": 200, "disc_every": 2, "posterior_steps": 5, "n_eval": 50,
+          "n_transfer_eval": 100}
+PRESETS = {"quick": _QUICK,
+           "class": {**_QUICK, "total_steps": 30_000, "fresh_steps": 30_000, "disc_epochs": 3,
+                     "n_eval": 100},
            "paper": {}}
 """Budget presets (``configs.make_config``): ``quick`` for CI, ``class`` for a lesson (unit 9
 at budget="class": quick's settings for longer), ``paper`` the code's counts."""

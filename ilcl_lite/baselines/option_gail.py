@@ -134,14 +134,12 @@ class OptionGAILConfig:
                                    time_limit=self.time_limit, progress=progress)
 
 
-PRESETS = {"quick": {"total_steps": 12_000, "fresh_steps": 12_000,
-                     "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 2,
-                     "disc_minibatch": 200, "disc_inner_steps": 1, "n_eval": 50,
-                     "n_transfer_eval": 100},
-           "class": {"total_steps": 40_000, "fresh_steps": 40_000,
-                     "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 3,
-                     "disc_minibatch": 200, "disc_inner_steps": 1, "n_eval": 100,
-                     "n_transfer_eval": 100},
+_QUICK = {"total_steps": 12_000, "fresh_steps": 12_000,
+          "ppo": {"minibatch_size": 200, "update_epochs": 5}, "disc_epochs": 2,
+          "disc_minibatch": 200, "disc_inner_steps": 1, "n_eval": 50, "n_transfer_eval": 100}
+PRESETS = {"quick": _QUICK,
+           "class": {**_QUICK, "total_steps": 40_000, "fresh_steps": 40_000, "disc_epochs": 3,
+                     "n_eval": 100},
            "paper": {}}
 """Budget presets (``configs.make_config``): ``quick`` for CI, ``class`` for a lesson (unit 9
 at budget="class": quick's settings for longer), ``paper`` the code's counts."""

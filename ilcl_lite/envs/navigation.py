@@ -55,7 +55,7 @@ from .splits import check_split
 
 __all__ = [
     "NavigationEnv", "Regions", "navigation_features", "navigation_states", "navigation_reward",
-    "polyline",
+    "polyline", "red_after_green",
     "RED", "GREEN", "BLUE", "N_TEST_VARIANTS", "V_MAX",
 ]
 
@@ -142,6 +142,23 @@ def navigation_reward(states: np.ndarray) -> np.ndarray:
     states = np.asarray(states, dtype=float)
     d = np.hypot(states[..., 0] - states[..., 2], states[..., 1] - states[..., 3])
     return 1.0 - np.tanh(5.0 * d)
+
+
+def red_after_green(states: np.ndarray, gt) -> np.ndarray:
+    """Which episodes of ``states`` (N, T+1, 10) come within ``gt``'s red margin (``pR_dist``
+    not above the ``theta`` of its ``pR_dist > theta``) at or after their first step within its
+    green distance (``pG_dist < theta``), (N,) bool: GT1's always-clause forbids red after green
+    too, which a formula that ends at green (``... U pG_dist < theta``) does not."""
+    from ..logic import threshold
+
+    states = np.asarray(states, dtype=float)
+    if states.ndim != 3 or states.shape[-1] != 10:
+        raise ValueError(f"states must be navigation episodes (N, T+1, 10), got {states.shape}")
+    names = get_task("navigation-gt1").feature_names
+    red, green = names.index("pR_dist"), names.index("pG_dist")
+    reached = np.cumsum(states[:, :, green] < threshold(gt, "pG_dist", "<", names), axis=1) > 0
+    near = states[:, :, red] <= threshold(gt, "pR_dist", ">", names)
+    return (near & reached).any(axis=1)
 
 
 # ------------------------------------------------------------------------------------------

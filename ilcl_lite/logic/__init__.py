@@ -1,4 +1,5 @@
-"""pTLTL: syntax trees, text syntax, simplification and the vectorised robustness function."""
+"""pTLTL: syntax trees, text syntax, simplification, the vectorised robustness function, the
+automaton, and a formula's thresholds per feature."""
 
 from .robustness import (PreparedStates, prefix_robustness, prepare_states, robustness,
                          robustness_trace, satisfied, subformula_traces)
@@ -7,6 +8,7 @@ from .syntax import (FALSE, TRUE, Always, And, Atom, Bottom, Eventually, Formula
                      Release, Top, Until)
 from .text import ParseError, parse, pretty, to_latex, to_stl, to_text
 from .automaton import DFA, to_dfa
+from .thresholds import atom_thresholds, threshold
 
 __all__ = [
     "Formula", "Top", "Bottom", "TRUE", "FALSE", "Atom", "Not", "And", "Or", "Next",
@@ -17,4 +19,5 @@ __all__ = [
     "prepare_states",
     "PreparedStates",
     "DFA", "to_dfa",
+    "atom_thresholds", "threshold",
 ]

@@ -8,7 +8,7 @@ nor rerun:
   with ``rerun``);
 - ``draw_navigation(ax, task, scene_seed, states)``, ``draw_regions(ax, regions, task)``,
   ``gt_rings(task)`` -- module ``navigation``;
-- ``atom_thresholds(phi, names)``, ``threshold``, ``draw_thresholds``, ``draw_feature_curves``,
+- ``draw_thresholds``, ``draw_feature_curves`` (thresholds read by ``ilcl_lite.logic``),
   the wiping scene (``wiping_layout``, ``draw_wiping``, ``draw_wiping_signals``), the peg scene
   (``can_render``, ``draw_peg``, ``draw_peg_replay``, ``peg_recording``) and
   ``recording_scene(task, seeds, states)`` -- module ``scenes``;
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import importlib
 
-_SCENES = ("atom_thresholds", "threshold", "draw_thresholds", "draw_feature_curves",
+_SCENES = ("draw_thresholds", "draw_feature_curves",
            "wiping_layout", "draw_wiping", "draw_wiping_signals", "can_render", "draw_peg",
            "draw_peg_replay", "peg_recording", "recording_scene")
 

@@ -1,10 +1,9 @@
-"""Thresholds of a formula, feature curves, and the wiping and peg scenes (matplotlib).
+"""Feature curves with their thresholds, and the wiping and peg scenes (matplotlib).
 
-Every threshold drawn here is read from the formula it belongs to (``atom_thresholds``), never
-typed: a figure of Table I's peg constraint draws 34.88 deg because ``phi`` says so.
+Every threshold drawn here is read from the formula it belongs to
+(``ilcl_lite.logic.atom_thresholds``), never typed: a figure of Table I's peg constraint draws
+34.88 deg because ``phi`` says so.
 
-- ``atom_thresholds(phi, names)``, ``threshold(phi, feature, op, names)``: a formula's atoms
-  per feature;
 - ``draw_thresholds(ax, phi, feature, names)``, ``draw_feature_curves(phi, states, ...)``:
   features over time with their thresholds, and the prefix robustness;
 - ``wiping_layout``, ``draw_wiping``, ``draw_wiping_signals``: the wiping scene (ground, A, B,
@@ -23,10 +22,10 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..logic import Formula, prefix_robustness
+from ..logic import Formula, atom_thresholds, prefix_robustness
 from ..task_specs import get_task
 
-__all__ = ["atom_thresholds", "threshold", "draw_thresholds", "draw_feature_curves",
+__all__ = ["draw_thresholds", "draw_feature_curves",
            "wiping_layout", "draw_wiping", "draw_wiping_signals", "can_render", "draw_peg",
            "draw_peg_replay", "peg_recording", "recording_scene"]
 
@@ -34,44 +33,6 @@ THRESHOLD_STYLES = (("r", "--"), ("orange", ":"), ("purple", "-."), ("brown", "-
 MARKER_RADIUS = 0.02          # drawn size of A and B in a wiping recording (not a threshold)
 PEG_SCALARS = {"pth_deg": ("pth", 1.0), "d_hole_peg_mm": ("d_hole_peg", 1e3),
                "d_jaw_peg_mm": ("d_jaw_peg", 1e3)}
-
-
-def _names(phi: Formula, names: Sequence[str] | None) -> list[str]:
-    if not isinstance(phi, Formula):
-        raise TypeError(f"phi must be a Formula, got {type(phi).__name__}")
-    top = max((a.index for a in phi.atoms), default=-1)
-    if names is None:
-        return [f"s{i}" for i in range(top + 1)]
-    names = list(names)
-    if top >= len(names):
-        raise ValueError(f"phi uses feature s{top} but names has {len(names)} entries")
-    return names
-
-
-def atom_thresholds(phi: Formula, names: Sequence[str] | None = None
-                    ) -> dict[str, list[tuple[str, float]]]:
-    """Feature name -> the ``(op, threshold)`` pairs of ``phi``'s atoms on it, in pre-order
-    (a repeated atom once); ``names`` default ``s0, s1, ...``."""
-    names = _names(phi, names)
-    out: dict[str, list[tuple[str, float]]] = {}
-    for atom in phi.atoms:
-        pair = (atom.op, float(atom.threshold))
-        entry = out.setdefault(names[atom.index], [])
-        if pair not in entry:
-            entry.append(pair)
-    return out
-
-
-def threshold(phi: Formula, feature: str, op: str, names: Sequence[str] | None = None) -> float:
-    """The threshold of ``phi``'s atom ``feature op theta`` (op ``'<'`` or ``'>'``); a
-    ValueError when ``phi`` has none or several different ones."""
-    if op not in ("<", ">"):
-        raise ValueError(f"op must be '<' or '>', got {op!r}")
-    found = [t for o, t in atom_thresholds(phi, names).get(feature, []) if o == op]
-    if len(found) != 1:
-        raise ValueError(f"phi has {len(found)} atoms '{feature} {op} theta' "
-                         f"({found}); threshold needs exactly one")
-    return found[0]
 
 
 def draw_thresholds(ax, phi: Formula, feature: str, names: Sequence[str] | None = None, *,
