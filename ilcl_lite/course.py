@@ -28,6 +28,8 @@ and ``pack.json`` saying where the run came from, the command, the commit and th
 - ``lesson_run(task, quick=, cached=)`` -- the run a notebook shows: the live quick run at quick
   parameters; else the cached run (``cached=True``) or, with none shipped, a live run at the
   ``class`` budget, saying so; ``cached=False`` trains live at ``budget`` (default ``paper``).
+- ``live_runs(tasks, budget)`` -- live runs of several tasks at once, one process per core
+  (unit 11 trains wiping and peg side by side), each resumed from its run folder.
 - ``show_recording(path, states, phi)`` -- the static figure of a rerun recording (prefix
   robustness and automaton state over time), and the viewer inline when running in Jupyter with
   ``rerun-sdk[notebook]`` installed (never under ``ILCL_LITE_VIEWER=0``, which papermill runs set).
@@ -48,6 +50,7 @@ from typing import NamedTuple
 
 __all__ = ["CARD_FIELDS", "exercise_pairs", "student_copy", "write_student", "main",
            "CACHED_ROOT", "cached_dir", "cached_run", "pack", "LessonRun", "lesson_run",
+           "live_runs",
            "viewer_inline", "show_recording", "output_lines"]
 
 CARD_FIELDS = ("Goals", "Prerequisites", "Paper", "Run time")
@@ -385,6 +388,62 @@ def lesson_run(task: str, *, quick: bool, cached: bool = True, budget: str | Non
     label = f"live {budget}-budget run (seed {seed}, {folder})"
     print(f"showing the {label}")
     return LessonRun(result, folder, "live", budget, label)
+
+
+def _train_live(task: str, budget: str, seed: int, config) -> float:
+    """Play (or finish) ILCL's game on ``task`` in its run folder; the wall seconds it took."""
+    import time
+
+    from .cli import default_out
+    from .ilcl import learn
+
+    t0 = time.perf_counter()
+    learn(task, budget=budget, seed=seed, config=config, out_dir=default_out(task, seed, budget),
+          resume=True)
+    return time.perf_counter() - t0
+
+
+def live_runs(tasks, budget: str, seed: int = 0, *, config=None, workers: int | None = None,
+              progress: bool = True) -> dict[str, LessonRun]:
+    """Live ILCL runs at ``budget`` (and ``config``, as ``learn`` takes it) of every task in
+    ``tasks``, trained ``workers`` at a time (default: one per task, up to the machine's cores),
+    one process each, printing one line per finished task.  Each run lives in the CLI's run
+    folder (``cli.default_out``, relative to the working directory) and resumes from it; the
+    results are then loaded from those folders.  ``{task: LessonRun}``, in the order of
+    ``tasks``; with one worker the runs play here, one after the other, with their progress
+    bars.  The same seed gives the same runs whatever ``workers``."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from multiprocessing import get_context
+
+    from tqdm.auto import tqdm
+
+    from .cli import default_out
+    from .harness import check_budget
+    from .ilcl import learn
+
+    tasks = list(tasks)
+    check_budget(budget)
+    if not tasks or len(set(tasks)) != len(tasks):
+        raise ValueError(f"tasks must be distinct task names, got {tasks}")
+    workers = workers or min(len(tasks), os.cpu_count() or 1)
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    if workers > 1:
+        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=get_context("spawn"),
+                                 max_tasks_per_child=1) as pool:
+            futures = {pool.submit(_train_live, t, budget, seed, config): t for t in tasks}
+            for f in tqdm(as_completed(futures), total=len(tasks), desc="live runs",
+                          unit="task", disable=not progress):
+                print(f"{futures[f]}: {budget}-budget run done in {f.result():.0f} s "
+                      f"({default_out(futures[f], seed, budget)})")
+    runs = {}
+    for t in tasks:
+        folder = default_out(t, seed, budget)
+        result = learn(t, budget=budget, seed=seed, config=config, out_dir=folder, resume=True,
+                       progress=progress and workers == 1)
+        runs[t] = LessonRun(result, folder, "live", budget,
+                            f"live {budget}-budget run (seed {seed}, {folder})")
+    return runs
 
 
 # ---------------------------------------------------------------------------------------------

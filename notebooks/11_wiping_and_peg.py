@@ -54,8 +54,7 @@ tasks = ("wiping", "peg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ilcl_lite.cli import default_out
-from ilcl_lite.course import cached_run
+from ilcl_lite.course import cached_run, live_runs
 from ilcl_lite.data import load_demos, load_unconstrained
 from ilcl_lite.ilcl import learn, oracle_selection
 from ilcl_lite.logic import pretty, robustness
@@ -90,21 +89,20 @@ for t, spec in specs.items():
 # ## 2. A live game on each task
 # `learn` plays the rounds exactly as on navigation. At quick parameters the trainings are far
 # too short to learn either task (a smoke run: it shows the machinery, not the outcome); at full
-# parameters the live run is ILCL's preset `budget` (the quick one unless you change it), and
-# the cached paper-budget run of section 4 shows what the paper's budget gets.
+# parameters the live run is ILCL's preset `budget` (the quick one unless you change it), the
+# two tasks trained side by side, one core each (`live_runs`), and the cached paper-budget run
+# of section 4 shows what the paper's budget gets.
 
 # %%
-live = {}
-for t in tasks:
-    if quick:
-        live[t] = learn(t, budget="quick", seed=seed, config=TINY, progress=False)
-        label = "live smoke run (1 round, 1000-step trainings)"
-    else:
-        live[t] = learn(t, budget=budget, seed=seed, out_dir=default_out(t, seed, budget),
-                        resume=True, progress=True)
-        label = f"live {budget}-budget run ({default_out(t, seed, budget)})"
-    r = live[t]
-    print(f"{t}: {label}, {r.wall_time:.0f} s")
+if quick:
+    live = {t: learn(t, budget="quick", seed=seed, config=TINY, progress=False) for t in tasks}
+    labels = dict.fromkeys(tasks, "live smoke run (1 round, 1000-step trainings)")
+else:
+    runs = live_runs(tasks, budget, seed)
+    live = {t: run.result for t, run in runs.items()}
+    labels = {t: run.label for t, run in runs.items()}
+for t, r in live.items():
+    print(f"{t}: {labels[t]}, its rounds {sum(h['seconds'] for h in r.history):.0f} s")
     print(f"  {'k':>2s} {'fitness':>7s} {'VR':>6s} {'REW':>6s} {'err':>7s}  phi_k")
     for h in r.history:
         fit = "   -   " if h["round"] == 0 else f"{h['fitness']:7.3f}"

@@ -310,6 +310,33 @@ def test_lesson_run_without_a_cached_run_trains_the_class_budget(tmp_path, monke
     assert [c["budget"] for c in calls] == ["class", "quick", "paper"]
 
 
+def test_live_runs_train_tasks_side_by_side_as_they_would_one_after_the_other(
+        tmp_path, monkeypatch, capsys):
+    from ilcl_lite import course
+
+    tasks = ["navigation-gt1", "navigation-gt2"]
+    got = {}
+    for workers in (2, 1):
+        (tmp_path / f"workers{workers}").mkdir()
+        monkeypatch.chdir(tmp_path / f"workers{workers}")
+        runs = course.live_runs(tasks, "quick", config=TINY, workers=workers, progress=False)
+        assert list(runs) == tasks
+        for t, run in runs.items():
+            assert (run.source, run.budget) == ("live", "quick")
+            assert run.folder.as_posix() == f"runs/quick/{t}/0"
+            assert (run.folder / "round_1").is_dir() and run.result.task == t
+        got[workers] = {t: [(h["formula"], h["action_error"], h["VR"])
+                            for h in run.result.history] for t, run in runs.items()}
+    assert got[2] == got[1]                      # the same seed, whatever the processes
+    out = capsys.readouterr().out
+    assert all(f"{t}: quick-budget run done in" in out for t in tasks)
+    for bad, match in (({"tasks": tasks * 2}, "distinct"), ({"budget": "huge"}, "budget must"),
+                       ({"workers": -1}, "workers must")):
+        kw = {"tasks": tasks, "budget": "quick", **bad}
+        with pytest.raises(ValueError, match=match):
+            course.live_runs(kw.pop("tasks"), kw.pop("budget"), **kw)
+
+
 def test_show_recording_draws_the_tracks_and_embeds_the_viewer_only_when_asked(
         tmp_path, monkeypatch, capsys):
     import matplotlib
