@@ -391,7 +391,8 @@ def lesson_run(task: str, *, quick: bool, cached: bool = True, budget: str | Non
 
 
 def _train_live(task: str, budget: str, seed: int, config) -> float:
-    """Play (or finish) ILCL's game on ``task`` in its run folder; the wall seconds it took."""
+    """Play (or finish) ILCL's game on ``task`` in its run folder, without progress bars (a
+    worker process has no notebook to draw them in); the wall seconds it took."""
     import time
 
     from .cli import default_out
@@ -399,7 +400,7 @@ def _train_live(task: str, budget: str, seed: int, config) -> float:
 
     t0 = time.perf_counter()
     learn(task, budget=budget, seed=seed, config=config, out_dir=default_out(task, seed, budget),
-          resume=True)
+          resume=True, progress=False)
     return time.perf_counter() - t0
 
 
