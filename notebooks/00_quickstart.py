@@ -23,13 +23,12 @@
 #   https://spinningup.openai.com/en/latest/spinningup/rl_intro.html); the rest is explained in
 #   units 1-7.
 # - **Paper:** the abstract, sections IV-A (the game, Eqs. 3-5), IV-C (Eq. 13), V-B (metrics).
-# - **Run time (2 shared cores, see COURSE.md):** quick 498 s at load 7-8 with the quick ILCL
-#   run in `runs/quick/` (381 s of it the quick policy under GT), +225 s the first time (it
-#   computes that run; commit fd54764); full with `cached=True` 673 s at load 3 (commit
-#   c385dfb; 1787 s at load 7-8: the shipped paper-budget run loads in seconds, then one
-#   60k-step policy trains under GT, 1713 s of those 1787); both `make notebook` wall times;
-#   full with `cached=False` hours: the paper-budget run of 3 seeds in lockstep took 1.8-2.0 h
-#   of one core per seed, rounds and transfers (`benchmarks/results/table1.md`).
+# - **Run time (2 shared cores, see COURSE.md):** quick 100 s at load 2-3 with the quick ILCL run in
+#   `runs/quick/` (+225 s the first time, which computes it; commit 623771e); full with
+#   `cached=True` 469 s at load 2 (the shipped paper-budget run loads in seconds, then the 60k-step
+#   policy trained under GT for comparison takes 450 s); both `make notebook` wall times; full with
+#   `cached=False` hours: the paper-budget run of 3 seeds in lockstep took 1.8-2.0 h of one core per
+#   seed, rounds and transfers (`benchmarks/results/table1.md`).
 
 # %% [markdown]
 # ILCL (Inverse Logic-Constraint Learning, RA-L 2025) watches an expert that obeys an *unknown*

@@ -24,9 +24,8 @@
 #   Checking*, ch. 5; De Giacomo & Vardi 2013, "LTL and LDL on finite traces"); TLTL's robustness
 #   (Li, Vasile & Belta 2017, "Reinforcement learning with temporal logic rewards"); numpy.
 # - **Paper:** section III-B (TLTL, pTLTL), Eq. (1); the Table I constraints.
-# - **Run time (2 shared cores, see COURSE.md):** quick 76 s wall, 31 s of it the cells, at
-#   load 7; full 77 s wall, cells 32 s, at load 7-7.5 (`make notebook`, commit e3fa170; the
-#   kernel's start and imports take the rest on a loaded machine).
+# - **Run time (2 shared cores, see COURSE.md):** quick 17 s, full 18 s at load 2 (`make notebook`'s
+#   wall time, the kernel's start included; commit 94ff676).
 
 # %% [markdown]
 # ILCL learns constraints written in **parametric truncated linear temporal logic** (pTLTL,

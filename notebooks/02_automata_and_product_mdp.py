@@ -24,9 +24,8 @@
 #   ch. 3); gymnasium's `Env` / `VectorEnv` interface.
 # - **Paper:** section IV-C, "PCMDP" (the DFA, the labelling function, the product transition in
 #   Eq. (12)'s sum).
-# - **Run time (2 shared cores, see COURSE.md):** quick 65 s wall, 24 s of it the cells, at
-#   load 7; full 74 s wall, cells 26 s, at load 7-8 (`make notebook`, commit e3fa170; the
-#   kernel's start and imports take the rest on a loaded machine).
+# - **Run time (2 shared cores, see COURSE.md):** quick 17 s, full 16 s at load 2 (`make notebook`'s
+#   wall time, the kernel's start included; commit 94ff676).
 
 # %% [markdown]
 # A TLTL constraint is **non-Markovian**: whether a trajectory satisfies

@@ -22,9 +22,8 @@
 # - **Prerequisites:** units 1-2; CMDPs (Altman, *Constrained Markov Decision Processes*, 1999,
 #   ch. 2-3; the CMDP of the paper's section III-A); gymnasium environments.
 # - **Paper:** sections III-A (CMDP), V-A 1-2 (navigation, wiping), V-B (metrics), Table I.
-# - **Run time (2 shared cores, see COURSE.md):** quick 102 s wall, 42 s of it the cells, at
-#   load 8.5; full 94 s wall, cells 44 s, at load 8.5-9 (`make notebook`, commit e3fa170; the
-#   kernel's start and imports take the rest on a loaded machine).
+# - **Run time (2 shared cores, see COURSE.md):** quick 18 s, full 19 s at load 2 (`make notebook`'s
+#   wall time, the kernel's start included; commit 94ff676).
 
 # %% [markdown]
 # ILCL learns a temporal-logic constraint from demonstrations that obey it (paper section V-A).

@@ -24,9 +24,8 @@
 #   genetic algorithm for learning temporal specifications from data"); dual annealing
 #   (`scipy.optimize.dual_annealing`).
 # - **Paper:** section IV-B, Eqs. (6)-(9).
-# - **Run time (2 shared cores, see COURSE.md):** quick 129 s at load 6-8; full 168 s at load
-#   8-9 (`make notebook`'s wall time, the kernel's start included, commit 261cb22; COURSE.md's
-#   earlier 29 s and 43 s were measured before exercise 2 mined twice).
+# - **Run time (2 shared cores, see COURSE.md):** quick 25 s, full 34 s at load 2 (`make notebook`'s
+#   wall time, the kernel's start included; commit 94ff676).
 
 # %% [markdown]
 # The constraint player of ILCL (paper IV-B) looks for a pTLTL formula that **accepts every

@@ -25,10 +25,10 @@
 #   Stooke et al. 2020, "Responsive safety in RL by PID Lagrangian methods"); PyTorch.
 # - **Paper:** section IV-C ("Lagrangian CRL"), Eqs. (10)-(12) and the threshold $d$ of IV-C; the
 #   ILCL-Delay ablation of section VI-A.
-# - **Run time (2 shared cores, see COURSE.md):** quick 157 s at load 8 (commit 261cb22);
-#   `budget="class"` 355 s at load 3 (commit 9633438; 1392 s at load 6-11); full
-#   (`budget="paper"`) 2859 s at load 6-12 (commit fd24e46). Each is `make notebook`'s wall
-#   time, the kernel's start included; the three trainings of sections 3 and 6 take most of it.
+# - **Run time (2 shared cores, see COURSE.md):** quick 33 s, `budget="class"` 230 s at load 2
+#   (commit e8e84cd); full (`budget="paper"`, three 60k-step trainings) 2859 s at load 6-12 (commit
+#   fd24e46, not measured on a quieter machine yet). Each is `make notebook`'s wall time, the
+#   kernel's start included; the three trainings of sections 3 and 6 take most of it.
 
 # %% [markdown]
 # The policy player of ILCL (paper section IV-C) trains a policy that maximises the task reward

@@ -23,11 +23,11 @@
 #   2024, "Learning shared safety constraints from multi-task demonstrations", the game ILCL
 #   builds on); the problem (3).
 # - **Paper:** section IV-A (Eqs. 3-5), the end of IV-C (Eq. 13), section VI-A.
-# - **Run time (2 shared cores, see COURSE.md):** quick 117 s at load 9 with the quick run in
-#   `runs/quick/` (+225 s the first time; commit fd54764); full with `cached=True` 33 s at load
-#   3 (the shipped paper-budget run loads; commit 7b372a3); both `make notebook` wall times;
-#   full with `cached=False` hours (3 seeds in lockstep: 1.8-2.0 h of one core per seed, rounds and
-#   transfers, `benchmarks/results/table1.md`).
+# - **Run time (2 shared cores, see COURSE.md):** quick 18 s at load 2 with the quick run in
+#   `runs/quick/` (+225 s the first time, which computes it); full with `cached=True` 23 s at load 2
+#   (the shipped paper-budget run loads); both `make notebook` wall times, commit 94ff676; full with
+#   `cached=False` hours (3 seeds in lockstep: 1.8-2.0 h of one core per seed, rounds and transfers,
+#   `benchmarks/results/table1.md`).
 
 # %% [markdown]
 # ILCL replaces the intractable problem (3) by a game of two players (paper IV-A):

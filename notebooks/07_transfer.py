@@ -22,10 +22,10 @@
 # - **Prerequisites:** units 5 and 6; the idea of transferable constraints (Jang et al. 2023,
 #   "Inverse constraint learning and generalization by transferable reward decomposition").
 # - **Paper:** sections V-A 1 (the test environments), V-B (test protocol), VI-A.
-# - **Run time (2 shared cores, see COURSE.md):** quick 57 s at load 3 with the quick run in
-#   `runs/quick/` (+225 s the first time; commit 1e96ae3); full with `cached=True` 47 s at load
-#   3 (the shipped run loads with its 10 transfers; commit 7b372a3); both `make notebook` wall
-#   times; full with `cached=False` as 06.
+# - **Run time (2 shared cores, see COURSE.md):** quick 46 s at load 2-3 with the quick run in
+#   `runs/quick/` (+225 s the first time); full with `cached=True` 37 s at load 3 (the shipped run
+#   loads with its 10 transfers); both `make notebook` wall times, commit 94ff676; full with
+#   `cached=False` as 06.
 
 # %% [markdown]
 # A policy is tied to the workspace it was trained in; a *constraint* is not. The paper's test

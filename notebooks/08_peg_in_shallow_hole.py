@@ -22,9 +22,8 @@
 # - **Prerequisites:** units 1 and 3; rigid-body contact simulation at the level of the MuJoCo
 #   documentation's "Overview" and "Computation" chapters (https://mujoco.readthedocs.io).
 # - **Paper:** section V-A 3 (peg-in-shallow-hole), Table I.
-# - **Run time (2 shared cores, see COURSE.md):** quick 111 s wall, 61 s of it the cells, at
-#   load 9; full 106 s wall, cells 59 s, at load 9-12 (`make notebook`, commit e3fa170; the
-#   kernel's start and imports take the rest on a loaded machine).
+# - **Run time (2 shared cores, see COURSE.md):** quick 32 s, full 36 s at load 3 (`make notebook`'s
+#   wall time, the kernel's start included; commit 94ff676).
 
 # %% [markdown]
 # The contact-rich task of the paper (section V-A 3): a planar parallel-jaw gripper holds a thin

@@ -25,17 +25,13 @@
 #   https://spinningup.openai.com/en/latest/algorithms/ppo.html; Schulman et al. 2017), which the
 #   hierarchical baselines train with; options (Sutton, Precup & Singh 1999).
 # - **Paper:** section V-B (the baselines), VI-A (Fig. 5).
-# - **Run time (2 shared cores, see COURSE.md):** quick 270 s at load 8-9 (the test, commit
-#   046e90c, the quick ILCL run in `runs/quick/`); full `cached=True` (the default): 296 s at load
-#   7-8 (`make notebook NB=09_baselines`, commit 046e90c, 73 s of CPU): section 0 reads the
-#   committed study, the pictures train the baselines at the quick budget beside ILCL's shipped
-#   paper-budget run. `cached=False, budget="class"`: 52 min 51 s at load 7-8 (`make notebook
-#   NB=09_baselines NB_ARGS='-p cached False -p budget class'` under `nice -n 5`, commit 046e90c):
-#   it got 28% of a core, 905 s of CPU in all, so about 15 min on a quiet machine (one core; not
-#   measured there); of that CPU the baselines' class learning took ICRL 35 s, MTICL 103 s, TCL
-#   78 s, Option-GAIL 30 s, Hier-AIRL 28 s (measured alone: 98, 356, 332, 107, 97 s of wall at
-#   load 4-7), ILCL's class rounds most of the rest. `cached=False` at the paper budget: hours,
-#   not run here (section 0 prints the study cells' core-hours).
+# - **Run time (2 shared cores, see COURSE.md):** quick 55 s, full `cached=True` (the default) 57 s
+#   at load 2 (`make notebook` wall times, the quick ILCL run in `runs/quick/`; commit 623771e):
+#   section 0 reads the committed study, the pictures train the baselines at the quick budget beside
+#   ILCL's shipped paper-budget run. `cached=False, budget="class"` 880 s (14 min 40 s) at load 1-2
+#   (`NB_ARGS='-p cached False -p budget class'`, commit 94ff676, ILCL's class run computed from
+#   scratch). `cached=False` at the paper budget: hours, not run here (section 0 prints the study
+#   cells' core-hours).
 
 # %% [markdown]
 # The paper compares ILCL with inverse-constraint learners whose constraint is a **Markovian**

@@ -26,10 +26,9 @@
 #   https://gymnasium.farama.org/introduction/create_custom_env/).
 # - **Paper:** sections IV-A (the game, Eqs. 3-5), IV-C (Eq. 13), V-B (metrics); the rule here is
 #   not one of the paper's.
-# - **Run time (2 shared cores, see COURSE.md):** quick 166 s at load 7-8 (commit a4ea099: a
-#   game of 1000-step trainings); full 1011 s at load 8-9 (commit a4ea099: ILCL's quick preset,
-#   the game alone 879 s). Both are `make notebook`'s wall time, the kernel's start included;
-#   `budget="class"` was not timed.
+# - **Run time (2 shared cores, see COURSE.md):** quick 29 s; full (ILCL's quick preset, the
+#   default) 182 s; `budget="class"` 524 s; all at load 2 (`make notebook` wall times, the kernel's
+#   start included; commits 623771e and 94ff676).
 
 # %% [markdown]
 # The paper's four tasks ship with scripted experts and ground-truth formulas. Your own task has

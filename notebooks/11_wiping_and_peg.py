@@ -23,11 +23,11 @@
 # - **Prerequisites:** units 3 (the wiping task), 6 (the rounds) and 8 (the peg task, its
 #   formula read on a finite trace: [08_peg_in_shallow_hole.py](08_peg_in_shallow_hole.py)).
 # - **Paper:** sections V-A 2 (wiping) and V-A 3 (peg-in-shallow-hole), Table I, VI-A.
-# - **Run time (2 shared cores, see COURSE.md):** quick 436 s at load 7-10 (`make notebook`'s
-#   wall time, commit 7e66e29: a one-round game of 1000-step trainings per task, and the
-#   cached wiping and peg runs loaded and sampled; 97 s at load 3 before); full not measured:
-#   ILCL's quick preset live on each of the two tasks (unit 10's quick-preset game on its rail
-#   took 879 s at load 8-9) plus the cached paper runs, which only load.
+# - **Run time (2 shared cores, see COURSE.md):** quick 54 s at load 2 (commit 623771e); full 477 s
+#   at load 2-3 (commit e8e84cd; ILCL's quick preset live on both tasks side by side,
+#   `course.live_runs`, the cached paper runs only load); `budget="class"` 587 s with nothing else
+#   running (commit 68cd02c; 1230 s at load 3 beside a study training, 1270 s one task after the
+#   other at load 2). Each is `make notebook`'s wall time, the kernel's start included.
 
 # %% [markdown]
 # Unit 8 read the peg formula by hand; unit 3 showed the wiping task. Here ILCL has to find
