@@ -367,9 +367,6 @@ def lesson_run(task: str, *, quick: bool, cached: bool = True, budget: str | Non
     ``budget`` (default ``paper``: hours).  Live runs write to the CLI's run folder
     (``cli.default_out``) and resume from it.
     """
-    from .cli import default_out
-    from .ilcl import learn
-
     if not quick and cached:
         result = cached_run(task, root)
         if result is not None:
@@ -381,13 +378,22 @@ def lesson_run(task: str, *, quick: bool, cached: bool = True, budget: str | Non
         print(f"no cached paper-budget run of {task} is shipped with this version "
               f"({cached_dir(task, root)} is missing): training live at the {budget!r} budget "
               f"instead (cached=False, budget='paper' trains the paper budget, hours)")
-    budget = "quick" if quick else (budget or "paper")
+    run = _live_run(task, "quick" if quick else (budget or "paper"), seed, None, progress)
+    print(f"showing the {run.label}")
+    return run
+
+
+def _live_run(task: str, budget: str, seed: int, config, progress: bool) -> LessonRun:
+    """ILCL's live run of ``task`` in the CLI's run folder (``cli.default_out``), resumed from
+    it (a finished run only loads)."""
+    from .cli import default_out
+    from .ilcl import learn
+
     folder = default_out(task, seed, budget)
-    result = learn(task, budget=budget, seed=seed, out_dir=folder, resume=True,
+    result = learn(task, budget=budget, seed=seed, config=config, out_dir=folder, resume=True,
                    progress=progress)
-    label = f"live {budget}-budget run (seed {seed}, {folder})"
-    print(f"showing the {label}")
-    return LessonRun(result, folder, "live", budget, label)
+    return LessonRun(result, folder, "live", budget,
+                     f"live {budget}-budget run (seed {seed}, {folder})")
 
 
 def _train_live(task: str, budget: str, seed: int, config) -> float:
@@ -395,12 +401,8 @@ def _train_live(task: str, budget: str, seed: int, config) -> float:
     worker process has no notebook to draw them in); the wall seconds it took."""
     import time
 
-    from .cli import default_out
-    from .ilcl import learn
-
     t0 = time.perf_counter()
-    learn(task, budget=budget, seed=seed, config=config, out_dir=default_out(task, seed, budget),
-          resume=True, progress=False)
+    _live_run(task, budget, seed, config, progress=False)
     return time.perf_counter() - t0
 
 
@@ -420,7 +422,6 @@ def live_runs(tasks, budget: str, seed: int = 0, *, config=None, workers: int | 
 
     from .cli import default_out
     from .harness import check_budget
-    from .ilcl import learn
 
     tasks = list(tasks)
     check_budget(budget)
@@ -429,22 +430,16 @@ def live_runs(tasks, budget: str, seed: int = 0, *, config=None, workers: int | 
     workers = workers or min(len(tasks), os.cpu_count() or 1)
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    workers = min(workers, len(tasks))
     if workers > 1:
-        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=get_context("spawn"),
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
                                  max_tasks_per_child=1) as pool:
             futures = {pool.submit(_train_live, t, budget, seed, config): t for t in tasks}
             for f in tqdm(as_completed(futures), total=len(tasks), desc="live runs",
                           unit="task", disable=not progress):
                 print(f"{futures[f]}: {budget}-budget run done in {f.result():.0f} s "
                       f"({default_out(futures[f], seed, budget)})")
-    runs = {}
-    for t in tasks:
-        folder = default_out(t, seed, budget)
-        result = learn(t, budget=budget, seed=seed, config=config, out_dir=folder, resume=True,
-                       progress=progress and workers == 1)
-        runs[t] = LessonRun(result, folder, "live", budget,
-                            f"live {budget}-budget run (seed {seed}, {folder})")
-    return runs
+    return {t: _live_run(t, budget, seed, config, progress and workers == 1) for t in tasks}
 
 
 # ---------------------------------------------------------------------------------------------
